@@ -1,0 +1,267 @@
+"""JSON artifacts: atomic saving and checked loading.
+
+Every fitted thing is one JSON document::
+
+    {"piezoid": "<kind>", "schema": 1, "version": "<piezoid version>",
+     "provenance": {...}, ...fields of the kind...}
+
+The fields in :data:`FIXED_FIELDS` are a public format (documented in the README);
+more may be added freely. Artifacts are data: loading never evaluates anything.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from piezoid import __version__
+from piezoid.errors import ArtifactError
+
+__all__ = [
+    "FIXED_FIELDS",
+    "KINDS",
+    "SCHEMA",
+    "load_artifact",
+    "make_artifact",
+    "summarize_artifact",
+    "save_artifact",
+    "write_atomic",
+]
+
+#: Newest schema version of each kind that this piezoid reads and writes.
+SCHEMA: dict[str, int] = {
+    "hysteresis-model": 1,
+    "plant-model": 1,
+    "controller": 1,
+    "report": 1,
+}
+KINDS = tuple(SCHEMA)
+
+#: Dotted paths every artifact of a kind must hold.
+FIXED_FIELDS: dict[str, tuple[str, ...]] = {
+    "hysteresis-model": (
+        "model",
+        "direction",
+        "params",
+        "metrics.train",
+        "metrics.validation",
+    ),
+    "plant-model": (
+        "tf.num",
+        "tf.den",
+        "frf.freq_hz",
+        "frf.re",
+        "frf.im",
+        "reduced.third_order",
+        "reduced.second_order",
+        "reduced.first_order",
+    ),
+    "controller": ("method", "gains", "continuous", "discrete.ts"),
+    "report": ("summary", "sections"),
+}
+
+_RESERVED = ("piezoid", "schema", "version")
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
+
+    The data goes to a temporary file in the same directory, is flushed to disk and
+    then moved over the target with :func:`os.replace`.
+    """
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise ArtifactError(f"{path}: directory {directory} does not exist")
+    payload = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(payload)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _get_path(doc: Mapping[str, Any], dotted: str) -> tuple[bool, Any]:
+    node: Any = doc
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return False, None
+        node = node[part]
+    return True, node
+
+
+def _check_finite(node: Any, where: str, source: str) -> None:
+    if isinstance(node, float):
+        if not math.isfinite(node):
+            raise ArtifactError(f"{source}: non-finite number {node!r} at {where or 'top level'}")
+    elif isinstance(node, Mapping):
+        for k, v in node.items():
+            _check_finite(v, f"{where}.{k}" if where else str(k), source)
+    elif isinstance(node, (list, tuple)):
+        for i, v in enumerate(node):
+            _check_finite(v, f"{where}[{i}]", source)
+
+
+def _plain(node: Any) -> Any:
+    """Convert numpy scalars and arrays (and tuples) to JSON-ready Python objects."""
+    if isinstance(node, Mapping):
+        return {str(k): _plain(v) for k, v in node.items()}
+    if isinstance(node, (list, tuple)):
+        return [_plain(v) for v in node]
+    if hasattr(node, "tolist") and callable(node.tolist):  # numpy array or scalar
+        return _plain(node.tolist())
+    if isinstance(node, bool) or node is None or isinstance(node, (int, str)):
+        return node
+    if isinstance(node, float):
+        return node
+    raise ArtifactError(f"cannot store a {type(node).__name__} in an artifact")
+
+
+def make_artifact(
+    kind: str, body: Mapping[str, Any], *, provenance: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """Build an artifact document and check it.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    body : mapping
+        The kind's fields (at least :data:`FIXED_FIELDS` of the kind).
+    provenance : mapping, optional
+        Where the artifact came from (input files, their sha256, columns, sample period,
+        seed). No time stamps, so the same inputs give the same bytes.
+
+    Returns
+    -------
+    dict
+        The document, ready for :func:`save_artifact`.
+    """
+    if kind not in SCHEMA:
+        raise ArtifactError(f"unknown artifact kind {kind!r}; kinds are {', '.join(KINDS)}")
+    clash = [k for k in _RESERVED if k in body]
+    if clash:
+        raise ArtifactError(f"artifact body may not set {clash[0]!r}")
+    doc: dict[str, Any] = {"piezoid": kind, "schema": SCHEMA[kind], "version": __version__}
+    doc["provenance"] = _plain(dict(provenance or {}))
+    doc.update(_plain(dict(body)))
+    _validate(doc, kind, source=f"<{kind} artifact>")
+    return doc
+
+
+def save_artifact(path: str | Path, doc: Mapping[str, Any]) -> None:
+    """Write an artifact document (from :func:`make_artifact`) atomically as JSON."""
+    kind = doc.get("piezoid")
+    if not isinstance(kind, str) or kind not in SCHEMA:
+        raise ArtifactError(f"{path}: not an artifact document (kind {kind!r})")
+    _validate(doc, kind, source=str(path))
+    text = json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
+    write_atomic(path, text)
+
+
+def _reject_constant(name: str) -> float:
+    raise ArtifactError(f"non-finite number {name}")
+
+
+def _parse_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ArtifactError(f"non-finite number {text} (overflows a float)")
+    return value
+
+
+def load_artifact(path: str | Path, kind: str | tuple[str, ...] | None = None) -> dict[str, Any]:
+    """Read an artifact and check its kind, schema and fixed fields.
+
+    Parameters
+    ----------
+    path : str or Path
+        The JSON file.
+    kind : str or tuple of str, optional
+        The kind(s) expected; any known kind when omitted.
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Raises
+    ------
+    ArtifactError
+        One line naming the file: missing file, truncated or invalid JSON, non-finite
+        numbers, wrong kind, unknown or newer schema, missing fields.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such file") from None
+    except UnicodeDecodeError:
+        raise ArtifactError(f"{path}: not a JSON artifact (not UTF-8 text)") from None
+    except OSError as exc:
+        raise ArtifactError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_parse_float)
+    except ArtifactError as exc:
+        raise ArtifactError(f"{path}: {exc}") from None
+    except json.JSONDecodeError as exc:
+        what = "truncated JSON" if exc.pos >= len(text.rstrip()) else "invalid JSON"
+        raise ArtifactError(
+            f"{path}: {what} at line {exc.lineno} column {exc.colno}: {exc.msg}"
+        ) from None
+    if not isinstance(doc, dict) or "piezoid" not in doc:
+        raise ArtifactError(f"{path}: not a piezoid artifact (no 'piezoid' kind field)")
+    found = doc["piezoid"]
+    wanted = (kind,) if isinstance(kind, str) else (kind or KINDS)
+    if found not in SCHEMA:
+        raise ArtifactError(f"{path}: unknown artifact kind {found!r}")
+    if found not in wanted:
+        raise ArtifactError(f"{path}: is a {found} artifact, expected {' or '.join(wanted)}")
+    _validate(doc, found, source=str(path))
+    return doc
+
+
+def _validate(doc: Mapping[str, Any], kind: str, *, source: str) -> None:
+    schema = doc.get("schema")
+    if isinstance(schema, bool) or not isinstance(schema, int):
+        raise ArtifactError(f"{source}: schema must be an integer, got {schema!r}")
+    if schema > SCHEMA[kind]:
+        raise ArtifactError(
+            f"{source}: {kind} schema {schema} is newer than this piezoid reads "
+            f"(up to {SCHEMA[kind]}); upgrade piezoid"
+        )
+    if schema < 1:
+        raise ArtifactError(f"{source}: unknown {kind} schema {schema}")
+    if not isinstance(doc.get("version"), str):
+        raise ArtifactError(f"{source}: missing field 'version'")
+    for dotted in FIXED_FIELDS[kind]:
+        ok, _ = _get_path(doc, dotted)
+        if not ok:
+            raise ArtifactError(f"{source}: {kind} artifact is missing field {dotted!r}")
+    _check_finite(doc, "", source)
+
+
+def summarize_artifact(doc: Mapping[str, Any]) -> dict[str, Any]:
+    """Kind, schema, version, provenance and the fixed fields' presence of an artifact."""
+    kind = str(doc["piezoid"])
+    return {
+        "kind": kind,
+        "schema": doc["schema"],
+        "version": doc["version"],
+        "provenance": doc.get("provenance", {}),
+        "fields": sorted(k for k in doc if k not in (*_RESERVED, "provenance")),
+        **{k: doc[k] for k in ("model", "direction", "method") if k in doc},
+    }

@@ -1,0 +1,1 @@
+"""The ``piezoid`` command line: one module per command, shared options in ``options``."""

@@ -1,0 +1,66 @@
+"""``piezoid info``: what a log or an artifact holds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from piezoid.cli.options import (
+    check_outputs,
+    echo_json,
+    json_option,
+    log_options,
+    read_log_from_options,
+)
+
+
+@click.command("info")
+@click.argument("path", type=click.Path(dir_okay=False))
+@log_options
+@json_option
+@click.option("-o", "--output", type=click.Path(dir_okay=False), help="Also write the JSON here.")
+@click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
+def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **opts: object) -> None:
+    """Summarise a log (CSV) or an artifact (JSON) after checking it.
+
+    For a log: samples, sample rate, duration, channels and the range of every
+    signal. For an artifact: kind, schema, version and provenance.
+    """
+    check_outputs(output, overwrite=overwrite)
+    if Path(path).suffix.lower() == ".json":
+        from piezoid.artifacts import load_artifact, summarize_artifact
+
+        summary = summarize_artifact(load_artifact(path))
+        lines = [
+            f"{path}: {summary['kind']} artifact, schema {summary['schema']}, "
+            f"piezoid {summary['version']}",
+            f"  fields: {', '.join(summary['fields'])}",
+        ]
+    else:
+        from piezoid.data import summarize_log
+
+        summary = summarize_log(read_log_from_options(path, opts))
+        chans = [c for c in summary["channels"] if c] or ["(single)"]
+        lines = [
+            f"{path}: {summary['n']} samples at {summary['fs_hz']:.6g} Hz "
+            f"({summary['duration_s']:.6g} s), channels {', '.join(chans)}"
+            + (", resampled" if summary["resampled"] else ""),
+        ]
+        for name, s in summary["signals"].items():
+            lines.append(
+                f"  {name:<16} {s['role']:<7} [{s['unit']}]  min {s['min']:>10.4g}  "
+                f"max {s['max']:>10.4g}  mean {s['mean']:>10.4g}  rms(ac) {s['rms_ac']:>9.4g}"
+            )
+        if summary["stepped_sine_segments"]:
+            lines.append(f"  stepped sine: {summary['stepped_sine_segments']} frequencies")
+    if output is not None:
+        import json
+
+        from piezoid.artifacts import write_atomic
+
+        write_atomic(output, json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    if as_json:
+        echo_json(summary)
+    else:
+        click.echo("\n".join(lines))

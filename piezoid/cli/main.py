@@ -1,0 +1,88 @@
+"""The ``piezoid`` command group.
+
+Commands are imported only when they run (or when ``--help`` lists them), and a
+command module imports its numeric dependencies inside the command function, so
+``piezoid --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import traceback
+from typing import Any
+
+import click
+
+from piezoid import __version__
+from piezoid.errors import PiezoidError
+
+#: command name -> (module under piezoid.cli, function name)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "simulate": ("simulate", "simulate_cmd"),
+    "info": ("info", "info_cmd"),
+    "convert": ("convert", "convert_cmd"),
+}
+
+
+class CommandFailed(click.ClickException):
+    """A library error shown as one line, with the error's own exit code."""
+
+    def __init__(self, message: str, exit_code: int) -> None:
+        super().__init__(message)
+        self.exit_code = exit_code
+
+    def show(self, file: Any = None) -> None:
+        click.echo(f"piezoid: error: {self.format_message()}", err=True)
+
+
+class LazyGroup(click.Group):
+    """A group that imports a command's module only when the command is needed."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in COMMANDS:
+            return None
+        module, attr = COMMANDS[cmd_name]
+        return getattr(importlib.import_module(f"piezoid.cli.{module}"), attr)
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except (click.ClickException, click.exceptions.Exit, click.Abort):
+            raise
+        except PiezoidError as exc:
+            if ctx.obj and ctx.obj.get("verbose", 0) > 0:
+                traceback.print_exc(file=sys.stderr)
+            raise CommandFailed(str(exc), exc.exit_code) from exc
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # a bug: keep the line short, -v shows where
+            if ctx.obj and ctx.obj.get("verbose", 0) > 0:
+                traceback.print_exc(file=sys.stderr)
+                raise CommandFailed(f"internal error: {type(exc).__name__}: {exc}", 1) from exc
+            raise CommandFailed(
+                f"internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)", 1
+            ) from exc
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, "--version", prog_name="piezoid")
+@click.option("-v", "--verbose", count=True, help="More detail on stderr; -v shows tracebacks.")
+@click.option("-q", "--quiet", count=True, help="Less detail on stderr.")
+@click.pass_context
+def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
+    """Hysteresis models, plant fits and controllers for piezo actuators, from CSV logs.
+
+    Results go to stdout (--json for one JSON document), messages to stderr.
+    Exit codes: 0 ok, 1 data/fit/I-O error, 2 usage error, 3 acceptance criteria failed.
+    """
+    ctx.ensure_object(dict)
+    ctx.obj["verbose"] = verbose - quiet
+
+
+def main() -> None:
+    """Console-script entry point."""
+    cli(prog_name="piezoid")

@@ -1,0 +1,694 @@
+"""Logs: reading, validating and holding sampled actuator data.
+
+A log is a table sampled at a constant period: time ``t`` [s], drive voltage ``u`` [V]
+and displacement ``y`` [µm], optionally with several channels (``u_PEA1``, ``y_PEA1``,
+...) and a ``frequency_hz`` column that marks stepped-sine segments.
+
+Column names are matched after removing a unit suffix (``t_s``, ``voltage_V``,
+``y [um]``, ``disp (µm)``) and, for multi-channel logs, a channel suffix
+(``y_PEA2`` is channel ``PEA2`` of the output). Rows in messages are data rows counted
+from 1, the header and comment lines not counted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from piezoid.errors import DataError
+
+__all__ = [
+    "Log",
+    "canonical_columns",
+    "detect_columns",
+    "read_log",
+    "summarize_log",
+    "write_log",
+]
+
+#: Accepted spellings of each role, after the unit suffix is removed (lower case).
+ROLE_NAMES: dict[str, tuple[str, ...]] = {
+    "time": ("t", "time"),
+    "input": ("u", "v", "voltage", "input"),
+    "output": ("y", "x", "disp", "displacement", "output"),
+    "frequency": ("frequency", "freq", "f"),
+}
+
+#: Unit suffixes recognised at the end of a column name, and what they mean.
+_UNIT_SUFFIXES = ("s", "ms", "us", "v", "kv", "um", "µm", "nm", "mm", "m", "hz")
+_TIME_SCALE = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
+_DEFAULT_UNITS = {"time": "s", "input": "V", "output": "um", "frequency": "Hz"}
+
+#: Relative sample-period spread above which a log is rejected (1 %).
+JITTER_LIMIT = 0.01
+
+
+@dataclass(frozen=True)
+class Log:
+    """One validated log sampled at a constant period.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Time [s], uniformly spaced.
+    u : ndarray, shape (n,) or (n, channels)
+        Drive voltage [V] (or the unit of the input column).
+    y : ndarray, shape (n,) or (n, channels)
+        Displacement [µm] (or the unit of the output column).
+    dt : float
+        Sample period [s].
+    columns : dict
+        Role (``time``, ``input``, ``output``, ``frequency``) to the column name(s) used.
+    units : dict
+        Role to unit string.
+    channels : tuple of str
+        Channel names; ``("",)`` for a single-channel log.
+    source : str
+        File name the log came from.
+    sha256 : str
+        SHA-256 of the file's bytes.
+    frequency_hz : ndarray or None
+        Stepped-sine frequency [Hz] of each sample (0 outside segments), when present.
+    resampled : bool
+        True when the log was resampled onto a uniform grid (``allow_jitter``).
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    dt: float
+    columns: dict[str, str | tuple[str, ...] | None]
+    units: dict[str, str]
+    channels: tuple[str, ...]
+    source: str
+    sha256: str
+    frequency_hz: np.ndarray | None = None
+    resampled: bool = False
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return int(self.t.shape[0])
+
+    @property
+    def fs(self) -> float:
+        """Sample rate [Hz]."""
+        return 1.0 / self.dt
+
+    @property
+    def duration(self) -> float:
+        """Time span of the log [s], ``(n - 1) * dt``."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def n_channels(self) -> int:
+        """Number of output channels."""
+        return 1 if self.y.ndim == 1 else int(self.y.shape[1])
+
+    def channel(self, name: str) -> Log:
+        """Return the single-channel log of channel ``name``.
+
+        Raises
+        ------
+        DataError
+            When the log has no channel of that name.
+        """
+        if self.y.ndim == 1:
+            if name in ("", self.channels[0]):
+                return self
+            raise DataError(f"{self.source}: has no channel {name!r} (it has one channel)")
+        if name not in self.channels:
+            raise DataError(
+                f"{self.source}: has no channel {name!r}; channels are {', '.join(self.channels)}"
+            )
+        k = self.channels.index(name)
+        u = self.u if self.u.ndim == 1 else self.u[:, k]
+        cols = dict(self.columns)
+        if isinstance(cols.get("input"), tuple):
+            cols["input"] = cols["input"][k]
+        cols["output"] = self.columns["output"][k]
+        return Log(
+            t=self.t,
+            u=u,
+            y=self.y[:, k],
+            dt=self.dt,
+            columns=cols,
+            units=self.units,
+            channels=(name,),
+            source=self.source,
+            sha256=self.sha256,
+            frequency_hz=self.frequency_hz,
+            resampled=self.resampled,
+        )
+
+    def provenance(self) -> dict[str, object]:
+        """Where this log came from, for an artifact's ``provenance`` field."""
+        return {
+            "file": self.source,
+            "sha256": self.sha256,
+            "columns": {k: list(v) if isinstance(v, tuple) else v for k, v in self.columns.items()},
+            "dt_s": self.dt,
+            "n": self.n,
+            "channels": list(self.channels),
+            "resampled": self.resampled,
+        }
+
+
+@dataclass(frozen=True)
+class _ColumnName:
+    name: str
+    base: str
+    channel: str
+    unit: str | None
+
+
+_UNIT_RE = re.compile(r"^(?P<stem>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
+
+
+def _parse_name(name: str) -> _ColumnName:
+    """Split a column name into base, channel and unit (all matching case-insensitively)."""
+    stem = name.strip()
+    unit: str | None = None
+    m = _UNIT_RE.match(stem)
+    if m:
+        stem, unit = m.group("stem"), m.group("unit").strip()
+    else:
+        parts = re.split(r"[_\s]+", stem)
+        if len(parts) > 1 and parts[-1].lower() in _UNIT_SUFFIXES:
+            unit = parts[-1]
+            stem = stem[: -len(parts[-1])].rstrip("_ ")
+    low = stem.lower()
+    for names in ROLE_NAMES.values():
+        if low in names:
+            return _ColumnName(name, low, "", unit)
+    m = re.match(r"^([a-z]+)[_\s-]*([a-z]*\d+|[a-z]+\d*)$", low)
+    if m and m.group(1) in ROLE_NAMES["input"] + ROLE_NAMES["output"]:
+        # keep the channel's own spelling (PEA1, not pea1)
+        channel = stem[len(stem) - len(m.group(2)) :]
+        return _ColumnName(name, m.group(1), channel, unit)
+    return _ColumnName(name, low, "", unit)
+
+
+def _role_of(parsed: _ColumnName) -> str | None:
+    for role, names in ROLE_NAMES.items():
+        if parsed.base in names and (parsed.channel == "" or role in ("input", "output")):
+            if role == "frequency" and parsed.base == "f" and parsed.unit is None:
+                return None  # a bare "f" is too vague to be a frequency column
+            return role
+    return None
+
+
+def detect_columns(
+    names: Sequence[str],
+    *,
+    source: str = "<log>",
+    time_col: str | None = None,
+    input_col: str | Sequence[str] | None = None,
+    output_col: str | Sequence[str] | None = None,
+    frequency_col: str | None = None,
+) -> dict[str, str | tuple[str, ...] | None]:
+    """Choose the time, input, output and frequency columns of a table.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The table's column names.
+    source : str
+        File name used in messages.
+    time_col, input_col, output_col, frequency_col : str or sequence of str, optional
+        Explicit choices; a sequence selects several channels.
+
+    Returns
+    -------
+    dict
+        ``time`` (str or None), ``input`` and ``output`` (str, or tuple of str for
+        channels), ``frequency`` (str or None).
+
+    Raises
+    ------
+    DataError
+        A named column is missing, a role matches several columns, or no input or
+        output column is found.
+    """
+    names = list(names)
+    parsed = [_parse_name(n) for n in names]
+
+    def _check(col: str, opt: str) -> str:
+        if col not in names:
+            raise DataError(
+                f"{source}: no column {col!r} (from {opt}); columns are {', '.join(names)}"
+            )
+        return col
+
+    chosen: dict[str, str | tuple[str, ...] | None] = {}
+    explicit = {
+        "time": time_col,
+        "input": input_col,
+        "output": output_col,
+        "frequency": frequency_col,
+    }
+    option = {
+        "time": "--time-col",
+        "input": "--input-col",
+        "output": "--output-col",
+        "frequency": "--frequency-col",
+    }
+    for role, value in explicit.items():
+        if value is None:
+            continue
+        if isinstance(value, str):
+            chosen[role] = _check(value, option[role])
+        else:
+            chosen[role] = tuple(_check(v, option[role]) for v in value)
+            if len(chosen[role]) == 1:
+                chosen[role] = chosen[role][0]
+
+    for role in ("time", "input", "output", "frequency"):
+        if role in chosen:
+            continue
+        plain = [p for p in parsed if _role_of(p) == role and p.channel == ""]
+        chan = [p for p in parsed if _role_of(p) == role and p.channel != ""]
+        if len(plain) > 1:
+            listed = " and ".join(repr(p.name) for p in plain)
+            raise DataError(
+                f"{source}: ambiguous {role} column: {listed} both match; pass {option[role]}"
+            )
+        if plain and chan:
+            listed = ", ".join(repr(p.name) for p in [*plain, *chan])
+            raise DataError(
+                f"{source}: ambiguous {role} column: {listed} all match; pass {option[role]}"
+            )
+        if plain:
+            chosen[role] = plain[0].name
+        elif chan:
+            seen = [p.channel for p in chan]
+            dup = sorted({c for c in seen if seen.count(c) > 1})
+            if dup:
+                raise DataError(
+                    f"{source}: ambiguous {role} column for channel {dup[0]}; pass {option[role]}"
+                )
+            chosen[role] = tuple(p.name for p in chan) if len(chan) > 1 else chan[0].name
+        else:
+            chosen[role] = None
+
+    for role in ("input", "output"):
+        if chosen[role] is None:
+            raise DataError(
+                f"{source}: no {role} column found (looked for "
+                f"{'|'.join(ROLE_NAMES[role])}); columns are {', '.join(names)}; "
+                f"pass {option[role]}"
+            )
+    used: list[str] = []
+    for v in chosen.values():
+        if v is None:
+            continue
+        for col in (v,) if isinstance(v, str) else v:
+            if col in used:
+                raise DataError(f"{source}: column {col!r} is used for two roles")
+            used.append(col)
+    n_in = 1 if isinstance(chosen["input"], str) else len(chosen["input"])
+    n_out = 1 if isinstance(chosen["output"], str) else len(chosen["output"])
+    if n_in not in (1, n_out):
+        raise DataError(
+            f"{source}: {n_in} input columns but {n_out} output columns; "
+            "give one input per output channel or a single shared input"
+        )
+    return chosen
+
+
+def _sniff(first_line: str) -> tuple[str, str]:
+    """Delimiter and decimal mark from the header line."""
+    counts = {d: first_line.count(d) for d in (",", ";", "\t")}
+    sep = max(counts, key=lambda d: counts[d])
+    if counts[sep] == 0:
+        sep = ","
+    return sep, "."
+
+
+def _first_content_line(text: str) -> tuple[str, str | None]:
+    """The header line and the first data line, skipping comments and blank lines."""
+    header: str | None = None
+    for line in text.splitlines():
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        if header is None:
+            header = line
+        else:
+            return header, line
+    return header or "", None
+
+
+def _unit_for(role: str, cols: str | tuple[str, ...] | None) -> str:
+    if cols is None:
+        return _DEFAULT_UNITS[role]
+    first = cols if isinstance(cols, str) else cols[0]
+    unit = _parse_name(first).unit
+    return unit if unit else _DEFAULT_UNITS[role]
+
+
+def _numeric(values: np.ndarray, col: str, source: str) -> np.ndarray:
+    """A column as float64, with the first bad cell named."""
+    import pandas as pd
+
+    if values.dtype.kind in "fiub":
+        arr = values.astype(np.float64, copy=False)
+    else:
+        conv = pd.to_numeric(pd.Series(values), errors="coerce").to_numpy(dtype=np.float64)
+        bad = np.flatnonzero(np.isnan(conv) & pd.notna(values))
+        if bad.size:
+            k = int(bad[0])
+            raise DataError(
+                f"{source}: row {k + 1}: column {col!r}: non-numeric value {str(values[k])!r}"
+            )
+        arr = conv
+    nonfinite = ~np.isfinite(arr)
+    if nonfinite.any():
+        k = int(np.flatnonzero(nonfinite)[0])
+        what = "empty or NaN" if np.isnan(arr[k]) else "infinite"
+        count = int(nonfinite.sum())
+        more = f" ({count} such cells)" if count > 1 else ""
+        raise DataError(f"{source}: row {k + 1}: column {col!r} is {what}{more}")
+    return arr
+
+
+def read_log(
+    path: str | Path,
+    *,
+    time_col: str | None = None,
+    input_col: str | Sequence[str] | None = None,
+    output_col: str | Sequence[str] | None = None,
+    frequency_col: str | None = None,
+    fs: float | None = None,
+    allow_jitter: bool = False,
+    min_samples: int = 16,
+) -> Log:
+    """Read and validate a CSV log.
+
+    Parameters
+    ----------
+    path : str or Path
+        CSV file; ``#`` comment lines, a UTF-8 byte-order mark and comma, semicolon or
+        tab delimiters are accepted (a semicolon file may use decimal commas).
+    time_col, input_col, output_col, frequency_col : optional
+        Column names overriding auto-detection; a sequence selects several channels.
+    fs : float, optional
+        Sample rate [Hz]; required when the file has no time column, checked against it
+        otherwise.
+    allow_jitter : bool
+        Resample onto a uniform grid (linear interpolation) instead of rejecting a log
+        whose sample period varies by more than 1 %.
+    min_samples : int
+        Fewest samples accepted.
+
+    Returns
+    -------
+    Log
+        The validated log (time in s).
+
+    Raises
+    ------
+    DataError
+        With a one-line message naming the file and, where it applies, the row and column.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    source = path.name
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a directory, not a log") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    sha = hashlib.sha256(raw).hexdigest()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    header, first_data = _first_content_line(text)
+    if not header:
+        raise DataError(f"{source}: empty file (no header line)")
+    sep, decimal = _sniff(header)
+    if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
+        decimal = ","
+    if fs is not None and not (np.isfinite(fs) and fs > 0):
+        raise DataError(f"{source}: sample rate must be positive, got fs={fs}")
+    try:
+        frame = pd.read_csv(
+            io.StringIO(text),
+            sep=sep,
+            decimal=decimal,
+            comment="#",
+            skip_blank_lines=True,
+            skipinitialspace=True,
+        )
+    except pd.errors.ParserError as exc:
+        msg = str(exc).strip().splitlines()[-1]
+        raise DataError(f"{source}: malformed CSV: {msg}") from None
+    except pd.errors.EmptyDataError:
+        raise DataError(f"{source}: empty file (no header line)") from None
+    frame.columns = [str(c).strip() for c in frame.columns]
+    if any(c.startswith("Unnamed:") for c in frame.columns):
+        k = next(i for i, c in enumerate(frame.columns) if c.startswith("Unnamed:"))
+        raise DataError(f"{source}: column {k + 1} of the header has no name")
+    dup = sorted({c for c in frame.columns if list(frame.columns).count(c) > 1})
+    if dup or any(re.search(r"\.\d+$", c) and c.rsplit(".", 1)[0] in frame.columns for c in frame):
+        name = dup[0] if dup else next(c for c in frame if c.rsplit(".", 1)[0] in frame.columns)
+        raise DataError(f"{source}: duplicated column name {name.rsplit('.', 1)[0]!r}")
+
+    cols = detect_columns(
+        list(frame.columns),
+        source=source,
+        time_col=time_col,
+        input_col=input_col,
+        output_col=output_col,
+        frequency_col=frequency_col,
+    )
+    n = len(frame)
+    if n < min_samples:
+        raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
+
+    def _get(c: str | tuple[str, ...]) -> np.ndarray:
+        if isinstance(c, str):
+            return _numeric(frame[c].to_numpy(), c, source)
+        return np.column_stack([_numeric(frame[x].to_numpy(), x, source) for x in c])
+
+    u = _get(cols["input"])
+    y = _get(cols["output"])
+    freq = _get(cols["frequency"]) if cols["frequency"] is not None else None
+    units = {role: _unit_for(role, cols[role]) for role in ROLE_NAMES}
+
+    if cols["time"] is not None:
+        t = _get(cols["time"]) * _TIME_SCALE.get(units["time"].lower(), 1.0)
+        units["time"] = "s"
+        t, u, y, freq, dt, resampled = _check_time(
+            t, u, y, freq, source=source, col=cols["time"], fs=fs, allow_jitter=allow_jitter
+        )
+    else:
+        if fs is None:
+            raise DataError(
+                f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
+            )
+        dt = 1.0 / fs
+        t = np.arange(n, dtype=np.float64) * dt
+        resampled = False
+    _check_input_varies(u, cols["input"], source)
+
+    return Log(
+        t=t,
+        u=u,
+        y=y,
+        dt=dt,
+        columns=cols,
+        units=units,
+        channels=_channel_names(cols["output"]),
+        source=source,
+        sha256=sha,
+        frequency_hz=freq,
+        resampled=resampled,
+    )
+
+
+def _check_time(
+    t: np.ndarray,
+    u: np.ndarray,
+    y: np.ndarray,
+    freq: np.ndarray | None,
+    *,
+    source: str,
+    col: str,
+    fs: float | None,
+    allow_jitter: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, float, bool]:
+    """Check that time increases at a constant period; resample when allowed."""
+    d = np.diff(t)
+    if (d == 0).any():
+        k = int(np.flatnonzero(d == 0)[0])
+        raise DataError(
+            f"{source}: rows {k + 1}-{k + 2}: column {col!r}: duplicated time stamp {t[k]:.9g} s"
+        )
+    if (d < 0).any():
+        k = int(np.flatnonzero(d < 0)[0])
+        raise DataError(
+            f"{source}: row {k + 2}: column {col!r}: time is not increasing "
+            f"({t[k + 1]:.9g} s after {t[k]:.9g} s)"
+        )
+    dt = float(np.median(d))
+    spread = np.abs(d - dt) / dt
+    resampled = False
+    if spread.max() > JITTER_LIMIT:
+        bad = np.flatnonzero(spread > JITTER_LIMIT)
+        if not allow_jitter:
+            raise DataError(
+                f"{source}: rows {bad[0] + 1}-{bad[-1] + 2}: sample period varies by "
+                f"{100 * spread.max():.3g} % (limit 1 %); resample first or pass --allow-jitter"
+            )
+        n = int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
+        grid = t[0] + dt * np.arange(n)
+
+        def _interp(a: np.ndarray) -> np.ndarray:
+            if a.ndim == 1:
+                return np.interp(grid, t, a)
+            return np.column_stack([np.interp(grid, t, a[:, k]) for k in range(a.shape[1])])
+
+        u, y = _interp(u), _interp(y)
+        if freq is not None:  # a segment label: hold the previous value, never interpolate
+            idx = np.searchsorted(t, grid, side="right") - 1
+            freq = freq[np.clip(idx, 0, t.size - 1)]
+        t = grid
+        resampled = True
+    else:
+        # a uniform grid from the measured start and median period keeps t exact
+        t = t[0] + dt * np.arange(t.size)
+    if fs is not None and abs(dt * fs - 1.0) > JITTER_LIMIT:
+        raise DataError(
+            f"{source}: column {col!r} gives a sample rate of {1 / dt:.6g} Hz "
+            f"but fs={fs:.6g} Hz was given"
+        )
+    return t, u, y, freq, dt, resampled
+
+
+def _check_input_varies(u: np.ndarray, cols: str | tuple[str, ...], source: str) -> None:
+    names = (cols,) if isinstance(cols, str) else cols
+    u2 = u.reshape(u.shape[0], -1)
+    for k, name in enumerate(names):
+        if np.ptp(u2[:, k]) == 0.0:
+            raise DataError(
+                f"{source}: column {name!r} is constant ({u2[0, k]:.6g}); "
+                "a constant input excites nothing to identify"
+            )
+
+
+def _channel_names(cols: str | tuple[str, ...]) -> tuple[str, ...]:
+    if isinstance(cols, str):
+        ch = _parse_name(cols).channel
+        return (ch,) if ch else ("",)
+    names = tuple(_parse_name(c).channel or c for c in cols)
+    return names
+
+
+def write_log(
+    path: str | Path,
+    columns: dict[str, np.ndarray],
+    formats: dict[str, str],
+    *,
+    comments: Sequence[str] = (),
+) -> None:
+    """Write a CSV log atomically with fixed-precision columns.
+
+    Parameters
+    ----------
+    path : str or Path
+        Target file; replaced only once the whole file is written.
+    columns : dict of str to ndarray
+        Column name to values, in output order; all of the same length.
+    formats : dict of str to str
+        Column name to a printf format such as ``"%.6f"``.
+    comments : sequence of str
+        Lines written first, each prefixed by ``"# "``.
+    """
+    from piezoid.artifacts import write_atomic
+
+    names = list(columns)
+    lengths = {len(v) for v in columns.values()}
+    if len(lengths) != 1:
+        raise ValueError(f"columns have different lengths: {sorted(lengths)}")
+    buf = io.StringIO()
+    for c in comments:
+        buf.write(f"# {c}\n")
+    buf.write(",".join(names) + "\n")
+    if lengths.pop() > 0:
+        table = np.column_stack([np.asarray(columns[c], dtype=np.float64) for c in names])
+        np.savetxt(buf, table, fmt=[formats[c] for c in names], delimiter=",")
+    write_atomic(path, buf.getvalue())
+
+
+def summarize_log(log: Log) -> dict[str, object]:
+    """A short description of a log: size, rate, and the range of each signal.
+
+    Returns
+    -------
+    dict
+        ``file``, ``sha256``, ``n``, ``fs_hz``, ``dt_s``, ``duration_s``, ``channels``,
+        ``resampled``, ``signals`` (per column: ``unit``, ``min``, ``max``, ``mean``,
+        ``rms_ac``) and ``stepped_sine_segments`` (number of distinct frequencies > 0).
+    """
+    signals: dict[str, dict[str, object]] = {}
+    for role, arr in (("input", log.u), ("output", log.y)):
+        names = log.columns[role]
+        names = (names,) if isinstance(names, str) else names
+        a2 = arr.reshape(arr.shape[0], -1)
+        for k, name in enumerate(names or ()):
+            col = a2[:, k]
+            signals[str(name)] = {
+                "role": role,
+                "unit": log.units[role],
+                "min": float(col.min()),
+                "max": float(col.max()),
+                "mean": float(col.mean()),
+                "rms_ac": float(np.sqrt(np.mean((col - col.mean()) ** 2))),
+            }
+    segments = 0
+    if log.frequency_hz is not None:
+        segments = int(np.unique(log.frequency_hz[log.frequency_hz > 0]).size)
+    return {
+        "file": log.source,
+        "sha256": log.sha256,
+        "n": log.n,
+        "fs_hz": log.fs,
+        "dt_s": log.dt,
+        "duration_s": log.duration,
+        "channels": list(log.channels),
+        "resampled": log.resampled,
+        "signals": signals,
+        "stepped_sine_segments": segments,
+    }
+
+
+def canonical_columns(log: Log) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The log's columns under piezoid's own names (``t_s``, ``u_V``, ``y_um``, ...).
+
+    Values are printed with 10 significant digits, enough for any logged quantity.
+    """
+    cols: dict[str, np.ndarray] = {"t_s": log.t}
+    u2 = log.u.reshape(log.n, -1)
+    y2 = log.y.reshape(log.n, -1)
+    single = y2.shape[1] == 1
+    uu, yu = log.units["input"], log.units["output"]
+    for k in range(u2.shape[1]):
+        cols[f"u_{uu}" if u2.shape[1] == 1 else f"u_{log.channels[k]}_{uu}"] = u2[:, k]
+    for k in range(y2.shape[1]):
+        cols[f"y_{yu}" if single else f"y_{log.channels[k]}_{yu}"] = y2[:, k]
+    if log.frequency_hz is not None:
+        cols["frequency_hz"] = log.frequency_hz
+    fmt = dict.fromkeys(cols, "%.10g")
+    return cols, fmt

@@ -1,0 +1,428 @@
+"""A virtual piezo stage that produces realistic logs for examples and tests.
+
+Each actuator is a chain, evaluated at the log's sample period T::
+
+    command u_c [V] -> amplifier (clip to [v_min, v_max]) -> u [V]
+      -> rate-dependent, asymmetric Bouc-Wen hysteresis -> x [µm]
+      -> creep (parallel first-order lags)               -> w [µm]
+      -> linear dynamics G(s), discretised by ZOH         -> y_true [µm]
+      -> sensor: white noise + quantisation               -> y [µm]
+
+The hysteresis is deliberately of a different class from the models piezoid fits
+(PI, modified PI, rate-dependent PI, TDNN), so fits are judged on a fair footing:
+
+    x = d (u + q u²) - h
+    h(k+1) = h(k) + α_r d Δu - β |Δu| h(k) - γ Δu |h(k)|,   α_r = α (1 + ρ tanh(|u'| / v0))
+
+integrated in ``substeps`` linear sub-steps per sample. ``q`` makes the loop
+asymmetric, ρ widens it as the rate |u'| [V/s] grows. The default linear dynamics are
+seed 000's G11 (Eq. 14); the ``ttp`` stage has G11, G22 and G33 on its three actuators.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+
+__all__ = [
+    "ActuatorSpec",
+    "BoucWen",
+    "Creep",
+    "SimResult",
+    "StageSpec",
+    "builtin_stage",
+    "load_stage",
+    "simulate",
+    "stage_from_dict",
+]
+
+#: Seed 000 Eq. 14: the identified plants of the three actuators (V -> sensor units).
+G11 = ((682.2, 2.43e5, 1.785e9), (1.0, 1371.0, 1.722e6, 2.225e9))
+G22 = ((789.3, 3.599e5, 1.495e9), (1.0, 1398.0, 1.581e6, 1.953e9))
+G33 = ((827.4, 2.15e5, 1.622e9), (1.0, 1364.0, 1.537e6, 1.988e9))
+
+
+@dataclass(frozen=True)
+class BoucWen:
+    """Rate-dependent asymmetric Bouc-Wen hysteresis (see the module docstring).
+
+    Attributes
+    ----------
+    d_um_per_v : float
+        Piezo gain d [µm/V].
+    alpha, beta, gamma : float
+        Bouc-Wen shape parameters; α dimensionless, β and γ in 1/V.
+    asymmetry_per_v : float
+        Quadratic coefficient q [1/V]: ``x = d (u + q u²) - h``.
+    rate_gain : float
+        ρ, the relative growth of α at high rates.
+    rate_ref_v_per_s : float
+        v0 [V/s], the rate at which α has grown by ρ·tanh(1).
+    """
+
+    d_um_per_v: float = 0.62
+    alpha: float = 0.26
+    beta: float = 0.018
+    gamma: float = 0.004
+    asymmetry_per_v: float = 5e-4
+    rate_gain: float = 0.25
+    rate_ref_v_per_s: float = 8000.0
+
+
+@dataclass(frozen=True)
+class Creep:
+    """Creep as parallel first-order lags: ``w = x + Σ k_i z_i``, ``τ_i z_i' + z_i = x``.
+
+    Attributes
+    ----------
+    gains : tuple of float
+        k_i, dimensionless (0.01 adds 1 % of a step after a few τ_i).
+    taus_s : tuple of float
+        τ_i [s].
+    """
+
+    gains: tuple[float, ...] = (0.008, 0.008, 0.008)
+    taus_s: tuple[float, ...] = (0.05, 0.5, 5.0)
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """One actuator channel of a stage.
+
+    Attributes
+    ----------
+    name : str
+        Channel name (``PEA1`` ...), used in column names.
+    hysteresis : BoucWen
+    creep : Creep
+    num, den : tuple of float
+        Linear dynamics G(s), descending powers of s (s in rad/s).
+    """
+
+    name: str = "PEA1"
+    hysteresis: BoucWen = field(default_factory=BoucWen)
+    creep: Creep = field(default_factory=Creep)
+    num: tuple[float, ...] = G11[0]
+    den: tuple[float, ...] = G11[1]
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """A virtual stage: amplifier, sensor, geometry and one or more actuators.
+
+    Attributes
+    ----------
+    name : str
+    actuators : tuple of ActuatorSpec
+    v_min, v_max : float
+        Amplifier output range [V]; commands outside are clipped.
+    noise_rms_um : float
+        Sensor white noise, RMS [µm].
+    quantum_um : float
+        Sensor resolution [µm] (seed 000: 7 nm).
+    l_mm, h_mm : float
+        Tip-tilt-piston geometry [mm] (seed 000: 89, 77).
+    substeps : int
+        Hysteresis integration sub-steps per sample.
+    """
+
+    name: str = "stack-a"
+    actuators: tuple[ActuatorSpec, ...] = (ActuatorSpec(),)
+    v_min: float = 0.0
+    v_max: float = 150.0
+    noise_rms_um: float = 0.015
+    quantum_um: float = 0.007
+    l_mm: float = 89.0
+    h_mm: float = 77.0
+    substeps: int = 4
+
+    def to_dict(self) -> dict[str, Any]:
+        """The stage as a JSON-ready dictionary (the format :func:`stage_from_dict` reads)."""
+        d = asdict(self)
+        d["actuators"] = [asdict(a) for a in self.actuators]
+        return json.loads(json.dumps(d))
+
+
+def builtin_stage(name: str) -> StageSpec:
+    """The built-in stages ``stack-a`` (one actuator) and ``ttp`` (three actuators).
+
+    ``ttp`` carries seed 000's G11, G22 and G33 on PEA1-3, with hysteresis
+    parameters a few percent apart as real actuators of one batch are.
+    """
+    if name == "stack-a":
+        return StageSpec()
+    if name == "ttp":
+        acts = (
+            ActuatorSpec("PEA1", BoucWen(), Creep(), *G11),
+            ActuatorSpec(
+                "PEA2",
+                BoucWen(d_um_per_v=0.60, alpha=0.28, beta=0.019, asymmetry_per_v=6e-4),
+                Creep(gains=(0.009, 0.007, 0.008)),
+                *G22,
+            ),
+            ActuatorSpec(
+                "PEA3",
+                BoucWen(d_um_per_v=0.64, alpha=0.24, gamma=0.005, asymmetry_per_v=4e-4),
+                Creep(gains=(0.007, 0.009, 0.008)),
+                *G33,
+            ),
+        )
+        return StageSpec(name="ttp", actuators=acts)
+    raise ParameterError(f"unknown built-in stage {name!r}; built-in stages are stack-a, ttp")
+
+
+def _take(d: Mapping[str, Any], cls: type, where: str) -> dict[str, Any]:
+    known = set(cls.__dataclass_fields__)
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise ParameterError(f"{where}: unknown key {unknown[0]!r}; known keys: {sorted(known)}")
+    return dict(d)
+
+
+def _floats(v: Any, where: str) -> tuple[float, ...]:
+    if not isinstance(v, (list, tuple)) or not all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) for x in v
+    ):
+        raise ParameterError(f"{where} must be a list of numbers")
+    return tuple(float(x) for x in v)
+
+
+def stage_from_dict(d: Mapping[str, Any], *, source: str = "stage") -> StageSpec:
+    """Build and check a stage from a dictionary (parsed JSON or TOML).
+
+    Missing keys take the ``stack-a`` defaults; unknown keys are errors.
+    """
+    if not isinstance(d, Mapping):
+        raise ParameterError(f"{source}: a stage description must be an object")
+    top = _take(d, StageSpec, source)
+    acts_in = top.pop("actuators", None)
+    if acts_in is None:
+        acts_in = [{}]
+    if not isinstance(acts_in, list) or not acts_in:
+        raise ParameterError(f"{source}: 'actuators' must be a non-empty list")
+    acts = []
+    for i, a in enumerate(acts_in):
+        where = f"{source}: actuators[{i}]"
+        if not isinstance(a, Mapping):
+            raise ParameterError(f"{where} must be an object")
+        a = _take(a, ActuatorSpec, where)
+        hy = BoucWen(**_take(a.pop("hysteresis", {}), BoucWen, f"{where}.hysteresis"))
+        cr_d = _take(a.pop("creep", {}), Creep, f"{where}.creep")
+        cr = Creep(
+            **{k: _floats(v, f"{where}.creep.{k}") for k, v in cr_d.items()},
+        )
+        if "num" in a:
+            a["num"] = _floats(a["num"], f"{where}.num")
+        if "den" in a:
+            a["den"] = _floats(a["den"], f"{where}.den")
+        acts.append(ActuatorSpec(hysteresis=hy, creep=cr, **a))
+    spec = StageSpec(actuators=tuple(acts), **top)
+    _check_stage(spec, source)
+    return spec
+
+
+def _check_stage(spec: StageSpec, source: str) -> None:
+    if not spec.v_max > spec.v_min:
+        raise ParameterError(f"{source}: v_max must exceed v_min, got {spec.v_min}:{spec.v_max}")
+    if spec.noise_rms_um < 0 or spec.quantum_um < 0:
+        raise ParameterError(f"{source}: noise_rms_um and quantum_um must be >= 0")
+    if spec.substeps < 1:
+        raise ParameterError(f"{source}: substeps must be >= 1, got {spec.substeps}")
+    names = [a.name for a in spec.actuators]
+    if len(set(names)) != len(names):
+        raise ParameterError(f"{source}: actuator names must differ, got {names}")
+    for a in spec.actuators:
+        where = f"{source}: actuator {a.name}"
+        if len(a.den) < 1 or a.den[0] == 0 or len(a.num) > len(a.den):
+            raise ParameterError(f"{where}: plant must be proper with a nonzero leading den")
+        if not np.all(np.real(np.roots(a.den)) < 0):
+            raise ParameterError(f"{where}: plant denominator has poles with Re >= 0")
+        if len(a.creep.gains) != len(a.creep.taus_s) or any(t <= 0 for t in a.creep.taus_s):
+            raise ParameterError(f"{where}: creep needs one positive tau per gain")
+        h = a.hysteresis
+        if h.d_um_per_v <= 0 or h.rate_ref_v_per_s <= 0:
+            raise ParameterError(f"{where}: d_um_per_v and rate_ref_v_per_s must be positive")
+
+
+def load_stage(spec: str | Path) -> StageSpec:
+    """A built-in stage by name, or a stage description file (``.json``; ``.toml`` on 3.11+)."""
+    text = str(spec)
+    if text in ("stack-a", "ttp"):
+        return builtin_stage(text)
+    path = Path(text)
+    if not path.is_file():
+        raise ParameterError(f"{path}: no such stage file (built-in stages are stack-a, ttp)")
+    if path.suffix.lower() == ".toml":
+        if sys.version_info < (3, 11):
+            raise ParameterError(f"{path}: TOML stage files need Python 3.11 or newer; use JSON")
+        import tomllib
+
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError(f"{path}: invalid TOML: {exc}") from None
+    else:
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise ParameterError(f"{path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+    return stage_from_dict(data, source=path.name)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """A simulated log.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Time [s].
+    u : ndarray, shape (n, channels)
+        Applied (clipped) voltage [V].
+    y : ndarray, shape (n, channels)
+        Measured displacement [µm], with sensor noise and quantisation.
+    y_true : ndarray, shape (n, channels)
+        Displacement before the sensor [µm].
+    channels : tuple of str
+    n_clipped : tuple of int
+        Samples clipped by the amplifier, per channel.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    y_true: np.ndarray
+    channels: tuple[str, ...]
+    n_clipped: tuple[int, ...]
+
+
+def _bouc_wen(u: np.ndarray, dt: float, p: BoucWen, substeps: int) -> np.ndarray:
+    """Displacement x [µm] of the hysteresis block for a voltage sequence u [V]."""
+    d, a0, b, g = p.d_um_per_v, p.alpha, p.beta, p.gamma
+    rho, v0 = p.rate_gain, p.rate_ref_v_per_s
+    du = np.diff(u, prepend=u[0])
+    rate = np.abs(du) / dt
+    # rate factor and per-sub-step increment, precomputed as arrays
+    ad = (a0 * d) * (1.0 + rho * np.tanh(rate / v0))
+    step = du / substeps
+    h_out = np.empty_like(u)
+    h = 0.0
+    m = substeps
+    for k, (s, adk) in enumerate(zip(step.tolist(), ad.tolist(), strict=True)):
+        if s != 0.0:
+            a_s = abs(s)
+            for _ in range(m):
+                h += adk * s - b * a_s * h - g * s * abs(h)
+        h_out[k] = h
+    return d * (u + p.asymmetry_per_v * u * u) - h_out
+
+
+def _creep(x: np.ndarray, dt: float, c: Creep) -> np.ndarray:
+    from scipy.signal import lfilter
+
+    w = x.copy()
+    for k_i, tau in zip(c.gains, c.taus_s, strict=True):
+        a = np.exp(-dt / tau)
+        # ZOH-exact first-order lag, at rest at x[0]
+        z, _ = lfilter([0.0, 1.0 - a], [1.0, -a], x, zi=[a * x[0]])
+        w += k_i * z
+    return w
+
+
+def _plant(w: np.ndarray, dt: float, num: Sequence[float], den: Sequence[float]) -> np.ndarray:
+    from scipy.signal import cont2discrete, lfilter, lfilter_zi
+
+    bz, az, _ = cont2discrete((np.asarray(num), np.asarray(den)), dt, method="zoh")
+    bz = np.atleast_1d(np.squeeze(bz))
+    zi = lfilter_zi(bz, az) * w[0]  # start at rest at the first level
+    y, _ = lfilter(bz, az, w, zi=zi)
+    return y
+
+
+def simulate(
+    stage: StageSpec,
+    u_command: np.ndarray,
+    fs_hz: float,
+    *,
+    seed: int = 0,
+) -> SimResult:
+    """Run a command voltage through the virtual stage.
+
+    Parameters
+    ----------
+    stage : StageSpec
+    u_command : ndarray, shape (n,) or (n, channels)
+        Commanded voltage [V]; one column is applied to every actuator.
+    fs_hz : float
+        Sample rate [Hz].
+    seed : int
+        Seed of the sensor noise (channel k uses ``seed`` and ``k``).
+
+    Returns
+    -------
+    SimResult
+    """
+    if not (np.isfinite(fs_hz) and fs_hz > 0):
+        raise ParameterError(f"fs must be positive, got {fs_hz}")
+    uc = np.asarray(u_command, dtype=np.float64)
+    n_act = len(stage.actuators)
+    if uc.ndim == 1:
+        uc = np.repeat(uc[:, None], n_act, axis=1)
+    if uc.ndim != 2 or uc.shape[1] != n_act:
+        raise ParameterError(f"command has {uc.shape[1]} columns but the stage has {n_act}")
+    if not np.all(np.isfinite(uc)):
+        raise ParameterError("command voltage contains NaN or inf")
+    dt = 1.0 / fs_hz
+    u = np.clip(uc, stage.v_min, stage.v_max)
+    clipped = tuple(int(np.count_nonzero(u[:, k] != uc[:, k])) for k in range(n_act))
+    y_true = np.empty_like(u)
+    y = np.empty_like(u)
+    for k, act in enumerate(stage.actuators):
+        x = _bouc_wen(u[:, k], dt, act.hysteresis, stage.substeps)
+        w = _creep(x, dt, act.creep)
+        y_true[:, k] = _plant(w, dt, act.num, act.den)
+        rng = np.random.default_rng([seed, k])
+        noisy = y_true[:, k] + stage.noise_rms_um * rng.standard_normal(u.shape[0])
+        y[:, k] = (
+            np.round(noisy / stage.quantum_um) * stage.quantum_um if stage.quantum_um else noisy
+        )
+    t = np.arange(u.shape[0], dtype=np.float64) * dt
+    return SimResult(
+        t=t,
+        u=u,
+        y=y,
+        y_true=y_true,
+        channels=tuple(a.name for a in stage.actuators),
+        n_clipped=clipped,
+    )
+
+
+def log_columns(
+    result: SimResult, frequency_hz: np.ndarray | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Columns and print formats of a simulated log, as piezoid writes them.
+
+    Single-actuator stages give ``t_s, u_V, y_um``; multi-actuator stages give
+    ``u_<name>_V`` and ``y_<name>_um`` per actuator. Time is printed to 1 µs, voltage
+    to 0.1 mV and displacement to 0.1 nm, so the files are reproducible byte for byte.
+    """
+    cols: dict[str, np.ndarray] = {"t_s": result.t}
+    fmt: dict[str, str] = {"t_s": "%.6f"}
+    single = len(result.channels) == 1
+    for k, ch in enumerate(result.channels):
+        name = "u_V" if single else f"u_{ch}_V"
+        cols[name], fmt[name] = result.u[:, k], "%.4f"
+    for k, ch in enumerate(result.channels):
+        name = "y_um" if single else f"y_{ch}_um"
+        cols[name], fmt[name] = result.y[:, k], "%.4f"
+    if frequency_hz is not None:
+        cols["frequency_hz"], fmt["frequency_hz"] = frequency_hz, "%.6g"
+    return cols, fmt
