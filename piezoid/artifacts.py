@@ -28,8 +28,8 @@ __all__ = [
     "SCHEMA",
     "load_artifact",
     "make_artifact",
-    "summarize_artifact",
     "save_artifact",
+    "summarize_artifact",
     "write_atomic",
 ]
 
@@ -81,6 +81,9 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     payload = data.encode("utf-8") if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
     try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
             fh.flush()

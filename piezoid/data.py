@@ -12,6 +12,7 @@ from 1, the header and comment lines not counted.
 
 from __future__ import annotations
 
+import csv
 import hashlib
 import io
 import re
@@ -42,6 +43,8 @@ ROLE_NAMES: dict[str, tuple[str, ...]] = {
 
 #: Unit suffixes recognised at the end of a column name, and what they mean.
 _UNIT_SUFFIXES = ("s", "ms", "us", "v", "kv", "um", "µm", "nm", "mm", "m", "hz")
+_CANONICAL_UNITS = {u.lower(): u for u in ("s", "ms", "us", "V", "kV", "um", "nm", "mm", "m", "Hz")}
+_CANONICAL_UNITS["µm"] = "um"
 _TIME_SCALE = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 _DEFAULT_UNITS = {"time": "s", "input": "V", "output": "um", "frequency": "Hz"}
 
@@ -350,7 +353,9 @@ def _unit_for(role: str, cols: str | tuple[str, ...] | None) -> str:
         return _DEFAULT_UNITS[role]
     first = cols if isinstance(cols, str) else cols[0]
     unit = _parse_name(first).unit
-    return unit if unit else _DEFAULT_UNITS[role]
+    if not unit:
+        return _DEFAULT_UNITS[role]
+    return _CANONICAL_UNITS.get(unit.lower(), unit)
 
 
 def _numeric(values: np.ndarray, col: str, source: str) -> np.ndarray:
@@ -440,6 +445,12 @@ def read_log(
     sep, decimal = _sniff(header)
     if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
         decimal = ","
+    header_names = [h.strip().strip('"') for h in next(csv.reader([header], delimiter=sep))]
+    for k, name in enumerate(header_names):
+        if not name:
+            raise DataError(f"{source}: column {k + 1} of the header has no name")
+        if name in header_names[:k]:
+            raise DataError(f"{source}: duplicated column name {name!r}")
     if fs is not None and not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{source}: sample rate must be positive, got fs={fs}")
     try:
@@ -456,15 +467,7 @@ def read_log(
         raise DataError(f"{source}: malformed CSV: {msg}") from None
     except pd.errors.EmptyDataError:
         raise DataError(f"{source}: empty file (no header line)") from None
-    frame.columns = [str(c).strip() for c in frame.columns]
-    if any(c.startswith("Unnamed:") for c in frame.columns):
-        k = next(i for i, c in enumerate(frame.columns) if c.startswith("Unnamed:"))
-        raise DataError(f"{source}: column {k + 1} of the header has no name")
-    dup = sorted({c for c in frame.columns if list(frame.columns).count(c) > 1})
-    if dup or any(re.search(r"\.\d+$", c) and c.rsplit(".", 1)[0] in frame.columns for c in frame):
-        name = dup[0] if dup else next(c for c in frame if c.rsplit(".", 1)[0] in frame.columns)
-        raise DataError(f"{source}: duplicated column name {name.rsplit('.', 1)[0]!r}")
-
+    frame.columns = header_names
     cols = detect_columns(
         list(frame.columns),
         source=source,
@@ -567,7 +570,8 @@ def _check_time(
         t = grid
         resampled = True
     else:
-        # a uniform grid from the measured start and median period keeps t exact
+        # the mean period (end points) is exact for a uniform log printed with few digits
+        dt = float((t[-1] - t[0]) / (t.size - 1))
         t = t[0] + dt * np.arange(t.size)
     if fs is not None and abs(dt * fs - 1.0) > JITTER_LIMIT:
         raise DataError(

@@ -19,7 +19,7 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 
-__all__ = ["L_MM", "H_MM", "pose_matrix", "pose_to_strokes", "strokes_to_pose"]
+__all__ = ["H_MM", "L_MM", "pose_matrix", "pose_to_strokes", "strokes_to_pose"]
 
 #: Seed 000's stage geometry [mm].
 L_MM = 89.0

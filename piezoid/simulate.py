@@ -12,10 +12,12 @@ The hysteresis is deliberately of a different class from the models piezoid fits
 (PI, modified PI, rate-dependent PI, TDNN), so fits are judged on a fair footing:
 
     x = d (u + q u²) - h
-    h(k+1) = h(k) + α_r d Δu - β |Δu| h(k) - γ Δu |h(k)|,   α_r = α (1 + ρ tanh(|u'| / v0))
+    h(k+1) = h(k) + (1 + κ u) (α_r d Δu - β |Δu| h(k) - γ Δu |h(k)|)
+    α_r = α (1 + ρ tanh(|u'| / v0))
 
-integrated in ``substeps`` linear sub-steps per sample. ``q`` makes the loop
-asymmetric, ρ widens it as the rate |u'| [V/s] grows. The default linear dynamics are
+integrated in ``substeps`` linear sub-steps per sample. ``q`` bends the loop's
+centre line and κ makes it wider at one end than the other (an asymmetric loop, as
+measured stacks show); ρ widens it as the rate |u'| [V/s] grows. The default linear dynamics are
 seed 000's G11 (Eq. 14); the ``ttp`` stage has G11, G22 and G33 on its three actuators.
 """
 
@@ -62,6 +64,8 @@ class BoucWen:
         Bouc-Wen shape parameters; α dimensionless, β and γ in 1/V.
     asymmetry_per_v : float
         Quadratic coefficient q [1/V]: ``x = d (u + q u²) - h``.
+    width_slope_per_v : float
+        κ [1/V]: the hysteresis increments are scaled by ``1 + κ u``.
     rate_gain : float
         ρ, the relative growth of α at high rates.
     rate_ref_v_per_s : float
@@ -73,6 +77,7 @@ class BoucWen:
     beta: float = 0.018
     gamma: float = 0.004
     asymmetry_per_v: float = 5e-4
+    width_slope_per_v: float = 4e-3
     rate_gain: float = 0.25
     rate_ref_v_per_s: float = 8000.0
 
@@ -89,7 +94,7 @@ class Creep:
         τ_i [s].
     """
 
-    gains: tuple[float, ...] = (0.008, 0.008, 0.008)
+    gains: tuple[float, ...] = (0.012, 0.012, 0.015)
     taus_s: tuple[float, ...] = (0.05, 0.5, 5.0)
 
 
@@ -164,14 +169,26 @@ def builtin_stage(name: str) -> StageSpec:
             ActuatorSpec("PEA1", BoucWen(), Creep(), *G11),
             ActuatorSpec(
                 "PEA2",
-                BoucWen(d_um_per_v=0.60, alpha=0.28, beta=0.019, asymmetry_per_v=6e-4),
-                Creep(gains=(0.009, 0.007, 0.008)),
+                BoucWen(
+                    d_um_per_v=0.60,
+                    alpha=0.28,
+                    beta=0.019,
+                    asymmetry_per_v=6e-4,
+                    width_slope_per_v=5e-3,
+                ),
+                Creep(gains=(0.013, 0.011, 0.014)),
                 *G22,
             ),
             ActuatorSpec(
                 "PEA3",
-                BoucWen(d_um_per_v=0.64, alpha=0.24, gamma=0.005, asymmetry_per_v=4e-4),
-                Creep(gains=(0.007, 0.009, 0.008)),
+                BoucWen(
+                    d_um_per_v=0.64,
+                    alpha=0.24,
+                    gamma=0.005,
+                    asymmetry_per_v=4e-4,
+                    width_slope_per_v=3e-3,
+                ),
+                Creep(gains=(0.011, 0.013, 0.016)),
                 *G33,
             ),
         )
@@ -250,6 +267,10 @@ def _check_stage(spec: StageSpec, source: str) -> None:
         h = a.hysteresis
         if h.d_um_per_v <= 0 or h.rate_ref_v_per_s <= 0:
             raise ParameterError(f"{where}: d_um_per_v and rate_ref_v_per_s must be positive")
+        if 1.0 + h.width_slope_per_v * min(spec.v_min, spec.v_max) <= 0 or (
+            1.0 + h.width_slope_per_v * spec.v_max <= 0
+        ):
+            raise ParameterError(f"{where}: 1 + width_slope_per_v * u must stay positive")
 
 
 def load_stage(spec: str | Path) -> StageSpec:
@@ -310,17 +331,18 @@ def _bouc_wen(u: np.ndarray, dt: float, p: BoucWen, substeps: int) -> np.ndarray
     rho, v0 = p.rate_gain, p.rate_ref_v_per_s
     du = np.diff(u, prepend=u[0])
     rate = np.abs(du) / dt
-    # rate factor and per-sub-step increment, precomputed as arrays
+    # per-sample factors precomputed as arrays; the sub-step loop is all that stays scalar
+    scale = 1.0 + p.width_slope_per_v * (u - 0.5 * du)
     ad = (a0 * d) * (1.0 + rho * np.tanh(rate / v0))
     step = du / substeps
     h_out = np.empty_like(u)
     h = 0.0
     m = substeps
-    for k, (s, adk) in enumerate(zip(step.tolist(), ad.tolist(), strict=True)):
+    for k, (s, adk, c) in enumerate(zip(step.tolist(), ad.tolist(), scale.tolist(), strict=True)):
         if s != 0.0:
             a_s = abs(s)
             for _ in range(m):
-                h += adk * s - b * a_s * h - g * s * abs(h)
+                h += c * (adk * s - b * a_s * h - g * s * abs(h))
         h_out[k] = h
     return d * (u + p.asymmetry_per_v * u * u) - h_out
 

@@ -8,7 +8,6 @@ import shlex
 import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
-
 from piezoid.signals import EXCITATIONS as SIGNALS
 
 

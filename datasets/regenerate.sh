@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Regenerates every sample log in datasets/ with `piezoid simulate`.
+# Each file's first comment line repeats the options that made it.
+set -euo pipefail
+cd "$(dirname "$0")"
+sim() { out=$1; shift; piezoid simulate "$@" -o "$out" --overwrite >/dev/null; echo "$out"; }
+mkdir -p stack-a ttp
+sim stack-a/ident_two_tone.csv  --stage stack-a --signal two-tone --duration 4
+sim stack-a/ident_multirate.csv --stage stack-a --signal bursts --freqs 2,8,30,80 --duration 4
+sim stack-a/sine_1hz.csv        --stage stack-a --signal sine --freq 1 --duration 2
+for f in 5 10 20 50 100; do
+  sim "stack-a/sine_${f}hz.csv" --stage stack-a --signal sine --freq "$f" --duration 1
+done
+sim stack-a/minor_loops.csv     --stage stack-a --signal minor-loop --freq 1 --decay 0.75 --duration 6
+sim stack-a/stepped_sine.csv    --stage stack-a --signal stepped-sine --grid log --band 5:1000 --n 40 --low 60 --high 90
+sim stack-a/noise.csv           --stage stack-a --signal noise --band 0:1000 --low 45 --high 105 --duration 4 --seed 1
+sim stack-a/steps.csv           --stage stack-a --signal steps --hold 0.2 --duration 1
+sim ttp/ident_two_tone.csv      --stage ttp --signal two-tone --duration 4
+sim ttp/steps.csv               --stage ttp --signal steps --hold 0.2 --duration 1
