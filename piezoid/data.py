@@ -325,6 +325,35 @@ def detect_columns(
     return chosen
 
 
+_HEAD_BYTES = 1 << 16
+
+
+def _hash_and_head(path: Path) -> tuple[str, bytes]:
+    """SHA-256 of the file, read in chunks, and its first bytes."""
+    digest = hashlib.sha256()
+    head = b""
+    try:
+        with path.open("rb") as fh:
+            while chunk := fh.read(1 << 20):
+                if not head:
+                    head = chunk[:_HEAD_BYTES]
+                digest.update(chunk)
+    except FileNotFoundError:
+        raise DataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise DataError(f"{path}: is a directory, not a log") from None
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
+    return digest.hexdigest(), head
+
+
+def _decode_head(head: bytes) -> str:
+    """Decode the first bytes, ignoring a multi-byte character cut at the end."""
+    if len(head) == _HEAD_BYTES:
+        head = head[: head.rfind(b"\n") + 1] or head
+    return head.decode("utf-8-sig")
+
+
 def _sniff(first_line: str) -> tuple[str, str]:
     """Delimiter and decimal mark from the header line."""
     counts = {d: first_line.count(d) for d in (",", ";", "\t")}
@@ -426,17 +455,9 @@ def read_log(
 
     path = Path(path)
     source = path.name
+    sha, head = _hash_and_head(path)
     try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise DataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise DataError(f"{path}: is a directory, not a log") from None
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read ({exc.strerror})") from None
-    sha = hashlib.sha256(raw).hexdigest()
-    try:
-        text = raw.decode("utf-8-sig")
+        text = _decode_head(head)
     except UnicodeDecodeError as exc:
         raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
     header, first_data = _first_content_line(text)
@@ -454,19 +475,28 @@ def read_log(
     if fs is not None and not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{source}: sample rate must be positive, got fs={fs}")
     try:
+        # pandas streams the file itself: no second copy of the text in memory
         frame = pd.read_csv(
-            io.StringIO(text),
+            path,
             sep=sep,
             decimal=decimal,
             comment="#",
             skip_blank_lines=True,
             skipinitialspace=True,
+            encoding="utf-8-sig",
         )
     except pd.errors.ParserError as exc:
         msg = str(exc).strip().splitlines()[-1]
         raise DataError(f"{source}: malformed CSV: {msg}") from None
     except pd.errors.EmptyDataError:
         raise DataError(f"{source}: empty file (no header line)") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text ({exc.reason})") from None
+    if len(frame.columns) != len(header_names):
+        raise DataError(
+            f"{source}: header has {len(header_names)} names but rows have "
+            f"{len(frame.columns)} fields"
+        )
     frame.columns = header_names
     cols = detect_columns(
         list(frame.columns),
