@@ -37,7 +37,8 @@ def main() -> None:
     probe = (
         "import sys; from piezoid.cli.main import cli\n"
         "try:\n    cli(['--help'])\nexcept SystemExit:\n    pass\n"
-        "heavy = [m for m in ('matplotlib','pandas','scipy.optimize','control') if m in sys.modules]\n"
+        "mods = ('matplotlib', 'pandas', 'scipy.optimize', 'control')\n"
+        "heavy = [m for m in mods if m in sys.modules]\n"
         "print('heavy modules loaded:', heavy or 'none', file=sys.stderr)"
     )
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
