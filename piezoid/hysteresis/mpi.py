@@ -1,0 +1,274 @@
+"""Modified Prandtl-Ishlinskii model: play operators followed by one-sided dead zones.
+
+Kuhnen's model as seed 003 (Zareinejad et al. 2009) uses it:
+``z = S[H[x] + b]`` with the PI part ``H[x] = Σ wh_i F_{r_i}[x]`` and the dead-zone
+superposition ``S[v] = Σ ws_j S_{d_j}[v]``, ``S_d[v] = max(v - d, 0)`` (``S_0`` the
+identity). The dead zones bend the loop's centre line, so asymmetric loops fit.
+
+Identification (equation error, DESIGN.md section 2): with the output shifted to
+``z̃ = z - z_min >= 0`` and the *inverse* dead-zone superposition
+``S'[z̃] = Σ ws'_j S_{d'_j}[z̃]`` (thresholds ``d'_j`` equally spaced on [0, max z̃)),
+the model says ``H[x] + b = S'[z̃]``, which is linear in (wh, b, ws'). Writing ws' through
+its partial sums ``c_j = Σ_{k<=j} ws'_k`` (the slopes of S'), ``c_0 = 1`` fixes the
+scale and ``c_j > 0`` makes S' increasing and so invertible: a box-bounded linear
+least-squares problem. An optional output-error refinement then minimises
+``Σ (z - z_min - S'^{-1}[H[x] + b])²`` with an analytic Jacobian.
+
+The inverse model is ``x = H^{-1}[S'[z - z_min] - b]``, both factors analytic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+from piezoid.hysteresis._lsq import bounded_lm
+from piezoid.hysteresis.operators import dead_zone, play
+from piezoid.hysteresis.pi import (
+    PIModel,
+    check_identifiable,
+    equal_thresholds,
+    initial_state,
+)
+
+__all__ = ["MPIFit", "MPIModel", "dead_zone_inverse", "fit_mpi"]
+
+#: Smallest slope allowed for the inverse dead-zone superposition (relative to c_0 = 1).
+MIN_SLOPE = 1e-3
+
+
+def dead_zone_inverse(ws: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weights and thresholds of the inverse of ``Σ ws_j S_{d_j}``.
+
+    ``ws'_0 = 1/ws_0``, ``ws'_i = -ws_i / ((Σ_{j<=i} ws_j)(Σ_{j<i} ws_j))``,
+    ``d'_i = Σ_{j<=i} ws_j (d_i - d_j)``; requires every partial sum > 0.
+    """
+    ws = np.asarray(ws, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    cum = np.cumsum(ws)
+    bad = np.flatnonzero(cum <= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError(
+            f"not invertible: dead-zone weights ws0 + ... + ws{i} = {cum[i]:.6g} must be > 0"
+        )
+    out = np.empty_like(ws)
+    out[0] = 1.0 / ws[0]
+    out[1:] = -ws[1:] / (cum[1:] * cum[:-1])
+    d_inv = np.array([np.sum(ws[: i + 1] * (d[i] - d[: i + 1])) for i in range(d.size)])
+    return out, d_inv
+
+
+def _slopes_to_weights(c: np.ndarray) -> np.ndarray:
+    return np.diff(c, prepend=0.0)
+
+
+@dataclass(frozen=True)
+class MPIModel:
+    """A modified PI model (see the module docstring).
+
+    Attributes
+    ----------
+    hysteresis : PIModel
+        The play part ``H`` (its ``output_offset`` is b).
+    dz_thresholds : ndarray, shape (m,)
+        ``d'_j`` of the inverse dead-zone superposition S' (unit of z), ``d'_0 = 0``.
+    dz_slopes : ndarray, shape (m,)
+        ``c_j``: slope of S' above ``d'_j`` (``c_0 = 1``).
+    output_min : float
+        ``z_min``, the output level S' is measured from.
+    """
+
+    hysteresis: PIModel
+    dz_thresholds: np.ndarray
+    dz_slopes: np.ndarray
+    output_min: float
+
+    def s_prime(self, z: np.ndarray) -> np.ndarray:
+        """``S'[z - z_min]``: the inverse dead-zone superposition applied to an output."""
+        ws_p = _slopes_to_weights(self.dz_slopes)
+        return (
+            dead_zone(np.asarray(z, dtype=np.float64) - self.output_min, self.dz_thresholds) @ ws_p
+        )
+
+    def _s_forward(self) -> tuple[np.ndarray, np.ndarray]:
+        return dead_zone_inverse(_slopes_to_weights(self.dz_slopes), self.dz_thresholds)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Output ``z = z_min + S'^{-1}[H[x] + b]``."""
+        v = self.hysteresis.predict(x)
+        ws, d = self._s_forward()
+        return self.output_min + _dz_apply(v, ws, d)
+
+    def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """Forward output for input ``x`` (``dt`` unused)."""
+        return self(x)
+
+    def inverse_predict(self, z: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """Input that produces output ``z``: ``H^{-1}[S'[z - z_min] - b]``."""
+        return self.hysteresis.inverse().predict(self.s_prime(z))
+
+    def to_params(self) -> dict[str, Any]:
+        """JSON-ready parameters, with the forward dead-zone weights for reference."""
+        ws, d = self._s_forward()
+        return {
+            "play": self.hysteresis.to_params(),
+            "deadzone_inverse": {
+                "thresholds": self.dz_thresholds.tolist(),
+                "weights": _slopes_to_weights(self.dz_slopes).tolist(),
+            },
+            "deadzone_forward": {"thresholds": d.tolist(), "weights": ws.tolist()},
+            "output_min": self.output_min,
+        }
+
+    @classmethod
+    def from_params(cls, p: dict[str, Any]) -> MPIModel:
+        """Rebuild from :meth:`to_params` output."""
+        try:
+            h = PIModel.from_params(p["play"])
+            d = np.asarray(p["deadzone_inverse"]["thresholds"], dtype=np.float64)
+            c = np.cumsum(np.asarray(p["deadzone_inverse"]["weights"], dtype=np.float64))
+            zmin = float(p["output_min"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"MPI parameters are incomplete or malformed: {exc}") from None
+        if d.size != c.size or d.size == 0 or (d < 0).any():
+            raise ParameterError("MPI dead-zone thresholds and weights must be equal-length lists")
+        bad = np.flatnonzero(c <= 0)
+        if bad.size:
+            raise ParameterError(f"not invertible: dead-zone weight sum up to ws'{bad[0]} is <= 0")
+        return cls(h, d, c, zmin)
+
+
+def _dz_apply(v: np.ndarray, ws: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``Σ ws_j S_{d_j}[v]``, extended below 0 with the first slope (S_0 is the identity)."""
+    return dead_zone(v, d) @ ws
+
+
+@dataclass(frozen=True)
+class MPIFit:
+    """Result of :func:`fit_mpi`.
+
+    Attributes
+    ----------
+    model : MPIModel
+    equation_error_rms : float
+        RMS of the equation-error residual ``H[x] + b - S'[z̃]`` (unit of z).
+    output_error_rms : float
+        RMS of ``z - model(x)`` on the training data (unit of z).
+    refined : bool
+        Whether the output-error refinement ran.
+    """
+
+    model: MPIModel
+    equation_error_rms: float
+    output_error_rms: float
+    refined: bool
+
+
+def fit_mpi(
+    x: np.ndarray,
+    z: np.ndarray,
+    *,
+    n_operators: int = 25,
+    n_deadzones: int = 15,
+    initial: str | np.ndarray = "zero",
+    refine: bool = True,
+    max_iter: int = 30,
+) -> MPIFit:
+    """Fit a modified PI model (seed 003 defaults: 25 play operators, 15 dead zones).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Input (V for a forward model).
+    z : ndarray, shape (n,)
+        Output (µm for a forward model).
+    n_operators, n_deadzones : int
+        Numbers of play operators (including r = 0) and dead zones (including d = 0).
+    initial : {"zero", "periodic"} or ndarray
+        Initial play states.
+    refine : bool
+        Run the output-error refinement after the equation-error solution.
+    max_iter : int
+        Iteration limit of the refinement.
+
+    Returns
+    -------
+    MPIFit
+    """
+    from scipy.optimize import lsq_linear
+
+    x = np.asarray(x, dtype=np.float64).ravel()
+    z = np.asarray(z, dtype=np.float64).ravel()
+    check_identifiable(x, n_operators)
+    if n_deadzones < 1:
+        raise ParameterError(f"number of dead zones must be >= 1, got {n_deadzones}")
+    r = equal_thresholds(x, n_operators)
+    y0 = initial_state(x, r, initial)
+    f, _ = play(x, r, y0)
+    zmin = float(z.min())
+    zt = z - zmin
+    d = float(zt.max()) * np.arange(n_deadzones) / n_deadzones
+    s = dead_zone(zt, d)
+    # columns for the slopes: Σ_j ws'_j S_j = Σ_j c_j (S_j - S_{j+1})
+    ds = s - np.concatenate([s[:, 1:], np.zeros((zt.size, 1))], axis=1)
+    n_p = n_operators
+    a = np.column_stack([f, np.ones(zt.size), -ds[:, 1:]])
+    rhs = ds[:, 0]
+    lb = np.concatenate([np.zeros(n_p), [-np.inf], np.full(n_deadzones - 1, MIN_SLOPE)])
+    ub = np.full(lb.size, np.inf)
+    sol = lsq_linear(a, rhs, bounds=(lb, ub), method="bvls")
+    eq_rms = float(np.sqrt(np.mean((a @ sol.x - rhs) ** 2)))
+    theta = sol.x
+
+    def unpack(th: np.ndarray) -> MPIModel:
+        wh, b, c_rest = th[:n_p], float(th[n_p]), th[n_p + 1 :]
+        h = PIModel(thresholds=r, weights=wh, initial_state=y0, output_offset=b)
+        return MPIModel(h, d, np.concatenate([[1.0], c_rest]), zmin)
+
+    refined = False
+    if refine:
+        # keep w0 strictly positive so H stays invertible during the search
+        lb_ref = lb.copy()
+        lb_ref[0] = 1e-9 * max(1.0, abs(theta[0]))
+        # second start: dead zones off (c = 1), play weights by output-error LS (a PI fit)
+        pi_sol = lsq_linear(
+            np.column_stack([f, np.ones(zt.size)]),
+            zt,
+            bounds=(lb_ref[: n_p + 1], ub[: n_p + 1]),
+            method="bvls",
+        )
+        start_pi = np.concatenate([pi_sol.x, np.ones(n_deadzones - 1)])
+        starts = [np.clip(theta, lb_ref, ub), np.clip(start_pi, lb_ref, ub)]
+
+        def resid(th: np.ndarray) -> np.ndarray:
+            m = unpack(th)
+            v = f @ th[:n_p] + th[n_p]
+            ws, dd = m._s_forward()
+            return _dz_apply(v, ws, dd) - zt
+
+        def jac(th: np.ndarray) -> np.ndarray:
+            m = unpack(th)
+            v = f @ th[:n_p] + th[n_p]
+            ws, dd = m._s_forward()
+            zhat = _dz_apply(v, ws, dd)
+            # slope of S' at zhat: c_k on [d_k, d_k+1); below 0 the first slope
+            k = np.clip(np.searchsorted(d, zhat, side="right") - 1, 0, d.size - 1)
+            slope = m.dz_slopes[k]
+            g = 1.0 / slope
+            s_hat = dead_zone(zhat, d)
+            ds_hat = s_hat - np.concatenate([s_hat[:, 1:], np.zeros((zhat.size, 1))], axis=1)
+            return np.column_stack([f * g[:, None], g, -ds_hat[:, 1:] * g[:, None]])
+
+        costs = [float(np.sum(resid(s0) ** 2)) for s0 in starts]
+        x0 = starts[int(np.argmin(costs))]
+        best, cost = bounded_lm(resid, jac, x0, lb_ref, ub, max_iter=max_iter)
+        if cost < min(costs) or costs[1] < costs[0]:
+            theta = best
+            refined = True
+    model = unpack(theta)
+    oe = float(np.sqrt(np.mean((model(x) - z) ** 2)))
+    return MPIFit(model=model, equation_error_rms=eq_rms, output_error_rms=oe, refined=refined)
