@@ -19,6 +19,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,9 +27,11 @@ from piezoid.errors import DataError
 
 __all__ = [
     "Log",
+    "Reference",
     "canonical_columns",
     "detect_columns",
     "read_log",
+    "read_reference",
     "summarize_log",
     "write_log",
 ]
@@ -147,6 +150,36 @@ class Log:
             source=self.source,
             sha256=self.sha256,
             frequency_hz=self.frequency_hz,
+            resampled=self.resampled,
+        )
+
+    def between(self, t0: float | None, t1: float | None) -> Log:
+        """The samples with ``t0 <= t < t1`` [s] (either bound may be None).
+
+        Raises
+        ------
+        DataError
+            When no sample falls in the range.
+        """
+        lo = -np.inf if t0 is None else t0
+        hi = np.inf if t1 is None else t1
+        keep = (self.t >= lo) & (self.t < hi)
+        if not keep.any():
+            raise DataError(
+                f"{self.source}: empty time range {t0}:{t1} s "
+                f"(the log spans {self.t[0]:.6g} to {self.t[-1]:.6g} s)"
+            )
+        return Log(
+            t=self.t[keep],
+            u=self.u[keep],
+            y=self.y[keep],
+            dt=self.dt,
+            columns=self.columns,
+            units=self.units,
+            channels=self.channels,
+            source=self.source,
+            sha256=self.sha256,
+            frequency_hz=None if self.frequency_hz is None else self.frequency_hz[keep],
             resampled=self.resampled,
         )
 
@@ -412,6 +445,60 @@ def _numeric(values: np.ndarray, col: str, source: str) -> np.ndarray:
     return arr
 
 
+def _read_frame(path: str | Path) -> tuple[Any, str, str]:
+    """Read a CSV table: checks encoding, header names and field counts.
+
+    Returns the pandas DataFrame (columns named as in the header), the file name and
+    the file's SHA-256.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    source = path.name
+    sha, head = _hash_and_head(path)
+    try:
+        text = _decode_head(head)
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    header, first_data = _first_content_line(text)
+    if not header:
+        raise DataError(f"{source}: empty file (no header line)")
+    sep, decimal = _sniff(header)
+    if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
+        decimal = ","
+    header_names = [h.strip().strip('"') for h in next(csv.reader([header], delimiter=sep))]
+    for k, name in enumerate(header_names):
+        if not name:
+            raise DataError(f"{source}: column {k + 1} of the header has no name")
+        if name in header_names[:k]:
+            raise DataError(f"{source}: duplicated column name {name!r}")
+    try:
+        # pandas streams the file itself: no second copy of the text in memory
+        frame = pd.read_csv(
+            path,
+            sep=sep,
+            decimal=decimal,
+            comment="#",
+            skip_blank_lines=True,
+            skipinitialspace=True,
+            encoding="utf-8-sig",
+        )
+    except pd.errors.ParserError as exc:
+        msg = str(exc).strip().splitlines()[-1]
+        raise DataError(f"{source}: malformed CSV: {msg}") from None
+    except pd.errors.EmptyDataError:
+        raise DataError(f"{source}: empty file (no header line)") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text ({exc.reason})") from None
+    if len(frame.columns) != len(header_names):
+        raise DataError(
+            f"{source}: header has {len(header_names)} names but rows have "
+            f"{len(frame.columns)} fields"
+        )
+    frame.columns = header_names
+    return frame, source, sha
+
+
 def read_log(
     path: str | Path,
     *,
@@ -451,53 +538,9 @@ def read_log(
     DataError
         With a one-line message naming the file and, where it applies, the row and column.
     """
-    import pandas as pd
-
-    path = Path(path)
-    source = path.name
-    sha, head = _hash_and_head(path)
-    try:
-        text = _decode_head(head)
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
-    header, first_data = _first_content_line(text)
-    if not header:
-        raise DataError(f"{source}: empty file (no header line)")
-    sep, decimal = _sniff(header)
-    if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
-        decimal = ","
-    header_names = [h.strip().strip('"') for h in next(csv.reader([header], delimiter=sep))]
-    for k, name in enumerate(header_names):
-        if not name:
-            raise DataError(f"{source}: column {k + 1} of the header has no name")
-        if name in header_names[:k]:
-            raise DataError(f"{source}: duplicated column name {name!r}")
     if fs is not None and not (np.isfinite(fs) and fs > 0):
-        raise DataError(f"{source}: sample rate must be positive, got fs={fs}")
-    try:
-        # pandas streams the file itself: no second copy of the text in memory
-        frame = pd.read_csv(
-            path,
-            sep=sep,
-            decimal=decimal,
-            comment="#",
-            skip_blank_lines=True,
-            skipinitialspace=True,
-            encoding="utf-8-sig",
-        )
-    except pd.errors.ParserError as exc:
-        msg = str(exc).strip().splitlines()[-1]
-        raise DataError(f"{source}: malformed CSV: {msg}") from None
-    except pd.errors.EmptyDataError:
-        raise DataError(f"{source}: empty file (no header line)") from None
-    except UnicodeDecodeError as exc:
-        raise DataError(f"{source}: not UTF-8 text ({exc.reason})") from None
-    if len(frame.columns) != len(header_names):
-        raise DataError(
-            f"{source}: header has {len(header_names)} names but rows have "
-            f"{len(frame.columns)} fields"
-        )
-    frame.columns = header_names
+        raise DataError(f"{Path(path).name}: sample rate must be positive, got fs={fs}")
+    frame, source, sha = _read_frame(path)
     cols = detect_columns(
         list(frame.columns),
         source=source,
@@ -523,8 +566,8 @@ def read_log(
     if cols["time"] is not None:
         t = _get(cols["time"]) * _TIME_SCALE.get(units["time"].lower(), 1.0)
         units["time"] = "s"
-        t, u, y, freq, dt, resampled = _check_time(
-            t, u, y, freq, source=source, col=cols["time"], fs=fs, allow_jitter=allow_jitter
+        t, (u, y), freq, dt, resampled = _check_time(
+            t, [u, y], freq, source=source, col=cols["time"], fs=fs, allow_jitter=allow_jitter
         )
     else:
         if fs is None:
@@ -553,16 +596,15 @@ def read_log(
 
 def _check_time(
     t: np.ndarray,
-    u: np.ndarray,
-    y: np.ndarray,
+    arrays: list[np.ndarray],
     freq: np.ndarray | None,
     *,
     source: str,
     col: str,
     fs: float | None,
     allow_jitter: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, float, bool]:
-    """Check that time increases at a constant period; resample when allowed."""
+) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None, float, bool]:
+    """Check that time increases at a constant period; resample ``arrays`` when allowed."""
     d = np.diff(t)
     if (d == 0).any():
         k = int(np.flatnonzero(d == 0)[0])
@@ -593,7 +635,7 @@ def _check_time(
                 return np.interp(grid, t, a)
             return np.column_stack([np.interp(grid, t, a[:, k]) for k in range(a.shape[1])])
 
-        u, y = _interp(u), _interp(y)
+        arrays = [_interp(a) for a in arrays]
         if freq is not None:  # a segment label: hold the previous value, never interpolate
             idx = np.searchsorted(t, grid, side="right") - 1
             freq = freq[np.clip(idx, 0, t.size - 1)]
@@ -608,7 +650,7 @@ def _check_time(
             f"{source}: column {col!r} gives a sample rate of {1 / dt:.6g} Hz "
             f"but fs={fs:.6g} Hz was given"
         )
-    return t, u, y, freq, dt, resampled
+    return t, arrays, freq, dt, resampled
 
 
 def _check_input_varies(u: np.ndarray, cols: str | tuple[str, ...], source: str) -> None:
@@ -726,3 +768,100 @@ def canonical_columns(log: Log) -> tuple[dict[str, np.ndarray], dict[str, str]]:
         cols["frequency_hz"] = log.frequency_hz
     fmt = dict.fromkeys(cols, "%.10g")
     return cols, fmt
+
+
+#: Accepted names of a reference column (after the unit suffix is removed).
+REFERENCE_NAMES = ("ref", "reference", "r", "yd", "y_ref", "y_d", "x_d", "target", "desired")
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A desired trajectory sampled at a constant period.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Time [s].
+    r : ndarray, shape (n,)
+        Reference (µm for a displacement reference).
+    dt : float
+        Sample period [s].
+    column : str
+    unit : str
+    source : str
+    sha256 : str
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    dt: float
+    column: str
+    unit: str
+    source: str
+    sha256: str
+
+
+def read_reference(
+    path: str | Path,
+    *,
+    time_col: str | None = None,
+    ref_col: str | None = None,
+    fs: float | None = None,
+    allow_jitter: bool = False,
+    min_samples: int = 2,
+) -> Reference:
+    """Read a reference trajectory: a time column and one reference column.
+
+    The reference column is ``ref_col``, else a column named ``ref|reference|yd|...``,
+    else an output-like column (``y|disp|displacement``), else the only non-time column.
+
+    Raises
+    ------
+    DataError
+        As :func:`read_log` does.
+    """
+    if fs is not None and not (np.isfinite(fs) and fs > 0):
+        raise DataError(f"{Path(path).name}: sample rate must be positive, got fs={fs}")
+    frame, source, sha = _read_frame(path)
+    names = list(frame.columns)
+    parsed = {n: _parse_name(n) for n in names}
+    if time_col is not None and time_col not in names:
+        raise DataError(f"{source}: no column {time_col!r} (from --time-col)")
+    tcol = time_col or next((n for n in names if _role_of(parsed[n]) == "time"), None)
+    if ref_col is not None:
+        if ref_col not in names:
+            raise DataError(f"{source}: no column {ref_col!r} (from --ref-col)")
+        rcol = ref_col
+    else:
+        others = [n for n in names if n != tcol]
+        named = [n for n in others if parsed[n].base in REFERENCE_NAMES] or [
+            n for n in others if _role_of(parsed[n]) == "output"
+        ]
+        if len(named) == 1:
+            rcol = named[0]
+        elif not named and len(others) == 1:
+            rcol = others[0]
+        else:
+            listed = ", ".join(named or others) or "none"
+            raise DataError(
+                f"{source}: cannot tell the reference column (candidates: {listed}); pass --ref-col"
+            )
+    n = len(frame)
+    if n < min_samples:
+        raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
+    r = _numeric(frame[rcol].to_numpy(), rcol, source)
+    unit = _unit_for("output", rcol)
+    if tcol is not None:
+        t = _numeric(frame[tcol].to_numpy(), tcol, source)
+        t = t * _TIME_SCALE.get(_unit_for("time", tcol).lower(), 1.0)
+        t, (r,), _, dt, _ = _check_time(
+            t, [r], None, source=source, col=tcol, fs=fs, allow_jitter=allow_jitter
+        )
+    elif fs is not None:
+        dt = 1.0 / fs
+        t = np.arange(n) * dt
+    else:
+        raise DataError(
+            f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
+        )
+    return Reference(t=t, r=r, dt=dt, column=rcol, unit=unit, source=source, sha256=sha)

@@ -22,6 +22,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "simulate_cmd"),
     "info": ("info", "info_cmd"),
     "convert": ("convert", "convert_cmd"),
+    "fit-hysteresis": ("fit_hysteresis", "fit_hysteresis_cmd"),
+    "predict": ("predict", "predict_cmd"),
+    "compensate": ("compensate", "compensate_cmd"),
 }
 
 

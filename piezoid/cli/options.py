@@ -27,6 +27,7 @@ def log_options(f: F) -> F:
             help="Output (displacement) column; comma-separated for channels (default: auto).",
         ),
         click.option("--fs", type=float, help="Sample rate [Hz] when the log has no time column."),
+        click.option("--channel", help="Channel to use in a multi-channel log (e.g. PEA2)."),
         click.option(
             "--allow-jitter",
             is_flag=True,
@@ -48,7 +49,7 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
     """Call :func:`piezoid.data.read_log` with the options of :func:`log_options`."""
     from piezoid.data import read_log
 
-    return read_log(
+    log = read_log(
         path,
         time_col=opts.get("time_col"),
         input_col=_split(opts.get("input_col")),
@@ -56,6 +57,26 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         fs=opts.get("fs"),
         allow_jitter=bool(opts.get("allow_jitter")),
     )
+    channel = opts.get("channel")
+    return log.channel(channel) if channel else log
+
+
+def parse_range(text: str | None, option: str) -> tuple[float | None, float | None]:
+    """``A:B`` (either side may be empty) as two floats or None."""
+    if text is None:
+        return None, None
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise click.BadParameter(f"expected START:END, got {text!r}", param_hint=option)
+    try:
+        lo, hi = (float(p) if p.strip() else None for p in parts)
+    except ValueError:
+        raise click.BadParameter(
+            f"expected numbers START:END, got {text!r}", param_hint=option
+        ) from None
+    if lo is not None and hi is not None and not hi > lo:
+        raise click.BadParameter(f"END must exceed START, got {text!r}", param_hint=option)
+    return lo, hi
 
 
 def output_option(required: bool = True) -> Callable[[F], F]:

@@ -1,0 +1,182 @@
+"""``piezoid fit-hysteresis``: fit a PI, modified PI or rate-dependent PI model to a log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from piezoid.cli.options import (
+    check_outputs,
+    echo_json,
+    json_option,
+    log_options,
+    note,
+    output_option,
+    parse_range,
+    read_log_from_options,
+)
+
+
+def inverse_path(path: str) -> str:
+    """Where ``--direction both`` writes the inverse model: ``NAME.inverse.json``."""
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}.inverse{p.suffix or '.json'}"))
+
+
+@click.command("fit-hysteresis")
+@click.argument("log_path", metavar="LOG", type=click.Path(dir_okay=False))
+@click.option(
+    "--model",
+    type=click.Choice(["pi", "mpi", "rdpi"]),
+    default="pi",
+    show_default=True,
+    help="pi: classical PI (seed 001); mpi: modified PI with dead zones (seed 003); "
+    "rdpi: rate-dependent PI (seed 000).",
+)
+@click.option("--operators", type=int, help="Play operators (default pi 10, mpi 25, rdpi 10).")
+@click.option("--deadzones", type=int, default=15, show_default=True, help="Dead zones (mpi).")
+@click.option(
+    "--direction",
+    type=click.Choice(["forward", "inverse", "both"]),
+    default="forward",
+    show_default=True,
+    help="forward: V -> um; inverse: um -> V (the compensator).",
+)
+@click.option("--smooth", type=float, help="Gaussian smoothing of the displacement [samples].")
+@click.option("--train-range", help="Fit on T0:T1 [s] of the log only.")
+@click.option(
+    "--initial",
+    type=click.Choice(["zero", "periodic"]),
+    default="zero",
+    show_default=True,
+    help="Initial operator states (pi, mpi).",
+)
+@click.option(
+    "--refine/--no-refine", default=True, show_default=True, help="Output-error refinement (mpi)."
+)
+@click.option(
+    "--validate",
+    "validate_paths",
+    multiple=True,
+    type=click.Path(dir_okay=False),
+    help="Held-out log (repeatable).",
+)
+@click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
+@log_options
+@output_option()
+@json_option
+@click.pass_context
+def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
+    """Fit a hysteresis model to LOG and write a hysteresis-model artifact.
+
+    Prints RMSE and max error (absolute and in % of the output span) and R² on the
+    training data and on each --validate log.
+    """
+    directions = ["forward", "inverse"] if opts["direction"] == "both" else [opts["direction"]]
+    outputs = {directions[0]: opts["output"]}
+    if len(directions) == 2:
+        outputs["inverse"] = inverse_path(opts["output"])
+    check_outputs(*outputs.values(), opts["plot"], overwrite=opts["overwrite"])
+    t0, t1 = parse_range(opts["train_range"], "--train-range")
+
+    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+
+    log = read_log_from_options(log_path, opts)
+    train = log.between(t0, t1)
+    held_out = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
+    docs, fits, results = [], [], []
+    for direction in directions:
+        fit = fit_log(
+            train,
+            opts["model"],
+            direction,
+            n_operators=opts["operators"],
+            n_deadzones=opts["deadzones"],
+            smooth_sigma=opts["smooth"],
+            initial=opts["initial"],
+            refine=opts["refine"],
+        )
+        validation = [evaluate(fit, v) for v in held_out]
+        for v in validation:
+            if "warning" in v:
+                note(ctx, f"warning: {v['file']}: {v['warning']}")
+        prov = {
+            **log.provenance(),
+            "train_range_s": [t0, t1],
+            "n_train": train.n,
+            "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
+        }
+        body = {
+            "model": fit.model_name,
+            "direction": direction,
+            "params": fit.params,
+            "metrics": {"train": fit.train, "validation": validation},
+            "fit": fit.info,
+            "units": {
+                "input": log.units["input" if direction == "forward" else "output"],
+                "output": log.units["output" if direction == "forward" else "input"],
+            },
+        }
+        docs.append((outputs[direction], make_artifact("hysteresis-model", body, provenance=prov)))
+        fits.append(fit)
+        results.append(
+            {
+                "output": outputs[direction],
+                "direction": direction,
+                "metrics": body["metrics"],
+                "fit": fit.info,
+            }
+        )
+    for path, doc in docs:
+        save_artifact(path, doc)
+    if opts["plot"]:
+        _plot(opts["plot"], fits, train, held_out)
+    if opts["as_json"]:
+        echo_json({"model": opts["model"], "results": results})
+        return
+    for res, fit in zip(results, fits, strict=True):
+        _table(res, fit, train)
+
+
+def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
+    unit = "um" if res["direction"] == "forward" else "V"
+    click.echo(f"{fit.model_name} {res['direction']} model -> {res['output']}")
+    click.echo(
+        f"  {'data':<24} {'RMSE':>9} {'max':>9} {'RMSE%':>7} {'max%':>7} {'R2':>8}   [{unit}]"
+    )
+    rows = [(f"train ({train.source})", res["metrics"]["train"])]
+    rows += [(v["file"], v["metrics"]) for v in res["metrics"]["validation"]]
+    for name, m in rows:
+        click.echo(
+            f"  {name[:24]:<24} {m['rmse']:9.4g} {m['max_error']:9.4g} {m['rmse_pct']:7.3f} "
+            f"{m['max_error_pct']:7.3f} {m['r2']:8.5f}"
+        )
+    if fit.model_name == "rdpi":
+        p = fit.params
+        click.echo(
+            f"  c1 {p['c1']:.4g}  c2 {p['c2']:.4g}  c3 {p['c3']:.4g} s  "
+            f"c4 {p['c4']:.4g} s  c0 {p['c0']:.4g}"
+        )
+        click.echo("  d " + " ".join(f"{d:.4g}" for d in p["d"]))
+
+
+def _plot(path: str, fits: list[Any], train: Any, held_out: list[Any]) -> None:
+    from piezoid.artifacts import write_atomic
+    from piezoid.hysteresis.fitting import io_for
+    from piezoid.validate.plots import figure_png, plot_hysteresis_fits
+
+    fit = fits[0]
+    panels = []
+    for lg in [train, *held_out]:
+        x, target = io_for(lg, fit.direction, float(fit.info.get("smooth_sigma_samples", 0.0)))
+        panels.append((lg.source, x, target, fit.predictor.predict(x, lg.dt)))
+    fwd = fit.direction == "forward"
+    fig = plot_hysteresis_fits(
+        panels,
+        x_label="voltage [V]" if fwd else "displacement [um]",
+        y_label="displacement [um]" if fwd else "voltage [V]",
+    )
+    write_atomic(path, figure_png(fig))

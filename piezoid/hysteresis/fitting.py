@@ -1,0 +1,285 @@
+"""Fitting hysteresis models to logs, evaluating them, and their artifact form.
+
+This is the layer the ``fit-hysteresis``, ``predict`` and ``compensate`` commands call:
+it turns a :class:`~piezoid.data.Log` into model input and target for a direction,
+runs the fit, and converts between model objects and the ``params`` of a
+``hysteresis-model`` artifact. No I/O here.
+
+Directions: ``forward`` maps voltage to displacement, ``inverse`` maps displacement to
+voltage. PI and modified PI inverses are analytic (the forward fit, inverted); the
+rate-dependent PI inverse is identified on swapped data (seed 000).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from piezoid.data import Log
+from piezoid.errors import FitError, ParameterError
+from piezoid.metrics import fit_metrics
+
+__all__ = [
+    "DEFAULT_OPERATORS",
+    "MODELS",
+    "HysteresisFit",
+    "Predictor",
+    "displacement_range",
+    "evaluate",
+    "fit_log",
+    "model_from_artifact",
+]
+
+MODELS = ("pi", "mpi", "rdpi")
+DIRECTIONS = ("forward", "inverse")
+#: Default operator counts: seed 001 (PI, 10), seed 003 (MPI, 25 play + 15 dead zones),
+#: seed 000 (RDPI, 10).
+DEFAULT_OPERATORS = {"pi": 10, "mpi": 25, "rdpi": 10}
+DEFAULT_DEADZONES = 15
+#: A validation log whose input rates exceed the identification's by this factor gets a warning.
+RATE_WARNING_FACTOR = 3.0
+
+
+class Predictor(Protocol):
+    """Anything with ``predict(x, dt) -> y``."""
+
+    def predict(self, x: np.ndarray, dt: float) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class _Inverted:
+    """The inverse direction of a PI or MPI model (analytic)."""
+
+    model: Any
+
+    def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
+        if hasattr(self.model, "inverse_predict"):
+            return self.model.inverse_predict(x)
+        return self.model.inverse().predict(x)
+
+
+@dataclass(frozen=True)
+class HysteresisFit:
+    """A fitted hysteresis model in one direction.
+
+    Attributes
+    ----------
+    model_name : {"pi", "mpi", "rdpi"}
+    direction : {"forward", "inverse"}
+    predictor : Predictor
+        Maps the direction's input to its output.
+    params : dict
+        The artifact's ``params``.
+    train : dict
+        Fit metrics on the training data (:func:`piezoid.metrics.fit_metrics`).
+    info : dict
+        Model-specific notes (input range, identified rate, refinement, smoothing).
+    """
+
+    model_name: str
+    direction: str
+    predictor: Predictor
+    params: dict[str, Any]
+    train: dict[str, float]
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _smooth(y: np.ndarray, sigma: float) -> np.ndarray:
+    if sigma <= 0:
+        return y
+    from scipy.ndimage import gaussian_filter1d
+
+    return gaussian_filter1d(y, sigma, mode="nearest")
+
+
+def _single(log: Log) -> Log:
+    if log.n_channels != 1 or log.u.ndim != 1:
+        raise ParameterError(
+            f"{log.source}: has channels {', '.join(log.channels)}; pick one with --channel"
+        )
+    return log
+
+
+def io_for(log: Log, direction: str, smooth_sigma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Model input and target of a log for a direction (displacement Gaussian-smoothed)."""
+    log = _single(log)
+    y = _smooth(log.y, smooth_sigma)
+    if direction == "forward":
+        return log.u, y
+    if direction == "inverse":
+        return y, log.u
+    raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
+
+
+def fit_log(
+    log: Log,
+    model: str,
+    direction: str = "forward",
+    *,
+    n_operators: int | None = None,
+    n_deadzones: int = DEFAULT_DEADZONES,
+    smooth_sigma: float | None = None,
+    initial: str = "zero",
+    refine: bool = True,
+) -> HysteresisFit:
+    """Fit one hysteresis model to a (single-channel) log in one direction.
+
+    Parameters
+    ----------
+    log : Log
+        Identification data (voltage u [V], displacement y [µm]).
+    model : {"pi", "mpi", "rdpi"}
+    direction : {"forward", "inverse"}
+    n_operators : int, optional
+        Operator count (default :data:`DEFAULT_OPERATORS`).
+    n_deadzones : int
+        Dead zones of the modified PI model.
+    smooth_sigma : float, optional
+        Gaussian smoothing of the measured displacement [samples]; default 2 for the
+        inverse RDPI (its input is differentiated), 0 otherwise.
+    initial : {"zero", "periodic"}
+        Initial operator states of PI and modified PI.
+    refine : bool
+        Output-error refinement of the modified PI model.
+
+    Returns
+    -------
+    HysteresisFit
+    """
+    if model not in MODELS:
+        raise ParameterError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    if direction not in DIRECTIONS:
+        raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
+    n_op = DEFAULT_OPERATORS[model] if n_operators is None else n_operators
+    if n_op < 1:
+        raise ParameterError(f"--operators must be >= 1, got {n_op}")
+    sigma = (
+        (2.0 if (model == "rdpi" and direction == "inverse") else 0.0)
+        if smooth_sigma is None
+        else smooth_sigma
+    )
+    if sigma < 0:
+        raise ParameterError(f"--smooth must be >= 0 samples, got {sigma}")
+    info: dict[str, Any] = {"smooth_sigma_samples": sigma, "initial_state": initial}
+    if model == "rdpi":
+        from piezoid.hysteresis.rdpi import fit_rdpi
+
+        x, target = io_for(log, direction, sigma)
+        fit = fit_rdpi(x, target, log.dt, n_operators=n_op, direction=direction)
+        predictor: Predictor = fit.model
+        params = fit.model.to_params()
+        info["max_input_rate"] = fit.max_rate
+        info["search_evaluations"] = fit.evaluations
+    else:
+        # PI and MPI: fit forward, invert analytically for the inverse direction
+        u, y = io_for(log, "forward", sigma)
+        if model == "pi":
+            from piezoid.hysteresis.pi import fit_pi
+
+            fwd = fit_pi(u, y, n_operators=n_op, initial=initial).model
+            params = fwd.to_params()
+            params["inverse"] = fwd.inverse().to_params()
+        else:
+            from piezoid.hysteresis.mpi import fit_mpi
+
+            mfit = fit_mpi(
+                u, y, n_operators=n_op, n_deadzones=n_deadzones, initial=initial, refine=refine
+            )
+            fwd = mfit.model
+            params = fwd.to_params()
+            info["refined"] = mfit.refined
+            info["equation_error_rms"] = mfit.equation_error_rms
+        predictor = fwd if direction == "forward" else _Inverted(fwd)
+        x, target = io_for(log, direction, sigma)
+        from piezoid.hysteresis.rdpi import input_rate
+
+        info["max_input_rate"] = float(np.quantile(input_rate(x, log.dt), 0.999))
+    info["input_range"] = [float(np.min(x)), float(np.max(x))]
+    info["output_range"] = [float(np.min(target)), float(np.max(target))]
+    with np.errstate(all="raise"):
+        try:
+            out = predictor.predict(x, log.dt)
+        except FloatingPointError as exc:
+            raise FitError(f"the fitted {model} model overflows on its own data: {exc}") from None
+    train = fit_metrics(target, out)
+    return HysteresisFit(model, direction, predictor, params, train, info)
+
+
+def evaluate(fit: HysteresisFit, log: Log) -> dict[str, Any]:
+    """Metrics of a fitted model on another log, with a warning when rates are extrapolated."""
+    x, target = io_for(log, fit.direction, float(fit.info.get("smooth_sigma_samples", 0.0)))
+    entry: dict[str, Any] = {
+        "file": log.source,
+        "sha256": log.sha256,
+        "metrics": fit_metrics(target, fit.predictor.predict(x, log.dt)),
+    }
+    from piezoid.hysteresis.rdpi import input_rate
+
+    rate = float(np.quantile(input_rate(x, log.dt), 0.999))
+    entry["max_input_rate"] = rate
+    ident = float(fit.info.get("max_input_rate", 0.0))
+    if ident > 0 and rate > RATE_WARNING_FACTOR * ident:
+        entry["warning"] = (
+            f"input rates up to {rate:.4g}/s, {rate / ident:.1f}x the identification log's "
+            f"{ident:.4g}/s: the model extrapolates in rate"
+        )
+    return entry
+
+
+def model_from_artifact(doc: dict[str, Any], direction: str | None = None) -> Predictor:
+    """A predictor from a loaded ``hysteresis-model`` artifact.
+
+    Parameters
+    ----------
+    doc : dict
+        The artifact (from :func:`piezoid.artifacts.load_artifact`).
+    direction : {"forward", "inverse"}, optional
+        The direction wanted; default the artifact's. PI and modified PI artifacts
+        can serve both directions (the inverse is analytic); an RDPI artifact only the
+        one it was identified for.
+
+    Raises
+    ------
+    ParameterError
+        When the model is unknown, its parameters malformed, or the direction unavailable.
+    """
+    name = doc.get("model")
+    stored = doc.get("direction")
+    want = stored if direction is None else direction
+    if stored not in DIRECTIONS or want not in DIRECTIONS:
+        raise ParameterError(f"direction must be forward or inverse, got {stored!r}")
+    p = doc["params"]
+    if name == "pi":
+        from piezoid.hysteresis.pi import PIModel
+
+        fwd = PIModel.from_params(p)
+        fwd.inverse()  # refuse a non-invertible model up front
+        return fwd if want == "forward" else _Inverted(fwd)
+    if name == "mpi":
+        from piezoid.hysteresis.mpi import MPIModel
+
+        fwd_m = MPIModel.from_params(p)
+        fwd_m.hysteresis.inverse()
+        return fwd_m if want == "forward" else _Inverted(fwd_m)
+    if name == "rdpi":
+        from piezoid.hysteresis.rdpi import RDPIModel
+
+        if want != stored:
+            raise ParameterError(
+                f"this rdpi model is the {stored} model; the rate-dependent {want} model "
+                f"must be identified on its own (fit-hysteresis --direction {want})"
+            )
+        return RDPIModel.from_params(p, direction=stored)
+    raise ParameterError(f"unknown hysteresis model {name!r}; models are {', '.join(MODELS)}")
+
+
+def displacement_range(doc: dict[str, Any]) -> tuple[float, float] | None:
+    """The displacement range a hysteresis-model artifact was identified on [µm], if recorded."""
+    fit = doc.get("fit", {})
+    key = "input_range" if doc.get("direction") == "inverse" else "output_range"
+    rng = fit.get(key)
+    if isinstance(rng, list) and len(rng) == 2:
+        return float(rng[0]), float(rng[1])
+    return None

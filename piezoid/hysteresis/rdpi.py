@@ -1,0 +1,267 @@
+"""Rate-dependent Prandtl-Ishlinskii model of Zhu et al. 2024 (seed 000, Eq. 3-6).
+
+    y(k) = c1 x(k)³ + c2 x(k) + Σ_{i=1..N} d_i F^s_{r_i}[x](k) + c0
+    F^s_r[x](k) = max(s1(k) - r, min(s2(k) + r, F^s_r[x](k-1)))
+    s1 = x - c3 |x'|,   s2 = x + c4 |x'|,   x'(k) = (x(k) - x(k-1)) / T
+
+with thresholds ``r_i = (i-1) R / N`` (R: half the input span, see
+:mod:`piezoid.hysteresis.pi` for why not max|x|), c3, c4 > 0, d_i >= 0 in the forward
+model and d_i <= 0 in the inverse model. The constant c0 is piezoid's addition (the
+paper's sensor reads 0 at 0 V; a real log rarely does).
+
+The inverse is identified directly by swapping input and output, as the paper does:
+the (Gaussian-smoothed) displacement becomes the input, the voltage the target.
+For fixed (c3, c4) the model is linear in (c1, c2, d, c0), solved by bounded least
+squares; (c3, c4) are searched in an outer loop (variable projection): a log-spaced
+grid, then a Nelder-Mead polish in log coordinates.
+
+A rate-dependent model only learns the rates its identification data contains: on a
+slow log the rate terms come out near zero and say nothing about fast inputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+from piezoid.hysteresis.operators import rate_play
+from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
+
+__all__ = ["RDPIFit", "RDPIModel", "fit_rdpi", "input_rate"]
+
+
+#: Ridge weight on the column-scaled coefficients, per sample (relative to a unit-RMS target).
+RIDGE = 1e-8
+
+
+def input_rate(x: np.ndarray, dt: float) -> np.ndarray:
+    """``|x'(k)| = |x(k) - x(k-1)| / T`` with ``x'(0) = 0`` [unit of x per s]."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return np.abs(np.diff(x, prepend=x[0])) / dt
+
+
+@dataclass(frozen=True)
+class RDPIModel:
+    """A rate-dependent PI model (see the module docstring).
+
+    Attributes
+    ----------
+    c0, c1, c2 : float
+        Offset (unit of y), cubic (y / x³) and linear (y / x) coefficients.
+    d : ndarray, shape (N,)
+        Operator weights (y / x).
+    c3, c4 : float
+        Rate coefficients [s].
+    thresholds : ndarray, shape (N,)
+        r_i (unit of x).
+    initial_state : ndarray, shape (N,)
+        Operator states before the first sample.
+    direction : {"forward", "inverse"}
+        Which way the model was identified (sets the sign of d).
+    """
+
+    c0: float
+    c1: float
+    c2: float
+    d: np.ndarray
+    c3: float
+    c4: float
+    thresholds: np.ndarray
+    initial_state: np.ndarray
+    direction: str = "forward"
+
+    def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Model output for input ``x`` sampled at period ``dt`` [s]."""
+        x = np.asarray(x, dtype=np.float64).ravel()
+        f, _ = rate_play(x, self.thresholds, self.c3, self.c4, dt, self.initial_state)
+        return self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
+
+    def to_params(self) -> dict[str, Any]:
+        """JSON-ready parameters, named as seed 000 Table 1 (c1, c2, d1..dN, c3, c4) plus c0."""
+        return {
+            "c0": self.c0,
+            "c1": self.c1,
+            "c2": self.c2,
+            "d": self.d.tolist(),
+            "c3": self.c3,
+            "c4": self.c4,
+            "thresholds": self.thresholds.tolist(),
+            "initial_state": self.initial_state.tolist(),
+        }
+
+    @classmethod
+    def from_params(cls, p: dict[str, Any], direction: str = "forward") -> RDPIModel:
+        """Rebuild from :meth:`to_params` output."""
+        try:
+            d = np.asarray(p["d"], dtype=np.float64)
+            r = np.asarray(p["thresholds"], dtype=np.float64)
+            y0 = np.asarray(p["initial_state"], dtype=np.float64)
+            m = cls(
+                float(p["c0"]),
+                float(p["c1"]),
+                float(p["c2"]),
+                d,
+                float(p["c3"]),
+                float(p["c4"]),
+                r,
+                y0,
+                direction,
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"RDPI parameters are incomplete or malformed: {exc}") from None
+        if not (d.size == r.size == y0.size > 0):
+            raise ParameterError("RDPI d, thresholds and initial_state must be equal-length lists")
+        if m.c3 < 0 or m.c4 < 0:
+            raise ParameterError(f"RDPI c3 and c4 must be >= 0, got {m.c3}, {m.c4}")
+        return m
+
+
+@dataclass(frozen=True)
+class RDPIFit:
+    """Result of :func:`fit_rdpi`.
+
+    Attributes
+    ----------
+    model : RDPIModel
+    residual_rms : float
+        RMS training residual (unit of the target).
+    max_rate : float
+        99.9th percentile of |x'| in the identification data [unit of x per s]:
+        the model is only identified up to about this rate.
+    evaluations : int
+        Number of (c3, c4) points evaluated by the outer search.
+    """
+
+    model: RDPIModel
+    residual_rms: float
+    max_rate: float
+    evaluations: int
+
+
+def _linear_fit(
+    x: np.ndarray, y: np.ndarray, dt: float, r: np.ndarray, c3: float, c4: float, sign: int
+) -> tuple[np.ndarray, float]:
+    from scipy.optimize import lsq_linear
+
+    f, _ = rate_play(x, r, c3, c4, dt)
+    a = np.column_stack([x**3, x, f, np.ones(x.size)])
+    n_op = r.size
+    lb = np.full(n_op + 3, -np.inf)
+    ub = np.full(n_op + 3, np.inf)
+    if sign > 0:
+        lb[2 : 2 + n_op] = 0.0
+    else:
+        ub[2 : 2 + n_op] = 0.0
+    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing; a light
+    # ridge on the scaled coefficients (not c0) settles the near-collinearity of x and the
+    # r = 0 operator when c3, c4 are small
+    norms = np.maximum(np.sqrt(np.mean(a**2, axis=0)), np.finfo(float).tiny)
+    ridge = np.sqrt(RIDGE * x.size) * np.eye(a.shape[1])[:-1]
+    a_aug = np.vstack([a / norms, ridge])
+    y_aug = np.concatenate([y, np.zeros(ridge.shape[0])])
+    sol = lsq_linear(a_aug, y_aug, bounds=(lb * norms, ub * norms), method="bvls")
+    theta = sol.x / norms
+    resid = a @ theta - y
+    return theta, float(np.sqrt(np.mean(resid**2)))
+
+
+def fit_rdpi(
+    x: np.ndarray,
+    y: np.ndarray,
+    dt: float,
+    *,
+    n_operators: int = 10,
+    direction: str = "forward",
+    c_bounds: tuple[float, float] | None = None,
+    grid: int = 6,
+    polish_iter: int = 40,
+) -> RDPIFit:
+    """Fit seed 000's rate-dependent PI model.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Model input: voltage [V] (forward) or smoothed displacement [µm] (inverse).
+    y : ndarray, shape (n,)
+        Target: displacement (forward) or voltage (inverse).
+    dt : float
+        Sample period [s].
+    n_operators : int
+        N, the number of rate-dependent play operators (seed 000: 10).
+    direction : {"forward", "inverse"}
+        Sets the sign constraint of d (>= 0 forward, <= 0 inverse).
+    c_bounds : (float, float), optional
+        Search range of c3 and c4 [s]. Default: from 1e-6 to 0.5 of the time in which the
+        fastest identification rate crosses half the input span.
+    grid : int
+        Points per axis of the log-spaced starting grid.
+    polish_iter : int
+        Nelder-Mead iterations after the grid.
+
+    Returns
+    -------
+    RDPIFit
+    """
+    from scipy.optimize import minimize
+
+    if direction not in ("forward", "inverse"):
+        raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
+    x = np.asarray(x, dtype=np.float64).ravel()
+    y = np.asarray(y, dtype=np.float64).ravel()
+    if not (np.isfinite(dt) and dt > 0):
+        raise ParameterError(f"sample period must be positive, got {dt}")
+    check_identifiable(x, n_operators)
+    sign = 1 if direction == "forward" else -1
+    r = equal_thresholds(x, n_operators)
+    rate = input_rate(x, dt)
+    max_rate = float(np.quantile(rate, 0.999))
+    if c_bounds is None:
+        half = 0.5 * float(np.ptp(x))
+        c_hi = 0.5 * half / max(max_rate, np.finfo(float).tiny)
+        c_bounds = (1e-6 * c_hi, c_hi)
+    lo, hi = np.log(c_bounds[0]), np.log(c_bounds[1])
+    cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
+
+    def evaluate(p: np.ndarray) -> float:
+        q = np.clip(p, lo, hi)
+        key = (float(q[0]), float(q[1]))
+        if key not in cache:
+            cache[key] = _linear_fit(x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign)
+        return cache[key][1]
+
+    axis = np.linspace(lo, hi, grid)
+    best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
+    step = (hi - lo) / (grid - 1)
+    simplex = np.array([best, (best[0] + step, best[1]), (best[0], best[1] + step)])
+    res = minimize(
+        evaluate,
+        np.array(best),
+        method="Nelder-Mead",
+        options={
+            "initial_simplex": np.clip(simplex, lo, hi),
+            "maxiter": polish_iter,
+            "xatol": 1e-3,
+        },
+    )
+    q = np.clip(res.x, lo, hi)
+    key = (float(q[0]), float(q[1]))
+    if key not in cache:
+        evaluate(q)
+    key = min(cache, key=lambda k: cache[k][1])
+    theta, rms = cache[key]
+    n_op = r.size
+    model = RDPIModel(
+        c0=float(theta[-1]),
+        c1=float(theta[0]),
+        c2=float(theta[1]),
+        d=theta[2 : 2 + n_op],
+        c3=float(np.exp(key[0])),
+        c4=float(np.exp(key[1])),
+        thresholds=r,
+        initial_state=np.zeros(n_op),
+        direction=direction,
+    )
+    return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))

@@ -1,0 +1,1 @@
+"""Validation: plots now; closed-loop simulation and reports in later releases."""

@@ -1,0 +1,47 @@
+"""Open-loop check of a feedforward drive on a virtual stage."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from piezoid.metrics import loop_width, tracking_metrics
+from piezoid.simulate import StageSpec, simulate
+
+__all__ = ["open_loop_check"]
+
+
+def open_loop_check(
+    stage: StageSpec, reference: np.ndarray, drive: np.ndarray, fs_hz: float, *, seed: int = 0
+) -> dict[str, float]:
+    """Run a compensated drive and an uncompensated one through a stage and compare loops.
+
+    The uncompensated drive maps the reference linearly onto the compensated drive's
+    voltage range. Loop widths are relative to the output span (so the two runs compare
+    even when their spans differ): ``width_before`` of displacement against the linear
+    drive, ``width_after`` of displacement against the reference.
+
+    Returns
+    -------
+    dict
+        ``width_before_pct``, ``width_after_pct`` (% of span), ``loop_reduction_pct``,
+        and the tracking metrics of the compensated run (µm).
+    """
+    r = np.asarray(reference, dtype=np.float64).ravel()
+    u = np.asarray(drive, dtype=np.float64).ravel()
+    span_r = float(np.ptp(r))
+    if span_r > 0:
+        u_lin = u.min() + (r - r.min()) * (float(np.ptp(u)) / span_r)
+    else:
+        u_lin = np.full_like(r, u.mean())
+    # the first actuator of the stage (every actuator gets the same drive)
+    y_comp = simulate(stage, u, fs_hz, seed=seed).y[:, 0]
+    y_lin = simulate(stage, u_lin, fs_hz, seed=seed).y[:, 0]
+    before = 100.0 * loop_width(u_lin, y_lin) / max(float(np.ptp(y_lin)), 1e-300)
+    after = 100.0 * loop_width(r, y_comp) / max(float(np.ptp(y_comp)), 1e-300)
+    out = {
+        "width_before_pct": before,
+        "width_after_pct": after,
+        "loop_reduction_pct": 100.0 * (1.0 - after / before) if before > 0 else float("nan"),
+    }
+    out.update(tracking_metrics(r, y_comp, u))
+    return out
