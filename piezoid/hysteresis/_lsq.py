@@ -71,3 +71,27 @@ def bounded_lm(
         if not improved or rel < rtol:
             break
     return x, cost
+
+
+def bounded_lstsq(
+    a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """``min ||a x - b||`` subject to ``lb <= x <= ub``, for tall ``a`` (n >> p).
+
+    The problem is first reduced by a thin QR factorisation (``||a x - b||² =
+    ||R x - Qᵀb||² + const``), so the bounded solver works on a p x p system instead of
+    re-factorising the n x p matrix at every active-set change.
+
+    Returns
+    -------
+    x : ndarray
+    rms : float
+        RMS of the residual ``a x - b`` over the n rows.
+    """
+    from scipy.optimize import lsq_linear
+
+    q, r = np.linalg.qr(a, mode="reduced")
+    qtb = q.T @ b
+    sol = lsq_linear(r, qtb, bounds=(lb, ub), method="bvls")
+    resid = a @ sol.x - b
+    return sol.x, float(np.sqrt(np.mean(resid**2)))

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
-from piezoid.hysteresis._lsq import bounded_lm
+from piezoid.hysteresis._lsq import bounded_lm, bounded_lstsq
 from piezoid.hysteresis.operators import dead_zone, play
 from piezoid.hysteresis.pi import (
     PIModel,
@@ -134,8 +134,10 @@ class MPIModel:
             zmin = float(p["output_min"])
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"MPI parameters are incomplete or malformed: {exc}") from None
-        if d.size != c.size or d.size == 0 or (d < 0).any():
+        if d.size != c.size or d.size == 0:
             raise ParameterError("MPI dead-zone thresholds and weights must be equal-length lists")
+        if d[0] != 0 or (np.diff(d) <= 0).any():
+            raise ParameterError("MPI dead-zone thresholds must start at 0 and increase")
         bad = np.flatnonzero(c <= 0)
         if bad.size:
             raise ParameterError(f"not invertible: dead-zone weight sum up to ws'{bad[0]} is <= 0")
@@ -143,8 +145,18 @@ class MPIModel:
 
 
 def _dz_apply(v: np.ndarray, ws: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """``Σ ws_j S_{d_j}[v]``, extended below 0 with the first slope (S_0 is the identity)."""
-    return dead_zone(v, d) @ ws
+    """``Σ ws_j S_{d_j}[v]`` (S_0 the identity, so slope ws_0 below 0).
+
+    The sum is piecewise linear with knots at the thresholds, so it is evaluated by
+    interpolation between the knot values: O(n log m) instead of an n x m matrix.
+    """
+    knots = np.array([np.sum(ws * np.maximum(dk - d, 0.0)) for dk in d])
+    out = np.interp(v, d, knots)
+    below = v < d[0]
+    out[below] = ws[0] * v[below]
+    above = v > d[-1]
+    out[above] = knots[-1] + np.sum(ws) * (v[above] - d[-1])
+    return out
 
 
 @dataclass(frozen=True)
@@ -199,8 +211,6 @@ def fit_mpi(
     -------
     MPIFit
     """
-    from scipy.optimize import lsq_linear
-
     x = np.asarray(x, dtype=np.float64).ravel()
     z = np.asarray(z, dtype=np.float64).ravel()
     check_identifiable(x, n_operators)
@@ -220,9 +230,7 @@ def fit_mpi(
     rhs = ds[:, 0]
     lb = np.concatenate([np.zeros(n_p), [-np.inf], np.full(n_deadzones - 1, MIN_SLOPE)])
     ub = np.full(lb.size, np.inf)
-    sol = lsq_linear(a, rhs, bounds=(lb, ub), method="bvls")
-    eq_rms = float(np.sqrt(np.mean((a @ sol.x - rhs) ** 2)))
-    theta = sol.x
+    theta, eq_rms = bounded_lstsq(a, rhs, lb, ub)
 
     def unpack(th: np.ndarray) -> MPIModel:
         wh, b, c_rest = th[:n_p], float(th[n_p]), th[n_p + 1 :]
@@ -235,13 +243,8 @@ def fit_mpi(
         lb_ref = lb.copy()
         lb_ref[0] = 1e-9 * max(1.0, abs(theta[0]))
         # second start: dead zones off (c = 1), play weights by output-error LS (a PI fit)
-        pi_sol = lsq_linear(
-            np.column_stack([f, np.ones(zt.size)]),
-            zt,
-            bounds=(lb_ref[: n_p + 1], ub[: n_p + 1]),
-            method="bvls",
-        )
-        start_pi = np.concatenate([pi_sol.x, np.ones(n_deadzones - 1)])
+        pi_x, _ = bounded_lstsq(a[:, : n_p + 1], zt, lb_ref[: n_p + 1], ub[: n_p + 1])
+        start_pi = np.concatenate([pi_x, np.ones(n_deadzones - 1)])
         starts = [np.clip(theta, lb_ref, ub), np.clip(start_pi, lb_ref, ub)]
 
         def resid(th: np.ndarray) -> np.ndarray:
@@ -250,6 +253,8 @@ def fit_mpi(
             ws, dd = m._s_forward()
             return _dz_apply(v, ws, dd) - zt
 
+        jbuf = np.empty((zt.size, theta.size))
+
         def jac(th: np.ndarray) -> np.ndarray:
             m = unpack(th)
             v = f @ th[:n_p] + th[n_p]
@@ -257,11 +262,15 @@ def fit_mpi(
             zhat = _dz_apply(v, ws, dd)
             # slope of S' at zhat: c_k on [d_k, d_k+1); below 0 the first slope
             k = np.clip(np.searchsorted(d, zhat, side="right") - 1, 0, d.size - 1)
-            slope = m.dz_slopes[k]
-            g = 1.0 / slope
-            s_hat = dead_zone(zhat, d)
-            ds_hat = s_hat - np.concatenate([s_hat[:, 1:], np.zeros((zhat.size, 1))], axis=1)
-            return np.column_stack([f * g[:, None], g, -ds_hat[:, 1:] * g[:, None]])
+            g = 1.0 / m.dz_slopes[k]
+            # d zhat / d c_j = -(S_j - S_j+1)[zhat] / slope, where
+            # S_j - S_j+1 = clip(zhat - d_j, 0, d_j+1 - d_j)
+            width = np.diff(np.append(d, np.inf))[1:]
+            np.multiply(f, g[:, None], out=jbuf[:, :n_p])
+            jbuf[:, n_p] = g
+            seg = np.clip(zhat[:, None] - d[1:], 0.0, width)
+            np.multiply(seg, -g[:, None], out=jbuf[:, n_p + 1 :])
+            return jbuf
 
         costs = [float(np.sum(resid(s0) ** 2)) for s0 in starts]
         x0 = starts[int(np.argmin(costs))]

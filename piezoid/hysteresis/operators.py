@@ -119,8 +119,9 @@ def _run_starts(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return starts, step_dir[starts]
 
 
-def _play_segments(x: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
-    starts, dirs = _run_starts(x)
+def _play_segments(
+    x: np.ndarray, r: np.ndarray, y0: np.ndarray, starts: np.ndarray, dirs: np.ndarray
+) -> np.ndarray:
     n = x.size
     out = np.empty((n, r.size))
     y = y0.copy()
@@ -171,10 +172,13 @@ def play(
     state = _as_state(y0, r.size)
     if x.size == 0:
         return np.empty((0, r.size)), state
-    if method == "auto":
-        method = "segments" if count_runs(x) * 16 < x.size else "scan"
+    starts = dirs = None
+    if method in ("auto", "segments"):
+        starts, dirs = _run_starts(x)
+        if method == "auto":
+            method = "segments" if starts.size * 16 < x.size else "scan"
     if method == "segments":
-        out = _play_segments(x, r, state)
+        out = _play_segments(x, r, state, starts, dirs)
     elif method == "scan":
         out = clamp_scan(x[:, None] - r, x[:, None] + r, state)
     else:

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import FitError, ParameterError
+from piezoid.hysteresis._lsq import bounded_lstsq
 from piezoid.hysteresis.operators import count_runs, play
 
 __all__ = ["PIModel", "equal_thresholds", "fit_pi", "initial_state", "pi_inverse_params"]
@@ -223,8 +224,6 @@ def fit_pi(
     -------
     PIFit
     """
-    from scipy.optimize import lsq_linear
-
     x = np.asarray(x, dtype=np.float64).ravel()
     y = np.asarray(y, dtype=np.float64).ravel()
     check_identifiable(x, n_operators)
@@ -235,8 +234,7 @@ def fit_pi(
     lb = np.concatenate([np.zeros(n_operators), [-np.inf]])
     # the linear term keeps a small positive weight so the inverse exists
     lb[0] = W0_FLOOR * float(np.ptp(y)) / max(float(np.ptp(x)), np.finfo(float).tiny)
-    sol = lsq_linear(a, y, bounds=(lb, np.full(n_operators + 1, np.inf)), method="bvls")
-    w, b = sol.x[:-1], float(sol.x[-1])
+    theta, rms = bounded_lstsq(a, y, lb, np.full(n_operators + 1, np.inf))
+    w, b = theta[:-1], float(theta[-1])
     model = PIModel(thresholds=r, weights=w, initial_state=y0, output_offset=b)
-    resid = a @ sol.x - y
-    return PIFit(model=model, residual_rms=float(np.sqrt(np.mean(resid**2))))
+    return PIFit(model=model, residual_rms=rms)

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.hysteresis._lsq import bounded_lstsq
 from piezoid.hysteresis.operators import rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
 
@@ -144,8 +145,6 @@ class RDPIFit:
 def _linear_fit(
     x: np.ndarray, y: np.ndarray, dt: float, r: np.ndarray, c3: float, c4: float, sign: int
 ) -> tuple[np.ndarray, float]:
-    from scipy.optimize import lsq_linear
-
     f, _ = rate_play(x, r, c3, c4, dt)
     a = np.column_stack([x**3, x, f, np.ones(x.size)])
     n_op = r.size
@@ -162,8 +161,8 @@ def _linear_fit(
     ridge = np.sqrt(RIDGE * x.size) * np.eye(a.shape[1])[:-1]
     a_aug = np.vstack([a / norms, ridge])
     y_aug = np.concatenate([y, np.zeros(ridge.shape[0])])
-    sol = lsq_linear(a_aug, y_aug, bounds=(lb * norms, ub * norms), method="bvls")
-    theta = sol.x / norms
+    scaled, _ = bounded_lstsq(a_aug, y_aug, lb * norms, ub * norms)
+    theta = scaled / norms
     resid = a @ theta - y
     return theta, float(np.sqrt(np.mean(resid**2)))
 

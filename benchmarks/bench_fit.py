@@ -1,0 +1,56 @@
+"""``piezoid fit-hysteresis`` wall time on a 100 k-sample log (issue 3).
+
+Goals: PI <= 1 s, MPI <= 3 s, RDPI <= 10 s. The log is a 20 s multi-rate burst log from
+the virtual stage at 5 kHz. Baseline in the same run: ``piezoid info`` on the same log
+(start-up plus reading the CSV), so the fit's own share is visible.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _cli() -> list[str]:
+    exe = shutil.which("piezoid")
+    return [exe] if exe else [sys.executable, "-m", "piezoid"]
+
+
+def _wall(args: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(_cli() + args, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as d:
+        log = Path(d) / "big.csv"
+        _wall(
+            [
+                "simulate",
+                "--signal",
+                "bursts",
+                "--freqs",
+                "2,8,30,80",
+                "--duration",
+                "20",
+                "-o",
+                str(log),
+            ]
+        )
+        base = _wall(["info", str(log)])
+        print("bench_fit: fit-hysteresis on a 100000-sample log (wall time, one run each)")
+        print(f"  info (start-up + read)  {base:6.2f} s")
+        for model, goal in (("pi", 1.0), ("mpi", 3.0), ("rdpi", 10.0)):
+            wall = _wall(
+                ["fit-hysteresis", str(log), "--model", model, "-o", str(Path(d) / f"{model}.json")]
+            )
+            print(f"  {model:<5} {wall:6.2f} s   (goal <= {goal:g} s; {wall / base:4.1f}x info)")
+
+
+if __name__ == "__main__":
+    main()

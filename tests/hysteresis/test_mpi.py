@@ -1,0 +1,65 @@
+"""Modified PI: dead-zone inverse and the model's analytic inverse."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from numpy.testing import assert_allclose
+
+from piezoid.errors import ParameterError
+from piezoid.hysteresis.mpi import MPIModel, dead_zone_inverse, fit_mpi
+from piezoid.hysteresis.operators import dead_zone
+from piezoid.hysteresis.pi import PIModel, equal_thresholds
+from piezoid.signals import time_vector, two_tone
+
+EXACT = {"rtol": 0, "atol": 1e-9}  # piecewise-linear maps composed: rounding only
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    ws=arrays(np.float64, 5, elements=st.floats(0.05, 2)),
+    z=arrays(np.float64, st.integers(1, 100), elements=st.floats(-20, 200)),
+)
+def test_dead_zone_inverse_exact(ws, z):
+    d = np.arange(5) * 30.0
+    wi, di = dead_zone_inverse(ws, d)
+    forward = dead_zone(z, d) @ ws
+    assert_allclose(dead_zone(forward, di) @ wi, z, **EXACT)
+
+
+def test_dead_zone_inverse_refuses_negative_partial_sum():
+    with pytest.raises(ParameterError, match=r"ws0 \+ ... \+ ws1"):
+        dead_zone_inverse(np.array([1.0, -2.0]), np.array([0.0, 1.0]))
+
+
+def _model():
+    t = time_vector(2.0, 2000)
+    x = two_tone(t, 75.0, 37.5)
+    r = equal_thresholds(x, 6)
+    h = PIModel(r, np.array([0.3, 0.1, 0.05, 0.05, 0.02, 0.01]), np.zeros(6), output_offset=0.5)
+    return x, MPIModel(h, np.arange(4) * 15.0, np.array([1.0, 1.3, 0.8, 1.6]), -2.0)
+
+
+def test_mpi_inverse_is_exact():
+    x, m = _model()
+    z = m.predict(x)
+    assert_allclose(m.inverse_predict(z), x, **EXACT)
+
+
+def test_params_round_trip():
+    x, m = _model()
+    m2 = MPIModel.from_params(m.to_params())
+    assert_allclose(m2.predict(x), m.predict(x), rtol=0, atol=1e-12)
+
+
+def test_fit_recovers_own_class_closely():
+    x, m = _model()
+    z = m.predict(x)
+    fit = fit_mpi(x, z, n_operators=12, n_deadzones=8)
+    span = np.ptp(z)
+    # other threshold grids than the truth's (12 plays, 8 dead zones vs 6 and 4): close, not
+    # exact; 0.5 % of the span is five times below what PI reaches on asymmetric loops
+    assert fit.output_error_rms < 5e-3 * span

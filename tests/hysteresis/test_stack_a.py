@@ -1,0 +1,82 @@
+"""Held-out accuracy on the stack-a sample data, pinned in tests/regression/.
+
+Each model is fitted on the two-tone and on the multi-rate identification log and
+validated on the 1-100 Hz sines and the minor-loop log. The fits are deterministic, so
+the golden numbers move only when the code does; set PIEZOID_UPDATE_GOLDEN=1 to
+rewrite them after an intended change.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from conftest import DATASETS, REPO
+
+from piezoid.data import read_log
+from piezoid.hysteresis.fitting import evaluate, fit_log
+
+GOLDEN = REPO / "tests" / "regression" / "hysteresis_stack_a.json"
+#: Relative tolerance on pinned RMSE / max error: the fits are deterministic, but BLAS
+#: builds round differently and the (c3, c4) search can land a grid cell apart.
+PIN_RTOL = 0.02
+TRAIN = ("ident_two_tone", "ident_multirate")
+HELD_OUT = (
+    "sine_1hz",
+    "sine_5hz",
+    "sine_10hz",
+    "sine_20hz",
+    "sine_50hz",
+    "sine_100hz",
+    "minor_loops",
+)
+
+
+@pytest.fixture(scope="module")
+def table():
+    logs = {name: read_log(DATASETS / "stack-a" / f"{name}.csv") for name in TRAIN + HELD_OUT}
+    out = {}
+    for train in TRAIN:
+        for model in ("pi", "mpi", "rdpi"):
+            fit = fit_log(logs[train], model)
+            row = {"train": {k: fit.train[k] for k in ("rmse", "max_error")}}
+            for name in HELD_OUT:
+                m = evaluate(fit, logs[name])["metrics"]
+                row[name] = {"rmse": m["rmse"], "max_error": m["max_error"]}
+            out[f"{model}@{train}"] = row
+    return out
+
+
+def test_pinned_against_golden(table):
+    if os.environ.get("PIEZOID_UPDATE_GOLDEN") == "1":
+        GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
+    golden = json.loads(GOLDEN.read_text())
+    assert sorted(golden) == sorted(table)
+    for key, row in golden.items():
+        for data, metrics in row.items():
+            for name, value in metrics.items():
+                got = table[key][data][name]
+                assert got == pytest.approx(value, rel=PIN_RTOL), f"{key} {data} {name}"
+
+
+def test_rdpi_beats_pi_at_high_rates(table):
+    # both fitted on the multi-rate log, which holds the rates they are asked about
+    for sine in ("sine_50hz", "sine_100hz"):
+        rd, pi = table["rdpi@ident_multirate"][sine], table["pi@ident_multirate"][sine]
+        assert rd["rmse"] < 0.6 * pi["rmse"], sine
+
+
+def test_mpi_beats_pi_on_asymmetric_loop(table):
+    # the stage's loop is asymmetric (wider at high voltage); quasi-static data
+    for data in ("train", "sine_1hz"):
+        assert table["mpi@ident_two_tone"][data]["rmse"] < table["pi@ident_two_tone"][data]["rmse"]
+
+
+def test_rate_warning_when_extrapolating():
+    slow = read_log(DATASETS / "stack-a" / "ident_two_tone.csv")
+    fast = read_log(DATASETS / "stack-a" / "sine_100hz.csv")
+    fit = fit_log(slow, "rdpi")
+    assert fit.params["c3"] * fit.info["max_input_rate"] < 0.5  # rate terms near zero
+    assert "extrapolates in rate" in evaluate(fit, fast)["warning"]
+    assert "warning" not in evaluate(fit, slow)
