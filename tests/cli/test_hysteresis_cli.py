@@ -165,3 +165,17 @@ def test_wrong_artifact_kind(tmp_path):
     )
     r = run("predict", bad, STACK / "sine_1hz.csv", "-o", tmp_path / "o.csv")
     assert r.exit_code == 1 and "is a report artifact, expected hysteresis-model" in r.output
+
+
+def test_non_invertible_model_is_refused(pi_model, tmp_path):
+    doc = json.loads(pi_model.read_text())
+    doc["params"]["weights"][2] = -5.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    ref = tmp_path / "ref.csv"
+    ref.write_text("t,ref\n" + "".join(f"{k / 1000},{k % 50}\n" for k in range(100)))
+    out = tmp_path / "d.csv"
+    r = run("compensate", bad, ref, "-o", out)
+    assert r.exit_code == 1
+    assert "weight w2 = -5 makes the loading curve non-increasing" in r.output
+    assert not out.exists()
