@@ -12,7 +12,7 @@ for f in 5 10 20 50 100; do
   sim "stack-a/sine_${f}hz.csv" --stage stack-a --signal sine --freq "$f" --duration 1
 done
 sim stack-a/minor_loops.csv     --stage stack-a --signal minor-loop --freq 1 --decay 0.75 --duration 6
-sim stack-a/stepped_sine.csv    --stage stack-a --signal stepped-sine --grid log --band 5:1000 --n 40 --low 60 --high 90
+sim stack-a/stepped_sine.csv    --stage stack-a --signal stepped-sine --grid log --band 5:1000 --n 40 --dense 170:250:2 --low 60 --high 90
 sim stack-a/noise.csv           --stage stack-a --signal noise --band 0:1000 --low 45 --high 105 --duration 4 --seed 1
 sim stack-a/steps.csv           --stage stack-a --signal steps --hold 0.2 --duration 1
 sim ttp/ident_two_tone.csv      --stage ttp --signal two-tone --duration 4

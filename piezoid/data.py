@@ -30,8 +30,10 @@ __all__ = [
     "Reference",
     "canonical_columns",
     "detect_columns",
+    "numeric_column",
     "read_log",
     "read_reference",
+    "read_table",
     "summarize_log",
     "write_log",
 ]
@@ -420,8 +422,8 @@ def _unit_for(role: str, cols: str | tuple[str, ...] | None) -> str:
     return _CANONICAL_UNITS.get(unit.lower(), unit)
 
 
-def _numeric(values: np.ndarray, col: str, source: str) -> np.ndarray:
-    """A column as float64, with the first bad cell named."""
+def numeric_column(values: np.ndarray, col: str, source: str) -> np.ndarray:
+    """A column as float64; raises :class:`DataError` naming the first bad cell's row."""
     import pandas as pd
 
     if values.dtype.kind in "fiub":
@@ -445,7 +447,7 @@ def _numeric(values: np.ndarray, col: str, source: str) -> np.ndarray:
     return arr
 
 
-def _read_frame(path: str | Path) -> tuple[Any, str, str]:
+def read_table(path: str | Path) -> tuple[Any, str, str]:
     """Read a CSV table: checks encoding, header names and field counts.
 
     Returns the pandas DataFrame (columns named as in the header), the file name and
@@ -540,7 +542,7 @@ def read_log(
     """
     if fs is not None and not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{Path(path).name}: sample rate must be positive, got fs={fs}")
-    frame, source, sha = _read_frame(path)
+    frame, source, sha = read_table(path)
     cols = detect_columns(
         list(frame.columns),
         source=source,
@@ -555,8 +557,8 @@ def read_log(
 
     def _get(c: str | tuple[str, ...]) -> np.ndarray:
         if isinstance(c, str):
-            return _numeric(frame[c].to_numpy(), c, source)
-        return np.column_stack([_numeric(frame[x].to_numpy(), x, source) for x in c])
+            return numeric_column(frame[c].to_numpy(), c, source)
+        return np.column_stack([numeric_column(frame[x].to_numpy(), x, source) for x in c])
 
     u = _get(cols["input"])
     y = _get(cols["output"])
@@ -822,7 +824,7 @@ def read_reference(
     """
     if fs is not None and not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{Path(path).name}: sample rate must be positive, got fs={fs}")
-    frame, source, sha = _read_frame(path)
+    frame, source, sha = read_table(path)
     names = list(frame.columns)
     parsed = {n: _parse_name(n) for n in names}
     if time_col is not None and time_col not in names:
@@ -849,10 +851,10 @@ def read_reference(
     n = len(frame)
     if n < min_samples:
         raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
-    r = _numeric(frame[rcol].to_numpy(), rcol, source)
+    r = numeric_column(frame[rcol].to_numpy(), rcol, source)
     unit = _unit_for("output", rcol)
     if tcol is not None:
-        t = _numeric(frame[tcol].to_numpy(), tcol, source)
+        t = numeric_column(frame[tcol].to_numpy(), tcol, source)
         t = t * _TIME_SCALE.get(_unit_for("time", tcol).lower(), 1.0)
         t, (r,), _, dt, _ = _check_time(
             t, [r], None, source=source, col=tcol, fs=fs, allow_jitter=allow_jitter

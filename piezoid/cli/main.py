@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "fit-hysteresis": ("fit_hysteresis", "fit_hysteresis_cmd"),
     "predict": ("predict", "predict_cmd"),
     "compensate": ("compensate", "compensate_cmd"),
+    "fit-plant": ("fit_plant", "fit_plant_cmd"),
 }
 
 

@@ -6,6 +6,7 @@ import json
 import shlex
 
 import click
+import numpy as np
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 from piezoid.signals import EXCITATIONS as SIGNALS
@@ -18,6 +19,16 @@ def _floats(text: str | None, option: str) -> tuple[float, ...] | None:
         return tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
         raise click.BadParameter(f"expected comma-separated numbers, got {text!r}") from None
+
+
+def _dense(text: str) -> np.ndarray:
+    try:
+        f0, f1, step = (float(p) for p in text.split(":"))
+    except ValueError:
+        raise click.BadParameter(f"expected F0:F1:STEP in Hz, got {text!r}") from None
+    if not (0 < f0 < f1 and step > 0):
+        raise click.BadParameter(f"need 0 < F0 < F1 and STEP > 0, got {text!r}")
+    return np.arange(f0, f1 + 0.5 * step, step)
 
 
 def _band(text: str) -> tuple[float, float]:
@@ -54,6 +65,10 @@ def _band(text: str) -> tuple[float, float]:
     help="Stepped-sine grid: seed 002's 76 frequencies, or --n log-spaced in --band.",
 )
 @click.option("--n", "n_freqs", type=int, default=40, show_default=True, help="Grid size (log).")
+@click.option(
+    "--dense",
+    help="Add a linear stepped-sine grid F0:F1:STEP [Hz] (e.g. around a resonance).",
+)
 @click.option(
     "--duration", type=float, default=2.0, show_default=True, help="Duration [s] (not stepped)."
 )
@@ -98,6 +113,8 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
             freqs = tuple(grid_li2019())
         elif opts["grid"] == "log" or freqs is None:
             freqs = tuple(log_grid(max(band[0], 1.0), band[1], int(opts["n_freqs"])))
+        if opts["dense"]:
+            freqs = tuple(np.union1d(freqs, _dense(str(opts["dense"]))))
     low = stage.v_min if opts["low"] is None else float(opts["low"])  # type: ignore[arg-type]
     high = stage.v_max if opts["high"] is None else float(opts["high"])  # type: ignore[arg-type]
     exc = excitation(

@@ -64,3 +64,37 @@ def figure_png(fig, dpi: int = 110) -> bytes:
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
     plt.close(fig)
     return buf.getvalue()
+
+
+def plot_bode(frf, num, den, *, title: str = ""):
+    """Bode plot of a measured FRF and a fitted model, with the coherence when present."""
+    from piezoid.plant.invfreqs import freqresp
+
+    plt = _pyplot()
+    rows = 3 if frf.coherence is not None else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(6.4, 2.4 * rows), sharex=True)
+    f = frf.freq_hz
+    fine = np.geomspace(f.min(), f.max(), 600)
+    model = freqresp(num, den, 2 * np.pi * fine)
+    axes[0].semilogx(f, frf.mag_db, ".", color="0.4", ms=3, label=f"measured ({frf.method})")
+    axes[0].semilogx(fine, 20 * np.log10(np.abs(model)), color="C0", lw=1.2, label="model")
+    axes[0].set_ylabel("magnitude [dB]")
+    axes[0].legend(fontsize=8)
+    phase_m = np.degrees(np.unwrap(np.angle(model)))
+    phase_d = frf.phase_deg
+    # align the model's unwrapped phase with the data's at the lowest frequency
+    shift = 360.0 * np.round((phase_d[0] - np.interp(f[0], fine, phase_m)) / 360.0)
+    axes[1].semilogx(f, phase_d, ".", color="0.4", ms=3)
+    axes[1].semilogx(fine, phase_m + shift, color="C0", lw=1.2)
+    axes[1].set_ylabel("phase [deg]")
+    if frf.coherence is not None:
+        axes[2].semilogx(f, frf.coherence, color="C2", lw=1.0)
+        axes[2].set_ylabel("coherence")
+        axes[2].set_ylim(0, 1.05)
+    axes[-1].set_xlabel("frequency [Hz]")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both")
+    if title:
+        axes[0].set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,175 @@
+"""``piezoid fit-plant``: frequency response and transfer function from a log or an FRF file."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import click
+
+from piezoid.cli.options import (
+    check_outputs,
+    echo_json,
+    json_option,
+    log_options,
+    note,
+    output_option,
+    parse_range,
+    read_log_from_options,
+)
+
+
+@click.command("fit-plant")
+@click.argument("path", metavar="LOG", type=click.Path(dir_okay=False))
+@click.option(
+    "--method",
+    type=click.Choice(["auto", "stepped-sine", "correlation", "broadband", "frf"]),
+    default="auto",
+    show_default=True,
+    help="FRF estimator; auto: frf for an FRF file, stepped-sine when the log has "
+    "frequency_hz, else broadband (H1).",
+)
+@click.option("--nb", type=int, default=2, show_default=True, help="Numerator degree.")
+@click.option("--na", type=int, default=3, show_default=True, help="Denominator degree.")
+@click.option(
+    "--iter", "max_iter", type=int, default=50, show_default=True, help="Gauss-Newton iterations."
+)
+@click.option("--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance.")
+@click.option(
+    "--weights",
+    type=click.Choice(["auto", "ones", "coherence", "inv-mag2"]),
+    default="auto",
+    show_default=True,
+    help="Fit weights; auto: coherence for broadband, ones otherwise.",
+)
+@click.option("--band", help="Fit only F0:F1 [Hz].")
+@click.option(
+    "--settle",
+    type=float,
+    default=2.0,
+    show_default=True,
+    help="Settling periods dropped per segment.",
+)
+@click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
+@click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
+@click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
+@log_options
+@output_option()
+@json_option
+@click.pass_context
+def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
+    """Estimate the FRF of LOG (or read an FRF CSV) and fit B(s)/A(s), invfreqs-style.
+
+    Prints the transfer function, poles, resonances, DC gain, fit error and the
+    reduced models; writes a plant-model artifact.
+    """
+    check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
+    band = parse_range(opts["band"], "--band")
+
+    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.frfio import is_frf_csv, read_frf, write_frf
+    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+
+    method = opts["method"]
+    if method == "auto":
+        method = "frf" if is_frf_csv(path) else None
+    if method == "frf":
+        frf = read_frf(path)
+        frf = frf.band(*band) if band != (None, None) else frf
+        from piezoid.data import read_table
+
+        _, source, sha = read_table(path)
+        prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
+    else:
+        log = read_log_from_options(path, opts)
+        if method is None:
+            method = "stepped-sine" if log.frequency_hz is not None else "broadband"
+        frf = frf_from_log(log, method, settle_cycles=opts["settle"], band_hz=band)
+        prov = log.provenance()
+    weights = opts["weights"]
+    if weights == "auto":
+        weights = "coherence" if frf.coherence is not None else "ones"
+    pf = fit_plant(
+        frf,
+        opts["nb"],
+        opts["na"],
+        weights=weights,
+        max_iter=opts["max_iter"],
+        tol=opts["tol"],
+        allow_unstable=opts["allow_unstable"],
+    )
+    body = plant_body(pf)
+    body["method"] = method
+    prov.update({"method": method, "weights": weights, "band_hz": list(band)})
+    doc = make_artifact("plant-model", body, provenance=prov)
+    save_artifact(opts["output"], doc)
+    if opts["frf_out"]:
+        write_frf(
+            opts["frf_out"], frf, comments=[f"piezoid fit-plant: {method} FRF of {prov['file']}"]
+        )
+    if opts["plot"]:
+        from piezoid.artifacts import write_atomic
+        from piezoid.validate.plots import figure_png, plot_bode
+
+        write_atomic(opts["plot"], figure_png(plot_bode(pf.frf, pf.fit.num, pf.fit.den)))
+    for w in pf.warnings:
+        note(ctx, f"note: {w}")
+    if opts["as_json"]:
+        echo_json(
+            {
+                "output": opts["output"],
+                "tf": doc["tf"],
+                "poles": doc["poles"],
+                "resonances": doc["resonances"],
+                "dc_gain": doc["dc_gain"],
+                "gain_limit": doc["gain_limit"],
+                "reduced": doc["reduced"],
+                "diagnostics": {
+                    k: v for k, v in doc["diagnostics"].items() if "per_point" not in k
+                },
+            }
+        )
+        return
+    _print(doc, opts["output"], frf)
+
+
+def _poly(c: list[float]) -> str:
+    n = len(c) - 1
+    terms = []
+    for k, v in enumerate(c):
+        p = n - k
+        s = "" if p == 0 else ("s" if p == 1 else f"s^{p}")
+        terms.append(f"{v:.6g}{' ' + s if s else ''}")
+    return " + ".join(terms).replace("+ -", "- ")
+
+
+def _print(doc: dict[str, Any], out: str, frf: Any) -> None:
+    d = doc["diagnostics"]
+    click.echo(
+        f"plant ({doc['method']}, {frf.freq_hz.size} points, "
+        f"{frf.freq_hz[0]:.4g}-{frf.freq_hz[-1]:.4g} Hz) -> {out}"
+    )
+    click.echo(f"  G(s) = ({_poly(doc['tf']['num'])}) / ({_poly(doc['tf']['den'])})")
+    click.echo(f"  {'pole':>28} {'wn [rad/s]':>12} {'zeta':>8} {'f [Hz]':>9}")
+    for p in doc["poles"]:
+        val = f"{p['re']:.6g}" + (f" ± j{abs(p['im']):.6g}" if p["im"] else "")
+        click.echo(f"  {val:>28} {p['omega_n']:12.6g} {p['zeta']:8.4f} {p['freq_hz']:9.4g}")
+    dc = "integrator" if doc["integrator"] else f"{doc['dc_gain']:.6g}"
+    gl = "none" if doc["gain_limit"] is None else f"{doc['gain_limit']:.4g}"
+    click.echo(f"  DC gain {dc}; root-locus gain limit {gl}")
+    click.echo(
+        f"  fit: relative error {d['rel_error']:.4g}, magnitude {d['mag_db_rms']:.3g} dB rms, "
+        f"phase {d['phase_deg_rms']:.3g} deg rms; {d['iterations']} iterations ({d['stop_reason']})"
+    )
+    r3, r2, r1 = (doc["reduced"][k] for k in ("third_order", "second_order", "first_order"))
+    if "error" not in r3:
+        click.echo(
+            f"  third order: Gamma {r3['gamma']:.4g}, b2 {r3['b2']:.4g}, "
+            f"b1 {r3['b1']:.4g}, b0 {r3['b0']:.4g}"
+        )
+    if "error" not in r2:
+        click.echo(
+            f"  second order: delta {r2['delta']:.4g}, 2 xi_m w_m {r2['two_xi_omega']:.4g}, "
+            f"w_m^2 {r2['omega_m2']:.4g} (f {r2['freq_hz']:.4g} Hz, xi {r2['xi_m']:.4g})"
+        )
+    if "error" not in r1:
+        click.echo(f"  first order: K {r1['K']:.4g}, T {1e3 * r1['T']:.4g} ms")

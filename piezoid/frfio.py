@@ -1,0 +1,75 @@
+"""Frequency responses as CSV: ``freq_hz, re, im, mag_db, phase_deg[, coherence]``.
+
+Reading also accepts ``w_rad_s`` (or ``omega``) instead of ``freq_hz`` and files with
+only ``re`` and ``im`` (the ``frf-cases`` layout); ``coherence`` is optional.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from piezoid.data import numeric_column, read_table, write_log
+from piezoid.errors import DataError
+from piezoid.plant.frf import FRF
+
+__all__ = ["is_frf_csv", "read_frf", "write_frf"]
+
+
+def is_frf_csv(path: str | Path) -> bool:
+    """Whether a CSV's header names an FRF (re and im, and a frequency column)."""
+    try:
+        with Path(path).open(encoding="utf-8-sig") as fh:
+            for line in fh:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    names = {c.strip().lower() for c in line.replace(";", ",").split(",")}
+                    return {"re", "im"} <= names and bool(names & {"freq_hz", "w_rad_s", "omega"})
+    except OSError:
+        return False
+    return False
+
+
+def read_frf(path: str | Path) -> FRF:
+    """Read an FRF CSV (see the module docstring); frequencies must be positive and distinct."""
+    frame, source, _ = read_table(path)
+    cols = {c.lower(): c for c in frame.columns}
+    if "re" not in cols or "im" not in cols:
+        raise DataError(f"{source}: an FRF file needs columns re and im")
+    if "freq_hz" in cols:
+        f = numeric_column(frame[cols["freq_hz"]].to_numpy(), cols["freq_hz"], source)
+    elif "w_rad_s" in cols or "omega" in cols:
+        c = cols.get("w_rad_s", cols.get("omega"))
+        f = numeric_column(frame[c].to_numpy(), c, source) / (2 * np.pi)
+    else:
+        raise DataError(f"{source}: an FRF file needs a freq_hz (or w_rad_s) column")
+    re = numeric_column(frame[cols["re"]].to_numpy(), cols["re"], source)
+    im = numeric_column(frame[cols["im"]].to_numpy(), cols["im"], source)
+    coh = None
+    if "coherence" in cols:
+        coh = numeric_column(frame[cols["coherence"]].to_numpy(), cols["coherence"], source)
+    if f.size == 0:
+        raise DataError(f"{source}: no frequency points")
+    if (f <= 0).any():
+        k = int(np.flatnonzero(f <= 0)[0])
+        raise DataError(f"{source}: row {k + 1}: frequency must be positive, got {f[k]:g}")
+    order = np.argsort(f)
+    if np.any(np.diff(f[order]) == 0):
+        raise DataError(f"{source}: a frequency appears twice")
+    h = re + 1j * im
+    return FRF(f[order], h[order], None if coh is None else coh[order], "file")
+
+
+def write_frf(path: str | Path, frf: FRF, comments: list[str] | None = None) -> None:
+    """Write an FRF CSV atomically."""
+    cols = {
+        "freq_hz": frf.freq_hz,
+        "re": frf.h.real,
+        "im": frf.h.imag,
+        "mag_db": frf.mag_db,
+        "phase_deg": frf.phase_deg,
+    }
+    if frf.coherence is not None:  # only estimators that measure it (H1) write the column
+        cols["coherence"] = frf.coherence
+    fmt = dict.fromkeys(cols, "%.12g")
+    write_log(path, cols, fmt, comments=[*(comments or []), *frf.notes])

@@ -1,0 +1,216 @@
+"""From a log or an FRF to a plant model: the layer ``fit-plant`` calls.
+
+No I/O: the command reads the log or FRF file and writes the artifact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from piezoid.data import Log
+from piezoid.errors import FitError, ParameterError
+from piezoid.plant.frf import FRF, frf_correlation, frf_h1, frf_lockin
+from piezoid.plant.invfreqs import TFFit, fit_tf, freqresp
+from piezoid.plant.reduce import (
+    dc_gain,
+    first_order,
+    gain_limit,
+    pole_table,
+    second_order,
+    third_order,
+)
+
+__all__ = [
+    "METHODS",
+    "WEIGHTS",
+    "PlantFit",
+    "fit_plant",
+    "frf_from_log",
+    "plant_body",
+    "to_control",
+]
+
+METHODS = ("stepped-sine", "correlation", "broadband", "frf")
+WEIGHTS = ("ones", "coherence", "inv-mag2")
+
+
+def frf_from_log(
+    log: Log,
+    method: str,
+    *,
+    settle_cycles: float = 2.0,
+    band_hz: tuple[float | None, float | None] = (None, None),
+) -> FRF:
+    """The FRF of a log: ``stepped-sine`` (lock-in), ``correlation`` or ``broadband`` (H1)."""
+    if method == "stepped-sine":
+        frf = frf_lockin(log, settle_cycles=settle_cycles)
+    elif method == "correlation":
+        frf = frf_correlation(log, settle_cycles=settle_cycles)
+    elif method == "broadband":
+        return frf_h1(log, band_hz=band_hz)
+    else:
+        raise ParameterError(
+            f"method must be stepped-sine, correlation or broadband, got {method!r}"
+        )
+    return frf.band(*band_hz) if band_hz != (None, None) else frf
+
+
+def _weights(frf: FRF, kind: str) -> np.ndarray:
+    if kind == "ones":
+        return np.ones(frf.freq_hz.size)
+    if kind == "coherence":
+        if frf.coherence is None:
+            raise ParameterError(
+                "--weights coherence needs a coherence estimate "
+                "(broadband H1, or an FRF file with a coherence column)"
+            )
+        return frf.coherence
+    if kind == "inv-mag2":
+        return 1.0 / np.abs(frf.h) ** 2
+    raise ParameterError(f"weights must be one of {', '.join(WEIGHTS)}, got {kind!r}")
+
+
+@dataclass(frozen=True)
+class PlantFit:
+    """A fitted plant.
+
+    Attributes
+    ----------
+    frf : FRF
+        The response that was fitted.
+    fit : TFFit
+        The transfer function and its fit statistics.
+    weights : ndarray
+        Weights used.
+    reduced : dict
+        ``third_order``, ``second_order``, ``first_order`` (each a dict, or
+        ``{"error": "..."}`` when the reduction does not apply).
+    warnings : tuple of str
+    """
+
+    frf: FRF
+    fit: TFFit
+    weights: np.ndarray
+    reduced: dict[str, dict[str, Any]]
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+
+def fit_plant(
+    frf: FRF,
+    nb: int = 2,
+    na: int = 3,
+    *,
+    weights: str = "ones",
+    max_iter: int = 50,
+    tol: float = 1e-8,
+    allow_unstable: bool = False,
+) -> PlantFit:
+    """Fit ``B(s)/A(s)`` to an FRF and derive the reduced models.
+
+    Raises
+    ------
+    FitError
+        When the fitted model is unstable and ``allow_unstable`` is False.
+    """
+    w = _weights(frf, weights)
+    fit = fit_tf(
+        frf.omega, frf.h, nb, na, weights=w, max_iter=max_iter, tol=tol, stable=not allow_unstable
+    )
+    warnings: list[str] = list(frf.notes)
+    if not fit.stable:
+        msg = "the fitted model has right-half-plane poles"
+        if not allow_unstable:
+            raise FitError(f"{msg}; pass --allow-unstable to keep it")
+        warnings.append(msg + " (kept: --allow-unstable)")
+    reduced: dict[str, dict[str, Any]] = {}
+    for name, f in (
+        ("third_order", third_order),
+        ("second_order", second_order),
+        ("first_order", first_order),
+    ):
+        try:
+            reduced[name] = f(fit.num, fit.den)
+        except FitError as exc:
+            reduced[name] = {"error": str(exc)}
+    return PlantFit(frf, fit, w, reduced, tuple(warnings))
+
+
+def _roots_json(roots: np.ndarray) -> list[dict[str, float]]:
+    return [
+        {
+            "re": p.value.real,
+            "im": p.value.imag,
+            "omega_n": p.omega_n,
+            "zeta": p.zeta,
+            "freq_hz": p.freq_hz,
+        }
+        for p in pole_table(roots)
+    ]
+
+
+def plant_body(pf: PlantFit) -> dict[str, Any]:
+    """The fields of a ``plant-model`` artifact (see the README for the fixed ones)."""
+    num, den = pf.fit.num, pf.fit.den
+    model = freqresp(num, den, pf.frf.omega)
+    rel = np.abs(pf.frf.h - model) / np.abs(pf.frf.h)
+    mag_err = 20 * np.log10(np.abs(model) / np.abs(pf.frf.h))
+    ph_err = np.degrees(np.angle(model / pf.frf.h))
+    poles = np.roots(den)
+    zeros = np.roots(num) if len(num) > 1 else np.array([])
+    dc = dc_gain(num, den)
+    resonances = [p for p in _roots_json(poles) if abs(p["im"]) > 0]
+    frf = {
+        "freq_hz": pf.frf.freq_hz,
+        "re": pf.frf.h.real,
+        "im": pf.frf.h.imag,
+        "method": pf.frf.method,
+    }
+    if pf.frf.coherence is not None:
+        frf["coherence"] = pf.frf.coherence
+    return {
+        "tf": {"num": num, "den": den, "nb": len(num) - 1, "na": len(den) - 1},
+        "frf": frf,
+        "reduced": pf.reduced,
+        "poles": _roots_json(poles),
+        "zeros": _roots_json(zeros),
+        "resonances": resonances,
+        "dc_gain": dc if np.isfinite(dc) else None,
+        "integrator": bool(den[-1] == 0 or (np.abs(poles) < 1e-6 * np.abs(poles).max()).any()),
+        "gain_limit": _finite_or_none(gain_limit(num, den)),
+        "diagnostics": {
+            "cost": pf.fit.cost,
+            "rel_error": pf.fit.rel_error,
+            "iterations": pf.fit.iterations,
+            "stop_reason": pf.fit.stop_reason,
+            "omega0_rad_s": pf.fit.omega0,
+            "stable": pf.fit.stable,
+            "weights": pf.weights,
+            "rel_error_per_point": rel,
+            "mag_db_error_per_point": mag_err,
+            "phase_deg_error_per_point": ph_err,
+            "mag_db_rms": float(np.sqrt(np.mean(mag_err**2))),
+            "phase_deg_rms": float(np.sqrt(np.mean(ph_err**2))),
+        },
+        "warnings": list(pf.warnings),
+    }
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def to_control(doc: dict[str, Any]) -> Any:
+    """The plant of a ``plant-model`` artifact as a ``control.TransferFunction`` (s in rad/s)."""
+    import control
+
+    try:
+        num = [float(v) for v in doc["tf"]["num"]]
+        den = [float(v) for v in doc["tf"]["den"]]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ParameterError(f"plant-model tf is malformed: {exc}") from None
+    if not den or den[0] == 0:
+        raise FitError("plant-model tf.den must have a nonzero leading coefficient")
+    return control.tf(num, den)
