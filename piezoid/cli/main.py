@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "predict": ("predict", "predict_cmd"),
     "compensate": ("compensate", "compensate_cmd"),
     "fit-plant": ("fit_plant", "fit_plant_cmd"),
+    "design-controller": ("design_controller", "design_controller_cmd"),
 }
 
 

@@ -1,0 +1,68 @@
+"""A small discrete-time plant simulator for the designs' own checks.
+
+The plant (num, den) is discretised by ZOH at the sample period and stepped one
+sample at a time, so any control law (saturation, switching terms) can close the loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["DiscretePlant", "run_loop"]
+
+
+@dataclass
+class DiscretePlant:
+    """State-space ZOH discretisation of a proper transfer function."""
+
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    d: float
+    dc: float
+
+    @classmethod
+    def from_tf(cls, num: list[float], den: list[float], ts: float) -> DiscretePlant:
+        from scipy.signal import cont2discrete, tf2ss
+
+        a, b, c, d = tf2ss(np.asarray(num, float), np.asarray(den, float))
+        ad, bd, cd, dd, _ = cont2discrete((a, b, c, d), ts, method="zoh")
+        den0 = float(den[-1])
+        dc = float(num[-1]) / den0 if den0 != 0 else float("inf")
+        return cls(ad, bd[:, 0], cd[0], float(dd[0, 0]), dc)
+
+    def steady_state(self, u0: float) -> np.ndarray:
+        """The state at rest under a constant input."""
+        n = self.a.shape[0]
+        return np.linalg.solve(np.eye(n) - self.a, self.b * u0)
+
+
+def run_loop(
+    plant: DiscretePlant,
+    law: Callable[[int, float], float],
+    n: int,
+    *,
+    u0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Close a loop for n samples: at sample k, ``u = law(k, y)``, then the plant moves.
+
+    Returns the measured outputs y and the inputs u (both length n). The plant starts
+    at rest under ``u0``.
+    """
+    x = plant.steady_state(u0)
+    ys = np.empty(n)
+    us = np.empty(n)
+    a, b, c = plant.a, plant.b, plant.c
+    for k in range(n):
+        y = float(c @ x)
+        u = law(k, y)
+        y += plant.d * u
+        ys[k], us[k] = y, u
+        x = a @ x + b * u
+        if not np.isfinite(y) or abs(y) > 1e12:
+            ys[k:], us[k:] = np.inf, np.inf
+            break
+    return ys, us

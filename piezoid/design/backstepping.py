@@ -1,0 +1,102 @@
+"""Backstepping on the second-order model (seed 004, Eq. 12-17).
+
+Model ``m ẍ + b ẋ + k x = k (d u - h)``; from ``δ / (s² + 2ξω s + ω²)``:
+``b/m = 2ξω``, ``k/m = ω²``, ``d = δ / ω²``. With ``e1 = x - x_ref``,
+``v = ẋ_ref - k1 e1`` and ``e2 = ẋ - v``:
+
+    u = (m / (k d)) (b/m ẋ + k/m x + k/m h + v̇ - k2 e2 - β sign(e2))
+
+stable when ``β >= |D|`` (the model inaccuracy in ẍ units). Gains from the model:
+k1 a fifth of the resonance, k2 = 5 k1 but at most 0.2/T_s (so the sampled law stays
+inside its stability region), β = 1.2 × max|D| estimated on the full plant's
+response to a full-range 5 Hz sine. Seed 004: k1 = 500, k2 = 30000, β = 1000.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from piezoid.design._sim import DiscretePlant
+from piezoid.design.common import Design
+from piezoid.errors import FitError
+
+__all__ = ["BacksteppingLaw", "design_backstepping"]
+
+
+class BacksteppingLaw:
+    """Discrete backstepping law; velocities by a filtered difference."""
+
+    def __init__(
+        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
+    ):
+        self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
+        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
+        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
+        self.x_prev: float | None = None
+        self.v_f = 0.0
+        self.alpha = np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts))
+
+    def __call__(self, xr: float, xr_dot: float, xr_ddot: float, x: float) -> float:
+        raw = 0.0 if self.x_prev is None else (x - self.x_prev) / self.ts
+        self.x_prev = x
+        self.v_f = self.alpha * self.v_f + (1 - self.alpha) * raw
+        xd = self.v_f
+        e1 = x - xr
+        v = xr_dot - self.k1 * e1
+        e2 = xd - v
+        v_dot = xr_ddot - self.k1 * (xd - xr_dot)
+        u = (
+            self.a1 * xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * np.sign(e2)
+        ) / self.delta
+        return min(max(u, self.lo), self.hi)
+
+
+def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
+    plant = DiscretePlant.from_tf(*full_plant, ts)
+    t = np.arange(int(0.6 / ts)) * ts
+    u = 0.5 * (v_range[0] + v_range[1]) - 0.5 * (v_range[1] - v_range[0]) * np.cos(
+        2 * np.pi * 5 * t
+    )
+    x = plant.steady_state(u[0])
+    y = np.empty_like(u)
+    for k, uk in enumerate(u):
+        y[k] = plant.c @ x + plant.d * uk
+        x = plant.a @ x + plant.b * uk
+    yd = np.gradient(y, ts)
+    ydd = np.gradient(yd, ts)
+    d = ydd + second["two_xi_omega"] * yd + second["omega_m2"] * y - second["delta"] * u
+    return float(np.max(np.abs(d[t > 0.2])))
+
+
+def design_backstepping(
+    second: dict[str, float],
+    full_plant: tuple[list[float], list[float]],
+    ts: float,
+    *,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    k1: float | None = None,
+) -> Design:
+    """Backstepping gains k1, k2, β (see the module docstring)."""
+    if "error" in second:
+        raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
+    wm = second["omega_m"]
+    k1 = wm / 5 if k1 is None else k1
+    k2 = min(5 * k1, 0.2 / ts)
+    bound = _model_error_bound(second, full_plant, ts, v_range)
+    beta = 1.2 * bound
+    g = {"k1": float(k1), "k2": float(k2), "beta": float(beta), "m_over_kd": 1.0 / second["delta"]}
+    notes = [
+        f"k1 = omega_m/5, k2 = min(5 k1, 0.2/Ts); beta = 1.2 x max|D| = 1.2 x {bound:.4g} um/s^2 "
+        "(second-order model error on the full plant, full-range 5 Hz sine)"
+    ]
+    # error dynamics of the model: (s + k1)(s + k2); no fixed linear controller block
+    model = ([second["delta"]], [1.0, second["two_xi_omega"], second["omega_m2"]])
+    return Design(
+        "backstepping",
+        g,
+        {},
+        "none",
+        model,
+        notes,
+        {"second_order": second, "D_bound": bound, "v_range": list(v_range)},
+    )
