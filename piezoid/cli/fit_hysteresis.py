@@ -29,11 +29,29 @@ def inverse_path(path: str) -> str:
 @click.argument("log_path", metavar="LOG", type=click.Path(dir_okay=False))
 @click.option(
     "--model",
-    type=click.Choice(["pi", "mpi", "rdpi"]),
+    type=click.Choice(["pi", "mpi", "rdpi", "tdnn"]),
     default="pi",
     show_default=True,
     help="pi: classical PI (seed 001); mpi: modified PI with dead zones (seed 003); "
-    "rdpi: rate-dependent PI (seed 000).",
+    "rdpi: rate-dependent PI (seed 000); tdnn: time-delay neural network (seed 004).",
+)
+@click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
+@click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")
+@click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
+@click.option("--seed", type=int, default=0, show_default=True, help="TDNN initialisation seed.")
+@click.option(
+    "--division",
+    type=click.Choice(["contiguous", "random"]),
+    default="contiguous",
+    show_default=True,
+    help="TDNN 70/15/15 train/validation/test division.",
+)
+@click.option(
+    "--memory-operators",
+    type=int,
+    default=0,
+    show_default=True,
+    help="TDNN: play-operator outputs added as inputs (memory beyond the delay line).",
 )
 @click.option("--operators", type=int, help="Play operators (default pi 10, mpi 25, rdpi 10).")
 @click.option("--deadzones", type=int, default=15, show_default=True, help="Dead zones (mpi).")
@@ -98,6 +116,15 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             smooth_sigma=opts["smooth"],
             initial=opts["initial"],
             refine=opts["refine"],
+            tdnn={
+                "delays": opts["delays"],
+                "hidden": opts["hidden"],
+                "epochs": opts["epochs"],
+                "seed": opts["seed"],
+                "division": opts["division"],
+                "memory_operators": opts["memory_operators"],
+            },
+            progress=_progress() if opts["model"] == "tdnn" else None,
         )
         validation = [evaluate(fit, v) for v in held_out]
         for v in validation:
@@ -141,6 +168,19 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         _table(res, fit, train)
 
 
+def _progress() -> Any:
+    """Epoch, MSE and mu on stderr, only when stderr is a terminal."""
+    import sys
+
+    if not sys.stderr.isatty():
+        return None
+
+    def show(epoch: int, mse: float, mu: float) -> None:
+        click.echo(f"\r  epoch {epoch:5d}  mse {mse:.4e}  mu {mu:.1e}", err=True, nl=False)
+
+    return show
+
+
 def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
     unit = "um" if res["direction"] == "forward" else "V"
     click.echo(f"{fit.model_name} {res['direction']} model -> {res['output']}")
@@ -153,6 +193,12 @@ def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
         click.echo(
             f"  {name[:24]:<24} {m['rmse']:9.4g} {m['max_error']:9.4g} {m['rmse_pct']:7.3f} "
             f"{m['max_error_pct']:7.3f} {m['r2']:8.5f}"
+        )
+    if fit.model_name == "tdnn":
+        tr = fit.info["training"]
+        click.echo(
+            f"  {tr['epochs']} epochs, best validation at epoch {tr['best_epoch']}: "
+            f"{tr['stop_reason']}"
         )
     if fit.model_name == "rdpi":
         p = fit.params

@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("info", "info_cmd"),
     "convert": ("convert", "convert_cmd"),
     "fit-hysteresis": ("fit_hysteresis", "fit_hysteresis_cmd"),
+    "compare-hysteresis": ("compare_hysteresis", "compare_hysteresis_cmd"),
     "predict": ("predict", "predict_cmd"),
     "compensate": ("compensate", "compensate_cmd"),
     "fit-plant": ("fit_plant", "fit_plant_cmd"),

@@ -32,11 +32,11 @@ __all__ = [
     "model_from_artifact",
 ]
 
-MODELS = ("pi", "mpi", "rdpi")
+MODELS = ("pi", "mpi", "rdpi", "tdnn")
 DIRECTIONS = ("forward", "inverse")
 #: Default operator counts: seed 001 (PI, 10), seed 003 (MPI, 25 play + 15 dead zones),
 #: seed 000 (RDPI, 10).
-DEFAULT_OPERATORS = {"pi": 10, "mpi": 25, "rdpi": 10}
+DEFAULT_OPERATORS = {"pi": 10, "mpi": 25, "rdpi": 10, "tdnn": 0}
 DEFAULT_DEADZONES = 15
 #: A validation log whose input rates exceed the identification's by this factor gets a warning.
 RATE_WARNING_FACTOR = 3.0
@@ -123,6 +123,8 @@ def fit_log(
     smooth_sigma: float | None = None,
     initial: str = "zero",
     refine: bool = True,
+    tdnn: dict[str, Any] | None = None,
+    progress: Any = None,
 ) -> HysteresisFit:
     """Fit one hysteresis model to a (single-channel) log in one direction.
 
@@ -143,6 +145,12 @@ def fit_log(
         Initial operator states of PI and modified PI.
     refine : bool
         Output-error refinement of the modified PI model.
+    tdnn : dict, optional
+        TDNN options: ``delays``, ``hidden``, ``epochs``, ``seed``, ``division``,
+        ``memory_operators`` (for ``tdnn``, ``n_operators`` is the number of memory play
+        operators appended to the delay line; default 0).
+    progress : callable, optional
+        TDNN progress callback ``(epoch, mse, mu)``.
 
     Returns
     -------
@@ -153,7 +161,7 @@ def fit_log(
     if direction not in DIRECTIONS:
         raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
     n_op = DEFAULT_OPERATORS[model] if n_operators is None else n_operators
-    if n_op < 1:
+    if n_op < (0 if model == "tdnn" else 1):
         raise ParameterError(f"--operators must be >= 1, got {n_op}")
     sigma = (
         (2.0 if (model == "rdpi" and direction == "inverse") else 0.0)
@@ -163,12 +171,23 @@ def fit_log(
     if sigma < 0:
         raise ParameterError(f"--smooth must be >= 0 samples, got {sigma}")
     info: dict[str, Any] = {"smooth_sigma_samples": sigma, "initial_state": initial}
-    if model == "rdpi":
+    if model == "tdnn":
+        from piezoid.hysteresis.tdnn import fit_tdnn
+
+        x, target = io_for(log, direction, sigma)
+        opts = dict(tdnn or {})
+        opts.setdefault("memory_operators", n_op)
+        net, record = fit_tdnn(x, target, progress=progress, **opts)
+        predictor: Predictor = net
+        params = net.to_params()
+        info["training"] = record.to_dict()
+        info["tdnn_options"] = opts
+    elif model == "rdpi":
         from piezoid.hysteresis.rdpi import fit_rdpi
 
         x, target = io_for(log, direction, sigma)
         fit = fit_rdpi(x, target, log.dt, n_operators=n_op, direction=direction)
-        predictor: Predictor = fit.model
+        predictor = fit.model
         params = fit.model.to_params()
         info["max_input_rate"] = fit.max_rate
         info["search_evaluations"] = fit.evaluations
@@ -193,6 +212,7 @@ def fit_log(
             info["equation_error_rms"] = mfit.equation_error_rms
         predictor = fwd if direction == "forward" else _Inverted(fwd)
         x, target = io_for(log, direction, sigma)
+    if model != "rdpi":
         from piezoid.hysteresis.rdpi import input_rate
 
         info["max_input_rate"] = float(np.quantile(input_rate(x, log.dt), 0.999))
@@ -263,6 +283,15 @@ def model_from_artifact(doc: dict[str, Any], direction: str | None = None) -> Pr
         fwd_m = MPIModel.from_params(p)
         fwd_m.hysteresis.inverse()
         return fwd_m if want == "forward" else _Inverted(fwd_m)
+    if name == "tdnn":
+        from piezoid.hysteresis.tdnn import TDNNModel
+
+        if want != stored:
+            raise ParameterError(
+                f"this tdnn model is the {stored} model; the {want} network must be trained on its "
+                f"own (fit-hysteresis --model tdnn --direction {want})"
+            )
+        return TDNNModel.from_params(p)
     if name == "rdpi":
         from piezoid.hysteresis.rdpi import RDPIModel
 

@@ -34,3 +34,16 @@ def test_pi_and_mpi_on_measured_actuator(split):
     mpi_pct = _held_out_rmse_pct(mpi.predict, log, start, cut)
     assert pi_pct <= 0.6  # issue 3: a plain 10-operator PI reaches about 0.4 %
     assert mpi_pct <= pi_pct
+
+
+def test_tdnn_on_measured_actuator(split):
+    from piezoid.hysteresis.tdnn import fit_tdnn
+
+    log, start, cut = split
+    plain, _ = fit_tdnn(log.u[start:cut], log.y[start:cut])
+    memory, _ = fit_tdnn(log.u[start:cut], log.y[start:cut], memory_operators=6)
+    plain_pct = _held_out_rmse_pct(plain.predict, log, start, cut)
+    memory_pct = _held_out_rmse_pct(memory.predict, log, start, cut)
+    # measured: 0.49 % and 0.33 % of the span (PI: 0.39 %); bounds leave room for BLAS rounding
+    assert plain_pct <= 1.0
+    assert memory_pct <= 0.6

@@ -38,7 +38,7 @@ def table():
     logs = {name: read_log(DATASETS / "stack-a" / f"{name}.csv") for name in TRAIN + HELD_OUT}
     out = {}
     for train in TRAIN:
-        for model in ("pi", "mpi", "rdpi"):
+        for model in ("pi", "mpi", "rdpi", "tdnn"):
             fit = fit_log(logs[train], model)
             row = {"train": {k: fit.train[k] for k in ("rmse", "max_error")}}
             for name in HELD_OUT:
@@ -80,3 +80,16 @@ def test_rate_warning_when_extrapolating():
     assert fit.params["c3"] * fit.info["max_input_rate"] < 0.5  # rate terms near zero
     assert "extrapolates in rate" in evaluate(fit, fast)["warning"]
     assert "warning" not in evaluate(fit, slow)
+
+
+def test_tdnn_memory_beyond_its_window():
+    # a plain TDNN sees only its 25-sample (5 ms) delay line, so the nested minor loops'
+    # branches, which depend on older reversals, look alike to it; play-operator
+    # outputs as extra inputs carry that memory (fitted on the two-tone log)
+    ident = read_log(DATASETS / "stack-a" / "ident_two_tone.csv")
+    minor = read_log(DATASETS / "stack-a" / "minor_loops.csv")
+    plain = fit_log(ident, "tdnn")
+    memory = fit_log(ident, "tdnn", tdnn={"memory_operators": 6})
+    e_plain = evaluate(plain, minor)["metrics"]["rmse"]
+    e_memory = evaluate(memory, minor)["metrics"]["rmse"]
+    assert e_memory < 0.75 * e_plain

@@ -1,0 +1,92 @@
+"""``piezoid compare-hysteresis``: several hysteresis models on the same data, one table."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import click
+
+from piezoid.cli.options import (
+    check_outputs,
+    echo_json,
+    json_option,
+    log_options,
+    read_log_from_options,
+)
+
+
+@click.command("compare-hysteresis")
+@click.argument("log_path", metavar="LOG", type=click.Path(dir_okay=False))
+@click.option(
+    "--validate",
+    "validate_paths",
+    multiple=True,
+    type=click.Path(dir_okay=False),
+    help="Held-out log (repeatable).",
+)
+@click.option(
+    "--models", default="pi,mpi,rdpi,tdnn", show_default=True, help="Comma-separated models."
+)
+@click.option(
+    "--direction", type=click.Choice(["forward", "inverse"]), default="forward", show_default=True
+)
+@click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
+@click.option("--seed", type=int, default=0, show_default=True, help="TDNN seed.")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), help="Also write the table as JSON."
+)
+@click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
+@log_options
+@json_option
+def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
+    """Fit each model on LOG and compare train and held-out errors and fit time."""
+    models = [m.strip() for m in opts["models"].split(",") if m.strip()]
+    from piezoid.hysteresis.fitting import MODELS
+
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        raise click.BadParameter(
+            f"unknown model {unknown[0]!r}; models are {', '.join(MODELS)}", param_hint="--models"
+        )
+    check_outputs(opts["output"], overwrite=opts["overwrite"])
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+
+    log = read_log_from_options(log_path, opts)
+    held = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
+    rows = []
+    for m in models:
+        t0 = time.perf_counter()
+        fit = fit_log(
+            log, m, opts["direction"], tdnn={"epochs": opts["epochs"], "seed": opts["seed"]}
+        )
+        seconds = time.perf_counter() - t0
+        rows.append(
+            {
+                "model": m,
+                "fit_seconds": seconds,
+                "train": fit.train,
+                "validation": [evaluate(fit, v) for v in held],
+            }
+        )
+    doc = {"train_file": log.source, "direction": opts["direction"], "models": rows}
+    if opts["output"]:
+        import json
+
+        from piezoid.artifacts import write_atomic
+
+        write_atomic(opts["output"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    if opts["as_json"]:
+        echo_json(doc)
+        return
+    unit = "um" if opts["direction"] == "forward" else "V"
+    names = ["train"] + [v.source for v in held]
+    click.echo(f"RMSE [{unit}] / max [{unit}] / RMSE % of span; fitted on {log.source}")
+    click.echo(f"  {'model':<6} {'fit [s]':>8}  " + "  ".join(f"{n[:22]:>24}" for n in names))
+    for r in rows:
+        cells = [r["train"]] + [v["metrics"] for v in r["validation"]]
+        text = "  ".join(
+            f"{c['rmse']:7.3g} /{c['max_error']:6.3g} /{c['rmse_pct']:6.2f}%".rjust(24)
+            for c in cells
+        )
+        click.echo(f"  {r['model']:<6} {r['fit_seconds']:8.2f}  {text}")
