@@ -17,11 +17,12 @@ $(STAMP): $(BIN)/python pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	@mkdir -p build/demo
 	$(BIN)/piezoid simulate --stage stack-a --signal sine --freq 10 --duration 2 \
-		-o build/demo/sine_10hz.csv --overwrite
-	$(BIN)/piezoid info build/demo/sine_10hz.csv
-	$(BIN)/piezoid info datasets/stack-a/ident_two_tone.csv
+		-o build/sine_10hz.csv --overwrite 2>/dev/null || (mkdir -p build && \
+		$(BIN)/piezoid simulate --stage stack-a --signal sine --freq 10 --duration 2 \
+		-o build/sine_10hz.csv --overwrite)
+	$(BIN)/piezoid info build/sine_10hz.csv
+	$(BIN)/piezoid pipeline datasets/stack-a -o build/demo --overwrite
 
 test: $(STAMP)
 	$(BIN)/ruff check .

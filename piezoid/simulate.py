@@ -40,6 +40,7 @@ __all__ = [
     "Creep",
     "SimResult",
     "StageSpec",
+    "StageStepper",
     "builtin_stage",
     "load_stage",
     "simulate",
@@ -448,3 +449,65 @@ def log_columns(
     if frequency_hz is not None:
         cols["frequency_hz"], fmt["frequency_hz"] = frequency_hz, "%.6g"
     return cols, fmt
+
+
+class StageStepper:
+    """One actuator of a stage advanced one sample at a time (noise-free), for closed loops.
+
+    ``output()`` is the displacement now [µm] (the dynamics are strictly proper, so it
+    does not depend on the input about to be applied); ``advance(u)`` applies the
+    commanded voltage of this sample (clipped to the amplifier range). Same equations as
+    :func:`simulate`, starting at rest under ``u0``; the creep lags are updated without
+    :func:`simulate`'s one-sample delay, a difference below 0.01 µm.
+    """
+
+    def __init__(
+        self, stage: StageSpec, fs_hz: float, channel: int = 0, u0: float | None = None
+    ) -> None:
+        from scipy.signal import cont2discrete, tf2ss
+
+        self.stage, self.act = stage, stage.actuators[channel]
+        self.dt = 1.0 / fs_hz
+        a_c, b_c, c_c, d_c = tf2ss(np.asarray(self.act.num, float), np.asarray(self.act.den, float))
+        ad, bd, cd, _, _ = cont2discrete((a_c, b_c, c_c, d_c), self.dt, method="zoh")
+        self.ad, self.bd, self.cd = ad, bd[:, 0], cd[0]
+        self.lags = [np.exp(-self.dt / tau) for tau in self.act.creep.taus_s]
+        self.u = stage.v_min if u0 is None else min(max(u0, stage.v_min), stage.v_max)
+        self.h = 0.0
+        xh = self._static(self.u)
+        self.z = [xh] * len(self.lags)
+        w0 = xh * (1.0 + sum(self.act.creep.gains))
+        self.x = np.linalg.solve(np.eye(ad.shape[0]) - ad, self.bd * w0)
+
+    def _static(self, u: float) -> float:
+        p = self.act.hysteresis
+        return p.d_um_per_v * (u + p.asymmetry_per_v * u * u) - self.h
+
+    def output(self) -> float:
+        """Displacement at the current sample [µm]."""
+        return float(self.cd @ self.x)
+
+    def advance(self, u_cmd: float) -> None:
+        """Apply this sample's commanded voltage [V]."""
+        p, st = self.act.hysteresis, self.stage
+        u = min(max(u_cmd, st.v_min), st.v_max)
+        du = u - self.u
+        if du != 0.0:
+            adk = (
+                p.alpha
+                * p.d_um_per_v
+                * (1.0 + p.rate_gain * np.tanh(abs(du) / self.dt / p.rate_ref_v_per_s))
+            )
+            c = 1.0 + p.width_slope_per_v * (u - 0.5 * du)
+            s_ = du / st.substeps
+            h = self.h
+            for _ in range(st.substeps):
+                h += c * (adk * s_ - p.beta * abs(s_) * h - p.gamma * s_ * abs(h))
+            self.h = h
+        self.u = u
+        xh = self._static(u)
+        w = xh
+        for i, (k_i, a) in enumerate(zip(self.act.creep.gains, self.lags, strict=True)):
+            self.z[i] = a * self.z[i] + (1 - a) * xh
+            w += k_i * self.z[i]
+        self.x = self.ad @ self.x + self.bd * w

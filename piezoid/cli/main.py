@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compensate": ("compensate", "compensate_cmd"),
     "fit-plant": ("fit_plant", "fit_plant_cmd"),
     "design-controller": ("design_controller", "design_controller_cmd"),
+    "validate": ("validate", "validate_cmd"),
+    "pipeline": ("pipeline", "pipeline_cmd"),
 }
 
 

@@ -7,9 +7,11 @@ Model ``m ẍ + b ẋ + k x = k (d u - h)``; from ``δ / (s² + 2ξω s + ω²)`
     u = (m / (k d)) (b/m ẋ + k/m x + k/m h + v̇ - k2 e2 - β sign(e2))
 
 stable when ``β >= |D|`` (the model inaccuracy in ẍ units). Gains from the model:
-k1 a fifth of the resonance, k2 = 5 k1 but at most 0.2/T_s (so the sampled law stays
-inside its stability region), β = 1.2 × max|D| estimated on the full plant's
-response to a full-range 5 Hz sine. Seed 004: k1 = 500, k2 = 30000, β = 1000.
+k2 = 0.5/T_s, about the largest the sampled law tolerates, and k1 from
+``k1 k2 = 3 ωm²``: the law cancels the model's stiffness with ``ω² x / δ``, and when the
+real gain exceeds the model's that term becomes positive feedback, which the error
+feedback ``k1 k2 e1 / δ`` must outweigh (here by 3x). β = 1.2 × max|D| estimated on the
+full plant's response to a full-range 5 Hz sine. Seed 004: k1 = 500, k2 = 30000, β = 1000.
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ from piezoid.design.common import Design
 from piezoid.errors import FitError
 
 __all__ = ["BacksteppingLaw", "design_backstepping"]
+
+#: k1 k2 / ωm²: how much the error feedback outweighs the model-cancellation term.
+ROBUSTNESS = 3.0
 
 
 class BacksteppingLaw:
@@ -80,13 +85,14 @@ def design_backstepping(
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
-    k1 = wm / 5 if k1 is None else k1
-    k2 = min(5 * k1, 0.2 / ts)
+    k2 = 0.5 / ts
+    k1 = ROBUSTNESS * wm**2 / k2 if k1 is None else k1
     bound = _model_error_bound(second, full_plant, ts, v_range)
     beta = 1.2 * bound
     g = {"k1": float(k1), "k2": float(k2), "beta": float(beta), "m_over_kd": 1.0 / second["delta"]}
     notes = [
-        f"k1 = omega_m/5, k2 = min(5 k1, 0.2/Ts); beta = 1.2 x max|D| = 1.2 x {bound:.4g} um/s^2 "
+        f"k2 = 0.5/Ts, k1 k2 = {ROBUSTNESS:g} omega_m^2; "
+        f"beta = 1.2 x max|D| = 1.2 x {bound:.4g} um/s^2 "
         "(second-order model error on the full plant, full-range 5 Hz sine)"
     ]
     # error dynamics of the model: (s + k1)(s + k2); no fixed linear controller block

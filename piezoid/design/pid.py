@@ -49,12 +49,13 @@ class PIDLaw:
         self.d = 0.0
         self.e_prev: float | None = None
 
-    def __call__(self, r: float, y: float) -> float:
+    def __call__(self, r: float, y: float, u_ff: float = 0.0) -> float:
+        """Saturated drive for reference r and measurement y, with feedforward u_ff added."""
         e = r - y
         de = 0.0 if self.e_prev is None else e - self.e_prev
         self.e_prev = e
         self.d = (self.tau * self.d + self.kd * de) / (self.tau + self.ts)
-        v = self.kp * e + self.i + self.d
+        v = u_ff + self.kp * e + self.i + self.d
         u = min(max(v, self.lo), self.hi)
         self.i += self.ts * (self.ki * e + self.kb * (u - v))
         return u

@@ -98,3 +98,118 @@ def plot_bode(frf, num, den, *, title: str = ""):
         axes[0].set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def plot_loops(panels):
+    """Hysteresis loops: (title, x, y, x_label, y_label) per panel."""
+    plt = _pyplot()
+    n = len(panels)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), squeeze=False)
+    for ax, (title, x, y, xl, yl) in zip(axes.flat, panels, strict=True):
+        ax.plot(x, y, lw=0.9)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_traces(t, ref, outputs: dict, *, title: str):
+    """Reference and outputs (top) and tracking errors (bottom) per configuration."""
+    plt = _pyplot()
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.0, 5.0), sharex=True)
+    a1.plot(t, ref, color="k", lw=1.0, label="reference")
+    for name, y in outputs.items():
+        a1.plot(t, y, lw=0.8, label=name)
+        a2.plot(t, ref - y, lw=0.8, label=name)
+    a1.set_ylabel("displacement [um]")
+    a2.set_ylabel("error [um]")
+    a2.set_xlabel("time [s]")
+    a1.set_title(title, fontsize=9)
+    a1.legend(fontsize=7, ncol=2)
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_pole_map(designs: dict, pattern: dict):
+    """Closed-loop poles per design [rad/s] and the Butterworth patterns they were matched to."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 4.6))
+    for name, poles in designs.items():
+        p = np.asarray(poles, dtype=complex)
+        ax.plot(p.real, p.imag, "x", ms=7, label=name)
+    for name, (wb, poles) in pattern.items():
+        th = np.linspace(np.pi / 2, 3 * np.pi / 2, 200)
+        ax.plot(wb * np.cos(th), wb * np.sin(th), color="0.7", lw=0.8)
+        p = np.asarray(poles, dtype=complex)
+        ax.plot(p.real, p.imag, "o", mfc="none", color="0.4", ms=8, label=f"{name} pattern")
+    ax.axvline(0, color="k", lw=0.6)
+    ax.set_xlabel("Re [rad/s]")
+    ax.set_ylabel("Im [rad/s]")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def report_images(
+    val, plant_doc: dict, controllers: list, forward=None, ts: float = 2e-4
+) -> dict[str, bytes]:
+    """The report's PNG images from computed validation results."""
+    from piezoid.plant.frf import FRF
+
+    images: dict[str, bytes] = {}
+    panels = []
+    if forward is not None:
+        t = np.arange(round(1.0 / ts)) * ts
+        u = 75.0 - 70.0 * np.cos(2 * np.pi * t)
+        panels.append(
+            (
+                "forward model, 1 Hz full-range sine",
+                u,
+                forward.predict(u, ts),
+                "voltage [V]",
+                "displacement [um]",
+            )
+        )
+    tri = val.traces.get("triangle_5hz", {})
+    for name in ("feedforward only", *[n for n in tri if n.endswith("+ feedforward")][:1]):
+        if name in tri and tri[name].bounded:
+            res = tri[name]
+            panels.append(
+                (f"compensated loop: {name}", res.r, res.y, "reference [um]", "displacement [um]")
+            )
+    if not panels:
+        panels.append(("no hysteresis model", np.zeros(2), np.zeros(2), "-", "-"))
+    images["hysteresis_loops.png"] = figure_png(plot_loops(panels))
+    f = plant_doc["frf"]
+    coh = np.asarray(f["coherence"]) if "coherence" in f else None
+    frf = FRF(
+        np.asarray(f["freq_hz"]),
+        np.asarray(f["re"]) + 1j * np.asarray(f["im"]),
+        coh,
+        f.get("method", "file"),
+    )
+    images["bode.png"] = figure_png(plot_bode(frf, plant_doc["tf"]["num"], plant_doc["tf"]["den"]))
+    from piezoid.design.butterworth import pattern_poles
+
+    designs, patterns = {}, {}
+    for c in controllers:
+        model = ((c.get("predicted") or {}).get("model") or {}).get("closed_loop_poles")
+        if model:
+            designs[c["method"]] = [complex(p["re"], p["im"]) for p in model]
+        if c["method"] in ("pavpf", "pvpf"):
+            order = 6 if c["method"] == "pavpf" else 5
+            wb = c["gains"]["omega_b"]
+            patterns[c["method"]] = (wb, pattern_poles(order, wb))
+    images["pole_map.png"] = figure_png(plot_pole_map(designs, patterns))
+    for ref, name in (("step", "step_responses.png"), ("triangle_5hz", "tracking.png")):
+        runs = val.traces.get(ref, {})
+        outs = {k: v.y for k, v in runs.items() if v.bounded}
+        t = next(iter(runs.values())).t if runs else np.zeros(1)
+        r = next(iter(runs.values())).r if runs else np.zeros(1)
+        images[name] = figure_png(plot_traces(t, r, outs, title=ref))
+    return images

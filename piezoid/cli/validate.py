@@ -1,0 +1,105 @@
+"""``piezoid validate``: closed-loop simulation of models and controllers, HTML + JSON report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import click
+
+from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+
+
+def json_path(html_path: str) -> str:
+    """``report.html`` -> ``report.json`` beside it."""
+    p = Path(html_path)
+    return str(p.with_suffix(".json"))
+
+
+@click.command("validate")
+@click.option(
+    "--plant",
+    "plant_path",
+    required=True,
+    type=click.Path(dir_okay=False),
+    help="plant-model artifact.",
+)
+@click.option(
+    "--controller",
+    "controller_paths",
+    multiple=True,
+    type=click.Path(dir_okay=False),
+    help="controller artifact (repeatable).",
+)
+@click.option(
+    "--hysteresis",
+    "hysteresis_paths",
+    multiple=True,
+    type=click.Path(dir_okay=False),
+    help="hysteresis-model artifact(s): a forward model for the loop, an inverse for the "
+    "feedforward "
+    "(PI and MPI serve both).",
+)
+@click.option(
+    "--stage", help="Close the loops on a virtual stage (stack-a, ttp, FILE) instead of the models."
+)
+@click.option(
+    "--reference",
+    "reference_path",
+    type=click.Path(dir_okay=False),
+    help="Extra reference CSV (um).",
+)
+@click.option(
+    "--noise", type=float, default=0.015, show_default=True, help="Sensor noise RMS [um]."
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
+@click.option(
+    "--max-rmse", type=float, help="Acceptance: headline RMSE [um] at most this (exit 3 if not)."
+)
+@click.option("--max-error", type=float, help="Acceptance: headline max error [um] at most this.")
+@output_option()
+@json_option
+@click.pass_context
+def validate_cmd(ctx: click.Context, **opts: Any) -> None:
+    """Simulate the closed loops and write report.html (self-contained) and report.json.
+
+    Compares feedforward only, each controller alone and each with the feedforward, on
+    a step, a 5 Hz triangle, sines at 1, 5, 10, 20 Hz and a multi-frequency profile.
+    """
+    out_json = json_path(opts["output"])
+    check_outputs(opts["output"], out_json, overwrite=opts["overwrite"])
+    from piezoid.errors import AcceptanceError
+    from piezoid.validate.run import run_report
+
+    doc, html_text = run_report(
+        plant_path=opts["plant_path"],
+        controller_paths=list(opts["controller_paths"]),
+        hysteresis_paths=list(opts["hysteresis_paths"]),
+        stage=opts["stage"],
+        reference_path=opts["reference_path"],
+        noise_rms=opts["noise"],
+        seed=opts["seed"],
+        criteria={
+            k: v
+            for k, v in (("max_rmse", opts["max_rmse"]), ("max_error", opts["max_error"]))
+            if v is not None
+        },
+    )
+    from piezoid.artifacts import save_artifact, write_atomic
+
+    save_artifact(out_json, doc)
+    write_atomic(opts["output"], html_text)
+    s = doc["summary"]
+    if opts["as_json"]:
+        echo_json({"report": opts["output"], "json": out_json, "summary": s})
+    else:
+        click.echo(f"wrote {opts['output']} and {out_json}")
+        for k, v in s["items"].items():
+            click.echo(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
+        for c in s["criteria"]:
+            click.echo(f"  {c}")
+    if not s["pass"]:
+        note(ctx, "acceptance criteria failed")
+        raise AcceptanceError(
+            "acceptance criteria failed: " + "; ".join(c for c in s["criteria"] if "FAIL" in c)
+        )

@@ -1,0 +1,86 @@
+"""Sample-by-sample evaluation of hysteresis models, for closed-loop simulation.
+
+In a feedback loop the next input depends on the output, so a model cannot be run on a
+whole sequence at once. :func:`stepper` returns a callable ``step(x) -> y`` that keeps the
+model's state (play states, previous input, delay line) between calls and gives the
+same numbers as the model's vectorised ``predict``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+
+__all__ = ["stepper"]
+
+
+def _pi_step(m) -> Callable[[float], float]:
+    state = np.array(m.initial_state, dtype=float)
+    r, w = m.thresholds, m.weights
+
+    def step(x: float) -> float:
+        nonlocal state
+        xi = x - m.input_offset
+        state = np.minimum(np.maximum(state, xi - r), xi + r)
+        return float(state @ w + m.output_offset)
+
+    return step
+
+
+def stepper(model: object, dt: float) -> Callable[[float], float]:
+    """A stateful ``step(x) -> y`` for a PI, modified PI, RDPI or TDNN model."""
+    from piezoid.hysteresis.mpi import MPIModel, _dz_apply
+    from piezoid.hysteresis.pi import PIModel
+    from piezoid.hysteresis.rdpi import RDPIModel
+    from piezoid.hysteresis.tdnn import TDNNModel, _from_unit, _to_unit
+
+    if isinstance(model, PIModel):
+        return _pi_step(model)
+    if isinstance(model, MPIModel):
+        h = _pi_step(model.hysteresis)
+        ws, d = model._s_forward()
+
+        def step_mpi(x: float) -> float:
+            v = np.array([h(x)])
+            return float(model.output_min + _dz_apply(v, ws, d)[0])
+
+        return step_mpi
+    if isinstance(model, RDPIModel):
+        state = np.array(model.initial_state, dtype=float)
+        prev: list[float] = []
+        r = model.thresholds
+
+        def step_rdpi(x: float) -> float:
+            nonlocal state
+            rate = abs(x - prev[0]) / dt if prev else 0.0
+            prev[:] = [x]
+            lo = x - model.c3 * rate - r
+            hi = x + model.c4 * rate + r
+            state = np.minimum(np.maximum(state, lo), hi)
+            return float(model.c1 * x**3 + model.c2 * x + state @ model.d + model.c0)
+
+        return step_rdpi
+    if isinstance(model, TDNNModel):
+        buf: list[float] = []
+        mem_state: list[np.ndarray] = []
+        thr = model.memory_thresholds
+
+        def step_tdnn(x: float) -> float:
+            xs = float(_to_unit(np.array([x]), *model.x_range)[0])
+            if not buf:
+                buf.extend([xs] * (model.delays + 1))
+                mem_state.append(np.full(thr.size, xs))
+            buf.insert(0, xs)
+            del buf[model.delays + 1 :]
+            z = np.array(buf)
+            if thr.size:
+                mem_state[0] = np.minimum(np.maximum(mem_state[0], xs - thr), xs + thr)
+                z = np.concatenate([z, mem_state[0]])
+            hdn = np.tanh(model.w1 @ z + model.b1)
+            return float(_from_unit(np.array([hdn @ model.w2 + model.b2]), *model.y_range)[0])
+
+        return step_tdnn
+    raise ParameterError(f"no sample-by-sample form for {type(model).__name__}")

@@ -1,0 +1,210 @@
+"""Closed-loop simulation at the log's sample period.
+
+    reference r -> [inverse-hysteresis feedforward u_ff] -> u = sat(u_ff + u_fb)
+      -> forward hysteresis model h = H[u] -> plant dynamics -> y -> + sensor noise
+      -> controller (any ``controller`` artifact) -> u_fb
+
+With a hysteresis model the plant's dynamics are normalised to unit DC gain (the
+hysteresis model carries the static gain from volts to micrometres); without one the
+identified plant is used as it is. The plant is discretised by ZOH; the controller runs
+its stored difference equations (PAVPF, PVPF) or its discrete law (PID with
+back-calculation, RC around the PID, SMC, backstepping).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.design._sim import DiscretePlant
+from piezoid.errors import ParameterError
+
+__all__ = ["LoopResult", "controller_law", "simulate_loop"]
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """One closed-loop run.
+
+    Attributes
+    ----------
+    t, r, y, u, u_ff : ndarray
+        Time [s], reference [µm], true displacement [µm], drive [V], feedforward part [V].
+    bounded : bool
+        The output stayed finite and within ten strokes.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    u_ff: np.ndarray
+    bounded: bool
+
+
+class _Filter:
+    """``a y = b e`` in powers of z^-1, one sample per call."""
+
+    def __init__(self, b: list[float], a: list[float]) -> None:
+        self.b = np.asarray(b, float)
+        self.a = np.asarray(a, float)
+        self.e = np.zeros(self.b.size)
+        self.y = np.zeros(max(self.a.size - 1, 0))
+
+    def __call__(self, e: float) -> float:
+        self.e[1:] = self.e[:-1]
+        self.e[0] = e
+        out = float(self.b @ self.e - (self.a[1:] @ self.y if self.y.size else 0.0))
+        if self.y.size:
+            self.y[1:] = self.y[:-1]
+            self.y[0] = out
+        return out
+
+
+class _Repetitive:
+    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer."""
+
+    def __init__(self, g: dict[str, float]) -> None:
+        self.n, self.m1, self.kr, self.alpha = int(g["N"]), int(g["m1"]), g["kR"], g["alpha"]
+        self.delay = self.n - self.m1
+        self.buf = np.zeros(self.delay)
+        self.k = 0
+        self.q = 0.0
+
+    def __call__(self, e: float) -> float:
+        old = self.buf[self.k % self.delay]  # (q + e) from N - m1 samples ago
+        self.q = self.alpha * self.q + (1 - self.alpha) * old
+        self.buf[self.k % self.delay] = self.q + e
+        self.k += 1
+        return self.kr * self.q
+
+
+def controller_law(
+    doc: dict[str, Any], ts: float, v_range: tuple[float, float]
+) -> Callable[..., float]:
+    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact."""
+    method = doc["method"]
+    g = doc["gains"]
+    lo, hi = v_range
+    if method in ("pavpf", "pvpf"):
+        blocks = doc["discrete"]["blocks"]
+        names = list(doc["continuous"])
+        cd, ct = _Filter(**blocks[names[0]]), _Filter(**blocks[names[1]])
+
+        def law_pv(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+            return min(max(u_ff + ct(r - y) + cd(y), lo), hi)
+
+        return law_pv
+    if method in ("pid", "multirate", "rc"):
+        from piezoid.design.pid import PIDLaw
+
+        gains = doc["extra"]["pid_gains"] if method == "rc" else g
+        pid = PIDLaw(gains, ts, v_range, 0.0)
+        rc = _Repetitive(g) if method == "rc" else None
+
+        def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+            extra = rc(r - y) if rc is not None else 0.0
+            return pid(r, y, u_ff + extra)
+
+        return law_pid
+    if method == "smc":
+        from piezoid.design.smc import SMCLaw
+
+        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
+        return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
+    if method == "backstepping":
+        from piezoid.design.backstepping import BacksteppingLaw
+
+        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
+        return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
+    raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")
+
+
+def simulate_loop(
+    reference: np.ndarray,
+    ts: float,
+    plant: tuple[list[float], list[float]],
+    *,
+    hysteresis: object | None = None,
+    feedforward: object | None = None,
+    controller: dict[str, Any] | None = None,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    noise_rms: float = 0.0,
+    seed: int = 0,
+    stage: object | None = None,
+) -> LoopResult:
+    """Run one configuration (see the module docstring).
+
+    Parameters
+    ----------
+    reference : ndarray
+        Desired displacement [µm], one value per sample.
+    ts : float
+        Sample period [s].
+    plant : (num, den)
+        Identified plant (V -> µm).
+    hysteresis : model, optional
+        Forward hysteresis model placed before the dynamics.
+    feedforward : model, optional
+        Inverse model (µm -> V) run on the reference.
+    controller : dict, optional
+        A ``controller`` artifact; without one the loop is open (feedforward only).
+    v_range : (float, float)
+        Amplifier range [V].
+    noise_rms : float
+        Sensor noise [µm].
+    seed : int
+    stage : StageSpec, optional
+        Run the loop on this virtual stage (its own hysteresis, creep and dynamics)
+        instead of the models: the closest a simulation gets to the bench.
+    """
+    from piezoid.hysteresis.stepper import stepper
+
+    r = np.asarray(reference, dtype=np.float64).ravel()
+    num, den = [float(v) for v in plant[0]], [float(v) for v in plant[1]]
+    if hysteresis is not None:
+        dc = num[-1] / den[-1]
+        num = [v / dc for v in num]
+        h_step = stepper(hysteresis, ts)
+    else:
+        h_step = None
+    dp = DiscretePlant.from_tf(num, den, ts)
+    u_ff = (
+        np.zeros_like(r) if feedforward is None else np.clip(feedforward.predict(r, ts), *v_range)
+    )
+    law = None if controller is None else controller_law(controller, ts, v_range)
+    rdot = np.gradient(r, ts)
+    rddot = np.gradient(rdot, ts)
+    noise = np.random.default_rng(seed).standard_normal(r.size) * noise_rms
+    x = np.zeros(dp.a.shape[0])
+    y = np.empty_like(r)
+    u = np.empty_like(r)
+    a, b, c = dp.a, dp.b, dp.c
+    bench = None
+    if stage is not None:
+        from piezoid.simulate import StageStepper
+
+        bench = StageStepper(stage, 1.0 / ts, u0=v_range[0])
+    stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
+    bounded = True
+    for k in range(r.size):
+        yk = bench.output() if bench is not None else float(c @ x)
+        y[k] = yk
+        if law is None:
+            uk = float(u_ff[k])
+        else:
+            uk = law(r[k], rdot[k], rddot[k], yk + noise[k], float(u_ff[k]))
+        u[k] = uk
+        if bench is not None:
+            bench.advance(uk)
+        else:
+            drive = h_step(uk) if h_step is not None else uk
+            x = a @ x + b * drive
+        if not np.isfinite(yk) or abs(yk) > stroke:
+            bounded = False
+            y[k:], u[k:] = np.nan, np.nan
+            break
+    return LoopResult(np.arange(r.size) * ts, r, y, u, u_ff, bounded)

@@ -1,0 +1,143 @@
+"""The one-command pipeline: logs in, report out (the layer ``piezoid pipeline`` calls).
+
+Stages: fit the hysteresis (rate-dependent PI, forward and inverse, on the multi-rate
+identification log, validated on the sines and minor loops), fit the plant (stepped-sine
+log, else the noise log), design every controller, validate. Every artifact is written
+on the way.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from piezoid.errors import DataError, FitError, ParameterError
+
+__all__ = ["PipelineResult", "pipeline_outputs", "run_pipeline"]
+
+CONTROLLERS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
+
+
+@dataclass
+class PipelineResult:
+    """Written files and per-stage wall times [s]."""
+
+    outputs: dict[str, str]
+    timings: list[tuple[str, float]]
+    warnings: list[str] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def pipeline_outputs(out_dir: str | Path) -> dict[str, Path]:
+    """Every file the pipeline writes, by role."""
+    out = Path(out_dir)
+    files = {
+        "hysteresis": out / "hysteresis.json",
+        "hysteresis_inverse": out / "hysteresis.inverse.json",
+        "plant": out / "plant.json",
+        "report": out / "report.html",
+        "report_json": out / "report.json",
+    }
+    for m in CONTROLLERS:
+        files[f"controller_{m}"] = out / f"controller.{m}.json"
+    return files
+
+
+def _pick(directory: Path, *names: str) -> Path:
+    for n in names:
+        if (directory / n).is_file():
+            return directory / n
+    raise DataError(f"{directory}: none of {', '.join(names)} found")
+
+
+def run_pipeline(
+    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None
+) -> PipelineResult:
+    """Run every stage (see the module docstring) and write the artifacts into ``out_dir``."""
+    from piezoid.artifacts import make_artifact, save_artifact, write_atomic
+    from piezoid.data import read_log
+    from piezoid.design.api import controller_body, design_method
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.validate.run import run_report
+
+    d = Path(dataset_dir)
+    if not d.is_dir():
+        raise DataError(f"{d}: not a dataset directory")
+    files = pipeline_outputs(out_dir)
+    timings: list[tuple[str, float]] = []
+    warnings: list[str] = []
+    t0 = time.perf_counter()
+
+    ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
+    held = [read_log(p) for p in sorted(d.glob("sine_*hz.csv")) + sorted(d.glob("minor_loops.csv"))]
+    for direction, key in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
+        fit = fit_log(ident, "rdpi", direction)
+        body = {
+            "model": "rdpi",
+            "direction": direction,
+            "params": fit.params,
+            "metrics": {"train": fit.train, "validation": [evaluate(fit, v) for v in held]},
+            "fit": fit.info,
+        }
+        save_artifact(
+            files[key], make_artifact("hysteresis-model", body, provenance=ident.provenance())
+        )
+    timings.append(("hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
+
+    t1 = time.perf_counter()
+    plant_log = read_log(_pick(d, "stepped_sine.csv", "noise.csv"))
+    method = "stepped-sine" if plant_log.frequency_hz is not None else "broadband"
+    pf = fit_plant(frf_from_log(plant_log, method), 2, 3)
+    pdoc = make_artifact(
+        "plant-model", {**plant_body(pf), "method": method}, provenance=plant_log.provenance()
+    )
+    save_artifact(files["plant"], pdoc)
+    timings.append((f"plant ({method}, nb=2, na=3)", time.perf_counter() - t1))
+
+    t2 = time.perf_counter()
+    ts = plant_log.dt
+    controllers = []
+    for m in CONTROLLERS:
+        try:
+            design = design_method(pdoc, m, ts, hysteresis=files["hysteresis_inverse"].name)
+            body = controller_body(design, pdoc, ts, "tustin")
+        except (FitError, ParameterError) as exc:
+            warnings.append(f"{m}: {exc}")
+            continue
+        if body["stable_on_full_plant"] is False:
+            warnings.append(f"{m}: unstable on the full plant; left out")
+            continue
+        save_artifact(
+            files[f"controller_{m}"],
+            make_artifact("controller", body, provenance={"plant": "plant.json"}),
+        )
+        controllers.append(str(files[f"controller_{m}"]))
+    timings.append((f"controllers ({len(controllers)} designs)", time.perf_counter() - t2))
+
+    t3 = time.perf_counter()
+    if stage is None and d.name in ("stack-a",):
+        stage = d.name
+    doc, html_text = run_report(
+        plant_path=str(files["plant"]),
+        controller_paths=controllers,
+        hysteresis_paths=[str(files["hysteresis"]), str(files["hysteresis_inverse"])],
+        stage=stage,
+        reference_path=None,
+        noise_rms=0.015,
+        seed=0,
+        criteria={},
+    )
+    save_artifact(files["report_json"], doc)
+    write_atomic(files["report"], html_text)
+    timings.append(
+        (
+            "validation and report" + (f" (on stage {stage})" if stage else ""),
+            time.perf_counter() - t3,
+        )
+    )
+    timings.append(("total", time.perf_counter() - t0))
+    written = {k: str(v) for k, v in files.items() if v.exists()}
+    return PipelineResult(written, timings, warnings, doc["summary"])

@@ -1,0 +1,423 @@
+"""Validation runs and the report: configurations side by side, metrics, HTML and JSON.
+
+Configurations compared, as seed 000 Table 6 and seed 004 Table 6 do: feedforward only
+(the inverse hysteresis model, open loop), each controller alone, and each linear or PID
+controller with the feedforward added (the composite). Metrics per run (seeds 002, 004,
+DESIGN.md section 5) are computed after the first tenth of the run (start-up).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.metrics import loop_width, tracking_metrics
+from piezoid.validate.loop import LoopResult, simulate_loop
+
+__all__ = ["Validation", "references", "render_html", "run_validation", "step_metrics"]
+
+#: Controllers whose law adds the inverse-hysteresis feedforward (the model-based laws
+#: SMC and backstepping carry their own feedforward).
+FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate")
+
+
+def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
+    """The standard references [µm] between ``low`` and ``high``.
+
+    ``step`` (from 20 % to 60 % of the range at 0.02 s), ``triangle_5hz`` (the full range,
+    as seed 000's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (seed 001), and a multi-frequency
+    profile (1 + 5 + 10 Hz). Periodic references start at their minimum.
+    """
+    span = high - low
+
+    def tvec(d: float) -> np.ndarray:
+        return np.arange(round(d / ts)) * ts
+
+    out: dict[str, np.ndarray] = {}
+    t = tvec(0.25)
+    out["step"] = np.where(t >= 0.02, low + 0.6 * span, low + 0.2 * span)
+    t = tvec(0.6)
+    out["triangle_5hz"] = low + span * (1 - np.abs(2 * ((5 * t) % 1) - 1))
+    for f, d in ((1, 1.2), (5, 0.6), (10, 0.4), (20, 0.3)):
+        t = tvec(d)
+        out[f"sine_{f}hz"] = low + 0.5 * span * (1 - np.cos(2 * np.pi * f * t))
+    t = tvec(1.2)
+    multi = (
+        (1 - np.cos(2 * np.pi * t))
+        + 0.4 * (1 - np.cos(2 * np.pi * 5 * t))
+        + 0.2 * (1 - np.cos(2 * np.pi * 10 * t))
+    )
+    out["multi"] = low + span * multi / multi.max()
+    return out
+
+
+def step_metrics(
+    t: np.ndarray, r: np.ndarray, y: np.ndarray, band: float
+) -> dict[str, float | None]:
+    """Overshoot [%] and settling time [s] into ±band of the final reference, after the step."""
+    k = int(np.flatnonzero(np.diff(r) != 0)[0]) + 1 if np.any(np.diff(r) != 0) else 0
+    r0, r1 = r[k - 1] if k else r[0], r[-1]
+    change = r1 - r0
+    yy = y[k:]
+    if change == 0 or not np.all(np.isfinite(yy)):
+        return {"overshoot_pct": None, "settling_time_s": None}
+    over = 100.0 * max(0.0, float(np.max((yy - r1) * np.sign(change))) / abs(change))
+    outside = np.flatnonzero(np.abs(yy - r1) > band)
+    settle = (
+        None
+        if outside.size and outside[-1] == yy.size - 1
+        else float((outside[-1] + 1 if outside.size else 0) * (t[1] - t[0]))
+    )
+    return {"overshoot_pct": over, "settling_time_s": settle}
+
+
+@dataclass
+class Validation:
+    """All runs of a validation: ``runs[reference][configuration] -> metrics``."""
+
+    runs: dict[str, dict[str, dict[str, Any]]]
+    traces: dict[str, dict[str, LoopResult]]
+    config_names: list[str]
+    notes: list[str]
+
+
+def run_validation(
+    plant: tuple[list[float], list[float]],
+    ts: float,
+    *,
+    controllers: list[dict[str, Any]],
+    hysteresis: Any = None,
+    feedforward: Any = None,
+    refs: dict[str, np.ndarray],
+    stage: Any = None,
+    noise_rms: float = 0.015,
+    band_um: float = 0.05,
+    seed: int = 0,
+) -> Validation:
+    """Run every configuration on every reference (see the module docstring)."""
+    configs: list[tuple[str, Any, dict[str, Any] | None]] = []
+    if feedforward is not None:
+        configs.append(("feedforward only", feedforward, None))
+    for c in controllers:
+        if c["method"] == "fhan":
+            continue
+        configs.append((c["method"], None, c))
+        if feedforward is not None and c["method"] in FF_COMPATIBLE:
+            configs.append((f"{c['method']} + feedforward", feedforward, c))
+    notes = []
+    if any(c["method"] == "fhan" for c in controllers):
+        notes.append(
+            "fhan is a reference-shaping filter, not a feedback law: not simulated as a loop"
+        )
+    if stage is not None:
+        notes.append(
+            f"loops closed on the virtual stage {stage.name} (its own hysteresis, creep, dynamics)"
+        )
+    elif hysteresis is not None:
+        notes.append(
+            "loops closed on the forward hysteresis model followed by the plant's "
+            "normalised dynamics"
+        )
+    else:
+        notes.append("loops closed on the identified linear plant (no hysteresis model given)")
+    runs: dict[str, dict[str, dict[str, Any]]] = {}
+    traces: dict[str, dict[str, LoopResult]] = {}
+    for rname, r in refs.items():
+        runs[rname], traces[rname] = {}, {}
+        skip = max(1, r.size // 10) if rname != "step" else 0
+        base = None
+        if rname != "step":
+            # the uncompensated open loop: the reference scaled linearly onto the drive range
+            base = _open_loop_width(plant, ts, r, hysteresis, stage, seed)
+        for name, ff, ctl in configs:
+            res = simulate_loop(
+                r,
+                ts,
+                plant,
+                hysteresis=hysteresis,
+                feedforward=ff,
+                controller=ctl,
+                noise_rms=noise_rms,
+                seed=seed,
+                stage=stage,
+            )
+            traces[rname][name] = res
+            m: dict[str, Any] = {"bounded": res.bounded}
+            if res.bounded:
+                m.update(tracking_metrics(r[skip:], res.y[skip:], res.u[skip:]))
+                if rname == "step":
+                    m.update(step_metrics(res.t, r, res.y, band_um))
+                else:
+                    w = loop_width(r[skip:], res.y[skip:])
+                    m["loop_width_pct"] = 100.0 * w / max(float(np.ptp(res.y[skip:])), 1e-300)
+                    if base:
+                        m["loop_width_reduction_pct"] = 100.0 * (1.0 - m["loop_width_pct"] / base)
+            runs[rname][name] = m
+    return Validation(runs, traces, [c[0] for c in configs], notes)
+
+
+def _open_loop_width(plant, ts, r, hysteresis, stage, seed) -> float | None:
+    from piezoid.validate.loop import simulate_loop as sim
+
+    class _Linear:
+        def __init__(self, lo, hi, rlo, rhi):
+            self.a = (hi - lo) / max(rhi - rlo, 1e-300)
+            self.lo, self.rlo = lo, rlo
+
+        def predict(self, x, dt=None):
+            return self.lo + self.a * (np.asarray(x) - self.rlo)
+
+    dc = float(plant[0][-1]) / float(plant[1][-1])
+    if not np.isfinite(dc) or dc <= 0:
+        return None
+    lin = _Linear(float(r.min()) / dc, float(r.max()) / dc, float(r.min()), float(r.max()))
+    res = sim(r, ts, plant, hysteresis=hysteresis, feedforward=lin, stage=stage, seed=seed)
+    if not res.bounded:
+        return None
+    skip = max(1, r.size // 10)
+    u = res.u[skip:]
+    return 100.0 * loop_width(u, res.y[skip:]) / max(float(np.ptp(res.y[skip:])), 1e-300)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "NO"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return html.escape(str(v))
+
+
+def _table(headers: list[str], rows: list[list[Any]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
+    """One self-contained HTML page (PNG images inlined) from a report document."""
+    s = doc["summary"]
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        "<title>piezoid validation report</title>",
+        "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}"
+        "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
+        "text-align:right}th{background:#eee}.pass{color:#070}.fail{color:#b00}img{max-width:100%}"
+        "</style></head><body>",
+        "<h1>piezoid validation report</h1>",
+        "<section id='summary'><h2>Summary</h2>",
+        _table(["item", "value"], [[k, v] for k, v in s["items"].items()]),
+        f"<p class='{'pass' if s['pass'] else 'fail'}'>acceptance: "
+        f"{'PASS' if s['pass'] else 'FAIL'}</p>",
+        "<ul>" + "".join(f"<li>{html.escape(c)}</li>" for c in s["criteria"]) + "</ul></section>",
+    ]
+    for key, title in (
+        ("hysteresis", "Hysteresis"),
+        ("plant", "Plant"),
+        ("controllers", "Controllers"),
+        ("closed_loop", "Closed loop"),
+    ):
+        sec = doc["sections"][key]
+        parts.append(f"<section id='{key}'><h2>{title}</h2>")
+        for t in sec.get("tables", []):
+            parts.append(f"<h3>{html.escape(t['title'])}</h3>")
+            parts.append(_table(t["headers"], t["rows"]))
+        for note in sec.get("notes", []):
+            parts.append(f"<p>{html.escape(note)}</p>")
+        for img in sec.get("images", []):
+            data = base64.b64encode(images[img]).decode("ascii")
+            parts.append(
+                f"<figure><img alt='{html.escape(img)}' src='data:image/png;base64,{data}'>"
+                f"<figcaption>{html.escape(img)}</figcaption></figure>"
+            )
+        parts.append("</section>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def headline(val: Validation, reference: str = "triangle_5hz") -> tuple[str, dict[str, Any]]:
+    """The best configuration (lowest RMSE) on the headline reference."""
+    runs = val.runs.get(reference) or next(iter(val.runs.values()))
+    ok = {k: v for k, v in runs.items() if v.get("bounded")}
+    if not ok:
+        return "", {}
+    best = min(ok, key=lambda k: ok[k]["rmse"])
+    return best, ok[best]
+
+
+def report_document(
+    val: Validation,
+    *,
+    plant_doc: dict[str, Any],
+    controllers: list[dict[str, Any]],
+    hysteresis_docs: list[dict[str, Any]],
+    criteria: dict[str, float],
+    inputs: dict[str, str],
+) -> dict[str, Any]:
+    """The ``report`` artifact body: summary (with pass/fail) and four sections."""
+    best, hm = headline(val)
+    checks = []
+    passed = True
+    for key, limit in criteria.items():
+        metric = {"max_rmse": "rmse", "max_error": "e_ma", "max_mean_error": "IAE"}[key]
+        value = hm.get(metric)
+        ok = value is not None and value <= limit
+        passed &= ok
+        checks.append(
+            f"{metric} of '{best}' on triangle_5hz = {_fmt(value)} um <= {limit:g} um: "
+            f"{'pass' if ok else 'FAIL'}"
+        )
+    if not checks:
+        checks.append("no acceptance criteria given")
+    bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
+    items = {
+        "plant": inputs.get("plant", ""),
+        "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
+        or "none",
+        "controllers": ", ".join(c["method"] for c in controllers) or "none",
+        "best configuration (triangle 5 Hz)": best,
+        "its RMSE [um]": hm.get("rmse"),
+        "its max error [um]": hm.get("e_ma"),
+        "its e_mr": hm.get("e_mr"),
+        "every loop bounded": bounded,
+    }
+    hyst_rows = []
+    for d in hysteresis_docs:
+        tr = d["metrics"]["train"]
+        hyst_rows.append(
+            [
+                d["model"],
+                d["direction"],
+                d["provenance"].get("file", ""),
+                tr["rmse"],
+                tr["max_error"],
+                tr["rmse_pct"],
+            ]
+        )
+        for v in d["metrics"]["validation"]:
+            m = v["metrics"]
+            hyst_rows.append(
+                [d["model"], d["direction"], v["file"], m["rmse"], m["max_error"], m["rmse_pct"]]
+            )
+    diag = plant_doc["diagnostics"]
+    plant_rows = [
+        [p["re"], p["im"], p["omega_n"], p["zeta"], p["freq_hz"]] for p in plant_doc["poles"]
+    ]
+    ctl_rows = []
+    for c in controllers:
+        full = (c.get("predicted") or {}).get("full") or {}
+        gains = ", ".join(
+            f"{k} {v:.4g}" for k, v in c["gains"].items() if isinstance(v, (int, float))
+        )
+        ctl_rows.append(
+            [
+                c["method"],
+                full.get("bandwidth_hz"),
+                full.get("gain_margin_db"),
+                full.get("phase_margin_deg"),
+                c.get("stable_on_full_plant"),
+                gains,
+            ]
+        )
+    loop_tables = []
+    cols = ["rmse", "e_ma", "e_MA", "e_MSD", "e_mr", "IAE", "RRMSE", "IAU"]
+    for rname, runs in val.runs.items():
+        extra = (
+            ["overshoot_pct", "settling_time_s"]
+            if rname == "step"
+            else ["loop_width_pct", "loop_width_reduction_pct"]
+        )
+        rows = [
+            [name, m.get("bounded")] + [m.get(k) for k in cols + extra] for name, m in runs.items()
+        ]
+        loop_tables.append(
+            {"title": rname, "headers": ["configuration", "bounded", *cols, *extra], "rows": rows}
+        )
+    bw_rows = [
+        [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
+        for c in controllers
+    ]
+    return {
+        "summary": {
+            "items": items,
+            "pass": bool(passed),
+            "criteria": checks,
+            "headline_reference": "triangle_5hz",
+        },
+        "sections": {
+            "hysteresis": {
+                "tables": [
+                    {
+                        "title": "fit metrics (train and held-out)",
+                        "headers": ["model", "direction", "data", "RMSE", "max", "RMSE %"],
+                        "rows": hyst_rows,
+                    }
+                ],
+                "images": ["hysteresis_loops.png"],
+            },
+            "plant": {
+                "tables": [
+                    {
+                        "title": "poles",
+                        "headers": ["re", "im", "omega_n [rad/s]", "zeta", "f [Hz]"],
+                        "rows": plant_rows,
+                    },
+                    {
+                        "title": "fit",
+                        "headers": [
+                            "relative error",
+                            "mag dB rms",
+                            "phase deg rms",
+                            "DC gain",
+                            "gain limit",
+                        ],
+                        "rows": [
+                            [
+                                diag["rel_error"],
+                                diag["mag_db_rms"],
+                                diag["phase_deg_rms"],
+                                plant_doc.get("dc_gain"),
+                                plant_doc.get("gain_limit"),
+                            ]
+                        ],
+                    },
+                ],
+                "images": ["bode.png"],
+            },
+            "controllers": {
+                "tables": [
+                    {
+                        "title": "designs on the full plant",
+                        "headers": [
+                            "method",
+                            "bandwidth [Hz]",
+                            "GM [dB]",
+                            "PM [deg]",
+                            "stable",
+                            "gains",
+                        ],
+                        "rows": ctl_rows,
+                    }
+                ],
+                "images": ["pole_map.png"],
+            },
+            "closed_loop": {
+                "tables": [
+                    *loop_tables,
+                    {
+                        "title": "-3 dB closed-loop bandwidth (linear, full plant)",
+                        "headers": ["method", "bandwidth [Hz]"],
+                        "rows": bw_rows,
+                    },
+                ],
+                "notes": val.notes,
+                "images": ["step_responses.png", "tracking.png"],
+            },
+        },
+        "runs": val.runs,
+    }
