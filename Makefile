@@ -17,10 +17,9 @@ $(STAMP): $(BIN)/python pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
+	@mkdir -p build
 	$(BIN)/piezoid simulate --stage stack-a --signal sine --freq 10 --duration 2 \
-		-o build/sine_10hz.csv --overwrite 2>/dev/null || (mkdir -p build && \
-		$(BIN)/piezoid simulate --stage stack-a --signal sine --freq 10 --duration 2 \
-		-o build/sine_10hz.csv --overwrite)
+		-o build/sine_10hz.csv --overwrite
 	$(BIN)/piezoid info build/sine_10hz.csv
 	$(BIN)/piezoid pipeline datasets/stack-a -o build/demo --overwrite
 
@@ -40,6 +39,7 @@ bench: $(STAMP)
 	PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/python benchmarks/bench_fit.py
 	PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/python benchmarks/bench_plant.py
 	PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/python benchmarks/bench_tdnn.py
+	PATH=$(CURDIR)/$(BIN):$$PATH $(BIN)/python benchmarks/bench_pipeline.py
 
 clean:
 	rm -rf $(VENV) build .pytest_cache .ruff_cache .hypothesis *.egg-info

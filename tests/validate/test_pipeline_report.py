@@ -1,0 +1,153 @@
+"""The pipeline on stack-a, the report's structure, and the pinned headline metrics."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from conftest import DATASETS, REPO
+
+from piezoid.artifacts import load_artifact
+from piezoid.cli.main import cli
+
+GOLDEN = REPO / "tests" / "regression" / "pipeline_stack_a.json"
+#: The pipeline is deterministic; BLAS builds and the (c3, c4) search can still move
+#: tracking errors by a few percent between machines.
+PIN_RTOL = 0.05
+SECTIONS = ("summary", "hysteresis", "plant", "controllers", "closed_loop")
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pipe")
+    r = CliRunner().invoke(cli, ["pipeline", str(DATASETS / "stack-a"), "-o", str(d)])
+    assert r.exit_code == 0, r.output
+    assert f"report: {d / 'report.html'}" in r.output
+    assert "total" in r.output  # the per-stage time table
+    return d
+
+
+class _Collect(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.sections: list[str] = []
+        self.images: list[str] = []
+        self.cells: list[str] = []
+        self._in_td = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "section":
+            self.sections.append(a.get("id", ""))
+        if tag == "img":
+            assert a["src"].startswith("data:image/png;base64,")  # embedded, no network
+            self.images.append(a["alt"])
+        self._in_td = tag == "td"
+
+    def handle_data(self, data):
+        if self._in_td:
+            self.cells.append(data)
+
+
+def test_report_html_has_every_section_and_image(out):
+    p = _Collect()
+    p.feed((out / "report.html").read_text())
+    assert tuple(p.sections) == SECTIONS
+    assert set(p.images) == {
+        "hysteresis_loops.png",
+        "bode.png",
+        "pole_map.png",
+        "step_responses.png",
+        "tracking.png",
+    }
+    assert not re.search(r"(src|href)=['\"]https?:", (out / "report.html").read_text())
+
+
+def test_report_numbers_equal_json(out):
+    doc = load_artifact(out / "report.json", "report")
+    text = (out / "report.html").read_text()
+    runs = doc["runs"]["triangle_5hz"]
+    for name, m in runs.items():
+        assert f"{m['rmse']:.4g}" in text, name  # the HTML shows the JSON's numbers
+    assert f"{doc['summary']['items']['its RMSE [um]']:.4g}" in text
+
+
+def test_composite_beats_each_part(out):
+    runs = load_artifact(out / "report.json")["runs"]["triangle_5hz"]
+    composite = runs["pavpf + feedforward"]["rmse"]
+    # seed 000 Table 6: feedforward + damping + integral beats each alone
+    assert composite < runs["feedforward only"]["rmse"]
+    assert composite < runs["pavpf"]["rmse"]
+
+
+def test_every_controller_keeps_the_loop_bounded(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    for ref, by_config in runs.items():
+        for name, m in by_config.items():
+            assert m["bounded"], (ref, name)
+
+
+def test_headline_metrics_pinned(out):
+    doc = load_artifact(out / "report.json")
+    table = {
+        ref: {name: round(m["rmse"], 6) for name, m in by.items()}
+        for ref, by in doc["runs"].items()
+        if ref in ("triangle_5hz", "sine_5hz", "step")
+    }
+    if os.environ.get("PIEZOID_UPDATE_GOLDEN") == "1":
+        GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
+    golden = json.loads(GOLDEN.read_text())
+    for ref, by in golden.items():
+        for name, value in by.items():
+            assert table[ref][name] == pytest.approx(value, rel=PIN_RTOL, abs=0.01), (ref, name)
+
+
+def test_validate_acceptance_exit_code(out, tmp_path):
+    args = [
+        "validate",
+        "--plant",
+        str(out / "plant.json"),
+        "--controller",
+        str(out / "controller.pavpf.json"),
+        "--hysteresis",
+        str(out / "hysteresis.json"),
+        "--hysteresis",
+        str(out / "hysteresis.inverse.json"),
+        "--stage",
+        "stack-a",
+    ]
+    r = CliRunner().invoke(cli, [*args, "-o", str(tmp_path / "a.html"), "--max-rmse", "1e-6"])
+    assert r.exit_code == 3 and "acceptance criteria failed" in r.output
+    r = CliRunner().invoke(
+        cli, [*args, "-o", str(tmp_path / "b.html"), "--max-rmse", "5", "--json"]
+    )
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["summary"]["pass"] is True
+    assert (tmp_path / "b.json").exists()
+
+
+def test_pipeline_refuses_existing_outputs(out):
+    r = CliRunner().invoke(cli, ["pipeline", str(DATASETS / "stack-a"), "-o", str(out)])
+    assert r.exit_code == 1 and "exists; pass --overwrite" in r.output
+
+
+def test_stage_stepper_matches_simulate():
+    from piezoid import signals as sg
+    from piezoid.simulate import StageStepper, builtin_stage, simulate
+
+    st = builtin_stage("stack-a")
+    t = sg.time_vector(0.5, 5000)
+    u = sg.sine(t, 10, 70, 75, -np.pi / 2)
+    ref = simulate(st, u, 5000).y_true[:, 0]
+    b = StageStepper(st, 5000, u0=u[0])
+    y = []
+    for v in u:
+        b.advance(v)
+        y.append(b.output())
+    # same equations; simulate's creep lags run one sample behind (documented): < 0.01 um
+    np.testing.assert_allclose(np.array(y)[:-1], ref[1:], rtol=0, atol=0.01)
