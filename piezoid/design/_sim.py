@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DiscretePlant", "run_loop"]
+__all__ = ["DiscretePlant", "run_loop", "sine_test"]
 
 
 @dataclass
@@ -66,3 +66,24 @@ def run_loop(
             ys[k:], us[k:] = np.inf, np.inf
             break
     return ys, us
+
+
+def sine_test(
+    full_plant: tuple[list[float], list[float]], ts: float, v_range: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Open-loop response of the plant to a full-range 5 Hz sine over 0.6 s.
+
+    Used to bound what a reduced model leaves out. Returns t [s], u [V] and y [µm]
+    with the first 0.2 s (the start-up transient) dropped.
+    """
+    plant = DiscretePlant.from_tf(*full_plant, ts)
+    t = np.arange(int(0.6 / ts)) * ts
+    mid, half = 0.5 * (v_range[0] + v_range[1]), 0.5 * (v_range[1] - v_range[0])
+    u = mid - half * np.cos(2 * np.pi * 5 * t)
+    x = plant.steady_state(u[0])
+    y = np.empty_like(u)
+    for k, uk in enumerate(u):
+        y[k] = plant.c @ x + plant.d * uk
+        x = plant.a @ x + plant.b * uk
+    keep = t > 0.2
+    return t[keep], u[keep], y[keep]

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezoid.design._sim import DiscretePlant
+from piezoid.design._sim import sine_test
 from piezoid.design.common import Design
 from piezoid.errors import FitError
 
@@ -57,20 +57,11 @@ class BacksteppingLaw:
 
 
 def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
-    plant = DiscretePlant.from_tf(*full_plant, ts)
-    t = np.arange(int(0.6 / ts)) * ts
-    u = 0.5 * (v_range[0] + v_range[1]) - 0.5 * (v_range[1] - v_range[0]) * np.cos(
-        2 * np.pi * 5 * t
-    )
-    x = plant.steady_state(u[0])
-    y = np.empty_like(u)
-    for k, uk in enumerate(u):
-        y[k] = plant.c @ x + plant.d * uk
-        x = plant.a @ x + plant.b * uk
+    _, u, y = sine_test(full_plant, ts, v_range)
     yd = np.gradient(y, ts)
     ydd = np.gradient(yd, ts)
     d = ydd + second["two_xi_omega"] * yd + second["omega_m2"] * y - second["delta"] * u
-    return float(np.max(np.abs(d[t > 0.2])))
+    return float(np.max(np.abs(d)))
 
 
 def design_backstepping(

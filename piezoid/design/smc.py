@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezoid.design._sim import DiscretePlant
+from piezoid.design._sim import sine_test
 from piezoid.design.common import Design
 from piezoid.errors import FitError
 
@@ -29,19 +29,10 @@ def disturbance_bound(
     v_range: tuple[float, float],
 ) -> float:
     """max |φ| = |ẏ + y/T - K u/T| of the full plant's response to a full-range 5 Hz sine [µm/s]."""
-    plant = DiscretePlant.from_tf(*full_plant, ts)
-    t = np.arange(int(0.6 / ts)) * ts
-    u = 0.5 * (v_range[0] + v_range[1]) - 0.5 * (v_range[1] - v_range[0]) * np.cos(
-        2 * np.pi * 5 * t
-    )
-    x = plant.steady_state(u[0])
-    y = np.empty_like(u)
-    for k, uk in enumerate(u):
-        y[k] = plant.c @ x + plant.d * uk
-        x = plant.a @ x + plant.b * uk
+    _, u, y = sine_test(full_plant, ts, v_range)
     ydot = np.gradient(y, ts)
     phi = ydot + y / first["T"] - first["K"] * u / first["T"]
-    return float(np.max(np.abs(phi[t > 0.2])))  # after the start-up transient
+    return float(np.max(np.abs(phi)))
 
 
 class SMCLaw:
