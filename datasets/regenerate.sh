@@ -17,3 +17,5 @@ sim stack-a/noise.csv           --stage stack-a --signal noise --band 0:1000 --l
 sim stack-a/steps.csv           --stage stack-a --signal steps --hold 0.2 --duration 1
 sim ttp/ident_two_tone.csv      --stage ttp --signal two-tone --duration 4
 sim ttp/steps.csv               --stage ttp --signal steps --hold 0.2 --duration 1
+sim ttp/ident_multirate.csv     --stage ttp --signal bursts --freqs 2,8,30,80 --duration 4
+sim ttp/noise.csv               --stage ttp --signal noise --band 0:1000 --low 45 --high 105 --duration 4 --seed 1

@@ -27,11 +27,13 @@ from piezoid.errors import DataError
 
 __all__ = [
     "Log",
+    "Pose",
     "Reference",
     "canonical_columns",
     "detect_columns",
     "numeric_column",
     "read_log",
+    "read_pose",
     "read_reference",
     "read_table",
     "summarize_log",
@@ -352,6 +354,18 @@ def detect_columns(
             used.append(col)
     n_in = 1 if isinstance(chosen["input"], str) else len(chosen["input"])
     n_out = 1 if isinstance(chosen["output"], str) else len(chosen["output"])
+    if n_in > 1 or n_out > 1:
+        ins = {_parse_name(c).channel: c for c in _as_tuple(chosen["input"])}
+        outs = {_parse_name(c).channel: c for c in _as_tuple(chosen["output"])}
+        if n_in > 1:
+            for ch in sorted(set(ins) - set(outs)):
+                raise DataError(
+                    f"{source}: channel {ch} has an input column ({ins[ch]}) but no output column"
+                )
+            for ch in sorted(set(outs) - set(ins)):
+                raise DataError(
+                    f"{source}: channel {ch} has an output column ({outs[ch]}) but no input column"
+                )
     if n_in not in (1, n_out):
         raise DataError(
             f"{source}: {n_in} input columns but {n_out} output columns; "
@@ -387,6 +401,12 @@ def _decode_head(head: bytes) -> str:
     if len(head) == _HEAD_BYTES:
         head = head[: head.rfind(b"\n") + 1] or head
     return head.decode("utf-8-sig")
+
+
+def _as_tuple(cols: str | tuple[str, ...] | None) -> tuple[str, ...]:
+    if cols is None:
+        return ()
+    return (cols,) if isinstance(cols, str) else tuple(cols)
 
 
 def _sniff(first_line: str) -> tuple[str, str]:
@@ -440,6 +460,11 @@ def numeric_column(values: np.ndarray, col: str, source: str) -> np.ndarray:
     nonfinite = ~np.isfinite(arr)
     if nonfinite.any():
         k = int(np.flatnonzero(nonfinite)[0])
+        if 0 < k and np.isnan(arr[k:]).all():
+            raise DataError(
+                f"{source}: column {col!r} ends at row {k} while the log has {arr.size} rows "
+                "(channels of different lengths?)"
+            )
         what = "empty or NaN" if np.isnan(arr[k]) else "infinite"
         count = int(nonfinite.sum())
         more = f" ({count} such cells)" if count > 1 else ""
@@ -867,3 +892,68 @@ def read_reference(
             f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
         )
     return Reference(t=t, r=r, dt=dt, column=rcol, unit=unit, source=source, sha256=sha)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A tip-tilt-piston pose trajectory.
+
+    Attributes
+    ----------
+    t : ndarray
+        Time [s].
+    pose : ndarray, shape (n, 3)
+        Δz [µm], θx [rad], θy [rad].
+    dt : float
+    source, sha256 : str
+    """
+
+    t: np.ndarray
+    pose: np.ndarray
+    dt: float
+    source: str
+    sha256: str
+
+
+def read_pose(path: str | Path, *, fs: float | None = None) -> Pose:
+    """Read a pose CSV with columns ``t, dz, theta_x, theta_y``.
+
+    ``dz`` is in µm; the angles are in mrad unless their names end in ``_rad``
+    (``theta_x_rad``), as the stage's tilt range is a few mrad.
+
+    Raises
+    ------
+    DataError
+        Missing columns, bad cells or time, as :func:`read_log`.
+    """
+    frame, source, sha = read_table(path)
+    parsed = {n: _parse_name(n) for n in frame.columns}
+
+    def find(base: str) -> str:
+        hits = [n for n, p in parsed.items() if p.base == base or n.lower().startswith(base + "_")]
+        if not hits:
+            raise DataError(f"{source}: no {base} column (a pose needs t, dz, theta_x, theta_y)")
+        return hits[0]
+
+    cols = {k: find(k) for k in ("dz", "theta_x", "theta_y")}
+    n = len(frame)
+    if n < 2:
+        raise DataError(f"{source}: too few samples: {n} rows")
+    vals = {k: numeric_column(frame[c].to_numpy(), c, source) for k, c in cols.items()}
+    for k in ("theta_x", "theta_y"):
+        unit = (parsed[cols[k]].unit or "").lower()
+        if not (unit == "rad" or cols[k].lower().endswith("_rad")):
+            vals[k] = vals[k] * 1e-3  # mrad -> rad
+    tcol = next((n_ for n_, p in parsed.items() if _role_of(p) == "time"), None)
+    arrays = [vals["dz"], vals["theta_x"], vals["theta_y"]]
+    if tcol is not None:
+        t = numeric_column(frame[tcol].to_numpy(), tcol, source)
+        t, arrays, _, dt, _ = _check_time(
+            t, arrays, None, source=source, col=tcol, fs=fs, allow_jitter=False
+        )
+    elif fs is not None:
+        dt = 1.0 / fs
+        t = np.arange(n) * dt
+    else:
+        raise DataError(f"{source}: no time column found (looked for t|time); pass --fs")
+    return Pose(t=t, pose=np.column_stack(arrays), dt=dt, source=source, sha256=sha)

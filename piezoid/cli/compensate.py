@@ -19,6 +19,14 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
 @click.option("--vmax", type=float, default=150.0, show_default=True, help="Amplifier maximum [V].")
 @click.option("--stage", help="Also run the drive through this virtual stage (stack-a, ttp, FILE).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed (--stage).")
+@click.option(
+    "--pose",
+    is_flag=True,
+    help="REFERENCE.csv is a pose (t, dz [um], theta_x, theta_y [mrad]); MODEL.json is a "
+    "comma-separated list of the three actuators' models (PEA1,PEA2,PEA3).",
+)
+@click.option("--l-mm", type=float, default=89.0, show_default=True, help="Stage geometry l [mm].")
+@click.option("--h-mm", type=float, default=77.0, show_default=True, help="Stage geometry h [mm].")
 @output_option()
 @json_option
 @click.pass_context
@@ -30,6 +38,9 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
     With --stage, reports the open-loop hysteresis reduction on the virtual stage.
     """
     check_outputs(opts["output"], overwrite=opts["overwrite"])
+    if opts["pose"]:
+        _compensate_pose(ctx, model_path, ref_path, opts)
+        return
     from piezoid.artifacts import load_artifact
     from piezoid.data import read_reference, write_log
     from piezoid.hysteresis.compensation import feedforward
@@ -97,4 +108,99 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
             f"  on stage {stage.name}: loop width {ol['width_before_pct']:.2f} % -> "
             f"{ol['width_after_pct']:.2f} % of span (reduction {ol['loop_reduction_pct']:.1f} %), "
             f"RMSE {ol['rmse']:.4g} um, max {ol['e_ma']:.4g} um"
+        )
+
+
+def _compensate_pose(
+    ctx: click.Context, model_paths: str, pose_path: str, opts: dict[str, Any]
+) -> None:
+    """Three inverse models, one pose trajectory: the three actuators' feedforward."""
+    import numpy as np
+
+    from piezoid.artifacts import load_artifact
+    from piezoid.data import read_pose, write_log
+    from piezoid.errors import ParameterError
+    from piezoid.hysteresis.compensation import feedforward
+    from piezoid.hysteresis.fitting import displacement_range, model_from_artifact
+    from piezoid.kinematics import pose_to_strokes
+
+    paths = [p for p in model_paths.split(",") if p]
+    if len(paths) != 3:
+        raise ParameterError(f"--pose needs three models (PEA1,PEA2,PEA3), got {len(paths)}")
+    docs = [load_artifact(p, "hysteresis-model") for p in paths]
+    pose = read_pose(pose_path, fs=opts["fs"])
+    strokes = pose_to_strokes(pose.pose, l_mm=opts["l_mm"], h_mm=opts["h_mm"])
+    names = []
+    cols: dict[str, Any] = {"t_s": pose.t}
+    drives = []
+    for i, doc in enumerate(docs):
+        chans = [c for c in doc.get("provenance", {}).get("channels", []) if c]
+        name = chans[0] if len(chans) == 1 else f"PEA{i + 1}"
+        names.append(name)
+        ff = feedforward(
+            model_from_artifact(doc, "inverse"),
+            strokes[:, i],
+            pose.dt,
+            v_range=(opts["vmin"], opts["vmax"]),
+            model_range=displacement_range(doc),
+        )
+        if ff.n_reference_clamped:
+            note(
+                ctx,
+                f"warning: {name}: {ff.n_reference_clamped} reference samples clamped to the "
+                "model's range",
+            )
+        if ff.n_drive_clamped:
+            note(
+                ctx,
+                f"warning: {name}: {ff.n_drive_clamped} drive samples clamped to the "
+                "amplifier range",
+            )
+        cols[f"ref_{name}_um"] = ff.reference
+        drives.append(ff.u)
+    for name, u in zip(names, drives, strict=True):
+        cols[f"u_{name}_V"] = u
+    summary: dict[str, Any] = {"output": opts["output"], "actuators": names, "n": int(pose.t.size)}
+    if opts["stage"]:
+        from piezoid.metrics import tracking_metrics
+        from piezoid.simulate import load_stage, simulate
+        from piezoid.validate.pose import pose_errors
+
+        stage = load_stage(opts["stage"])
+        if len(stage.actuators) != 3:
+            raise ParameterError(
+                f"--pose --stage needs a three-actuator stage; {stage.name} has "
+                f"{len(stage.actuators)}"
+            )
+        res = simulate(stage, np.column_stack(drives), 1.0 / pose.dt, seed=opts["seed"])
+        e = strokes - res.y
+        skip = max(1, e.shape[0] // 10)
+        summary["actuators_rmse_um"] = {
+            n: tracking_metrics(strokes[skip:, i], res.y[skip:, i])["rmse"]
+            for i, n in enumerate(names)
+        }
+        ep = pose_errors(e, l_mm=opts["l_mm"], h_mm=opts["h_mm"])[skip:]
+        summary["pose_rmse"] = {
+            "dz_um": float(np.sqrt(np.mean(ep[:, 0] ** 2))),
+            "theta_x_mrad": float(np.sqrt(np.mean(ep[:, 1] ** 2))),
+            "theta_y_mrad": float(np.sqrt(np.mean(ep[:, 2] ** 2))),
+        }
+    write_log(
+        opts["output"],
+        cols,
+        dict.fromkeys(cols, "%.10g"),
+        comments=[f"piezoid compensate --pose: {', '.join(paths)}; pose {pose.source}"],
+    )
+    if opts["as_json"]:
+        echo_json(summary)
+        return
+    click.echo(
+        f"wrote {opts['output']}: feedforward for {', '.join(names)} ({summary['n']} samples)"
+    )
+    if "pose_rmse" in summary:
+        pr = summary["pose_rmse"]
+        per = ", ".join(f"{n} {v:.4g} um" for n, v in summary["actuators_rmse_um"].items())
+        click.echo(
+            f"  open loop on {opts['stage']}: RMSE {per}; dz {pr['dz_um']:.4g} um, "
+            f"theta_x {pr['theta_x_mrad']:.4g} mrad, theta_y {pr['theta_y_mrad']:.4g} mrad"
         )

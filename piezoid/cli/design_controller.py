@@ -7,6 +7,7 @@ from typing import Any
 
 import click
 
+from piezoid.cli.channels import column_table, per_channel_path, run_channels
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 
 METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
@@ -19,7 +20,13 @@ def method_path(path: str, method: str) -> str:
 
 
 @click.command("design-controller")
-@click.argument("plant_path", metavar="PLANT.json", type=click.Path(dir_okay=False))
+@click.argument(
+    "plant_paths",
+    metavar="PLANT.json [PLANT2.json ...]",
+    nargs=-1,
+    required=True,
+    type=click.Path(dir_okay=False),
+)
 @click.option(
     "--method",
     type=click.Choice([*METHODS, "all"]),
@@ -55,80 +62,124 @@ def method_path(path: str, method: str) -> str:
 @output_option()
 @json_option
 @click.pass_context
-def design_controller_cmd(ctx: click.Context, plant_path: str, **opts: Any) -> None:
+def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **opts: Any) -> None:
     """Design a controller on PLANT.json and write a controller artifact.
+
+    With several plants (one per actuator, e.g. from fit-plant --channel all), each is
+    designed on its own and written to NAME.<channel>.json; the table has one column
+    per actuator.
 
     Gains by the papers' rules; continuous and discretised forms; predicted
     closed-loop poles, bandwidth and margins on the design model and on the full
     identified plant; nonlinear laws checked by closed-loop simulation.
     """
     methods = list(METHODS) if opts["method"] == "all" else [opts["method"]]
-    outputs = {
-        m: (method_path(opts["output"], m) if opts["method"] == "all" else opts["output"])
-        for m in methods
-    }
-    check_outputs(*outputs.values(), overwrite=opts["overwrite"])
     from piezoid.artifacts import load_artifact, make_artifact, save_artifact
     from piezoid.design.api import controller_body, design_method
     from piezoid.errors import FitError, ParameterError
 
-    doc = load_artifact(plant_path, "plant-model")
-    ts = opts["ts"] if opts["ts"] is not None else doc.get("provenance", {}).get("dt_s")
-    if ts is None:
-        raise ParameterError(
-            f"{plant_path}: the plant came from an FRF file with no sample period; pass --ts"
-        )
+    several = len(plant_paths) > 1
+    plants = {}
+    for k, path in enumerate(plant_paths):
+        doc = load_artifact(path, "plant-model")
+        chans = [c for c in doc.get("provenance", {}).get("channels", []) if c]
+        label = chans[0] if len(chans) == 1 else f"plant{k + 1}"
+        if label in plants:
+            label = f"{label}-{k + 1}"
+        plants[label] = (path, doc)
+
+    def outputs_for(label: str) -> dict[str, str]:
+        base = per_channel_path(opts["output"], label) if several else opts["output"]
+        return {m: (method_path(base, m) if opts["method"] == "all" else base) for m in methods}
+
+    check_outputs(
+        *[p for label in plants for p in outputs_for(label).values()], overwrite=opts["overwrite"]
+    )
     hyst = None
     if opts["hysteresis"]:
         load_artifact(opts["hysteresis"], "hysteresis-model")
         hyst = Path(opts["hysteresis"]).name
-    docs, rows = [], []
-    for m in methods:
-        try:
-            design = design_method(
-                doc,
-                m,
-                float(ts),
-                omega_b=opts["wb"],
-                period_s=opts["period"],
-                v_range=(opts["vmin"], opts["vmax"]),
-                hysteresis=hyst,
-                multirate_n=opts["multirate_n"],
+
+    def work(label: str) -> dict[str, Any]:
+        plant_path, doc = plants[label]
+        outputs = outputs_for(label)
+        ts = opts["ts"] if opts["ts"] is not None else doc.get("provenance", {}).get("dt_s")
+        if ts is None:
+            raise ParameterError(
+                f"{plant_path}: the plant came from an FRF file with no sample period; pass --ts"
             )
-        except (FitError, ParameterError) as exc:
-            if len(methods) == 1:
-                raise
-            note(ctx, f"warning: {m}: {exc}")
-            rows.append({"method": m, "error": str(exc)})
-            continue
-        body = controller_body(design, doc, float(ts), opts["discretise"])
-        for w in body["warnings"]:
-            note(ctx, f"warning: {m}: {w}")
-        if body["stable_on_full_plant"] is False and not opts["allow_unstable"]:
-            msg = (
-                f"{m}: the design is unstable on the full identified plant; "
-                "pass --allow-unstable to keep it"
-            )
-            if len(methods) == 1:
-                raise FitError(msg)
-            note(ctx, f"warning: {msg}")
-            rows.append({"method": m, "error": msg})
-            continue
-        prov = {
-            "plant": Path(plant_path).name,
-            "plant_provenance": doc.get("provenance", {}),
-            "ts": ts,
-        }
-        docs.append((outputs[m], make_artifact("controller", body, provenance=prov)))
-        rows.append(_row(body, outputs[m]))
-    if not docs:
-        raise FitError("no design succeeded")
-    for path, d in docs:
-        save_artifact(path, d)
+        docs, rows = [], []
+        for m in methods:
+            try:
+                design = design_method(
+                    doc,
+                    m,
+                    float(ts),
+                    omega_b=opts["wb"],
+                    period_s=opts["period"],
+                    v_range=(opts["vmin"], opts["vmax"]),
+                    hysteresis=hyst,
+                    multirate_n=opts["multirate_n"],
+                )
+            except (FitError, ParameterError) as exc:
+                if len(methods) == 1:
+                    raise
+                note(ctx, f"warning: {m}: {exc}")
+                rows.append({"method": m, "error": str(exc)})
+                continue
+            body = controller_body(design, doc, float(ts), opts["discretise"])
+            for w in body["warnings"]:
+                note(ctx, f"warning: {m}: {w}")
+            if body["stable_on_full_plant"] is False and not opts["allow_unstable"]:
+                msg = (
+                    f"{m}: the design is unstable on the full identified plant; "
+                    "pass --allow-unstable to keep it"
+                )
+                if len(methods) == 1:
+                    raise FitError(msg)
+                note(ctx, f"warning: {msg}")
+                rows.append({"method": m, "error": msg})
+                continue
+            prov = {
+                "plant": Path(plant_path).name,
+                "plant_provenance": doc.get("provenance", {}),
+                "ts": ts,
+            }
+            docs.append((outputs[m], make_artifact("controller", body, provenance=prov)))
+            rows.append(_row(body, outputs[m]))
+        if not docs:
+            raise FitError("no design succeeded")
+        for path, d in docs:
+            save_artifact(path, d)
+        return {"rows": rows, "ts": float(ts)}
+
+    done = run_channels(list(plants), work)
     if opts["as_json"]:
-        echo_json({"designs": rows})
+        if several:
+            echo_json({"designs": {label: d["rows"] for label, d in done.items()}})
+        else:
+            echo_json({"designs": next(iter(done.values()))["rows"]})
         return
-    _table(rows, float(ts))
+    if not several:
+        d = next(iter(done.values()))
+        _table(d["rows"], d["ts"])
+        return
+    for k, m in enumerate(methods):
+        per = [d["rows"][k] for d in done.values()]
+        if any("error" in r for r in per):
+            for label, r in zip(done, per, strict=True):
+                if "error" in r:
+                    click.echo(f"  {m} {label}: failed: {r['error']}")
+            continue
+        keys = [g for g, v in per[0]["gains"].items() if isinstance(v, (int, float))]
+        rows = [(g, [r["gains"].get(g) for r in per]) for g in keys]
+        rows += [
+            ("bandwidth [Hz]", [r["bandwidth_hz"] for r in per]),
+            ("stable on full plant", [str(r["stable_on_full_plant"]) for r in per]),
+        ]
+        column_table(f"{m}, one column per actuator (seed 000 Table 3 for pavpf)", rows, list(done))
+        for label, r in zip(done, per, strict=True):
+            click.echo(f"  {label}: {r['output']}")
 
 
 def _row(body: dict[str, Any], path: str) -> dict[str, Any]:

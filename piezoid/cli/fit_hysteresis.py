@@ -7,6 +7,7 @@ from typing import Any
 
 import click
 
+from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -93,79 +94,133 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     training data and on each --validate log.
     """
     directions = ["forward", "inverse"] if opts["direction"] == "both" else [opts["direction"]]
-    outputs = {directions[0]: opts["output"]}
-    if len(directions) == 2:
-        outputs["inverse"] = inverse_path(opts["output"])
-    check_outputs(*outputs.values(), opts["plot"], overwrite=opts["overwrite"])
+    all_channels = opts["channel"] == "all"
+
+    def outputs_for(ch: str | None) -> dict[str, str]:
+        base = per_channel_path(opts["output"], ch) if ch else opts["output"]
+        outs = {directions[0]: base}
+        if len(directions) == 2:
+            outs["inverse"] = inverse_path(base)
+        return outs
+
+    if not all_channels:
+        check_outputs(*outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"])
     t0, t1 = parse_range(opts["train_range"], "--train-range")
 
     from piezoid.artifacts import make_artifact, save_artifact
     from piezoid.hysteresis.fitting import evaluate, fit_log
 
     log = read_log_from_options(log_path, opts)
-    train = log.between(t0, t1)
-    held_out = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
-    docs, fits, results = [], [], []
-    for direction in directions:
-        fit = fit_log(
-            train,
-            opts["model"],
-            direction,
-            n_operators=opts["operators"],
-            n_deadzones=opts["deadzones"],
-            smooth_sigma=opts["smooth"],
-            initial=opts["initial"],
-            refine=opts["refine"],
-            tdnn={
-                "delays": opts["delays"],
-                "hidden": opts["hidden"],
-                "epochs": opts["epochs"],
-                "seed": opts["seed"],
-                "division": opts["division"],
-                "memory_operators": opts["memory_operators"],
-            },
-            progress=_progress() if opts["model"] == "tdnn" else None,
+    channels = channel_names(log, opts["channel"])
+    if all_channels:
+        check_outputs(
+            *[p for ch in channels for p in outputs_for(ch).values()],
+            opts["plot"],
+            overwrite=opts["overwrite"],
         )
-        validation = [evaluate(fit, v) for v in held_out]
-        for v in validation:
-            if "warning" in v:
-                note(ctx, f"warning: {v['file']}: {v['warning']}")
-        prov = {
-            **log.provenance(),
-            "train_range_s": [t0, t1],
-            "n_train": train.n,
-            "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
-        }
-        body = {
-            "model": fit.model_name,
-            "direction": direction,
-            "params": fit.params,
-            "metrics": {"train": fit.train, "validation": validation},
-            "fit": fit.info,
-            "units": {
-                "input": log.units["input" if direction == "forward" else "output"],
-                "output": log.units["output" if direction == "forward" else "input"],
-            },
-        }
-        docs.append((outputs[direction], make_artifact("hysteresis-model", body, provenance=prov)))
-        fits.append(fit)
-        results.append(
-            {
-                "output": outputs[direction],
-                "direction": direction,
-                "metrics": body["metrics"],
-                "fit": fit.info,
+    held_all = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
+
+    def work(ch: str | None) -> dict[str, Any]:
+        train = (log.channel(ch) if ch else log).between(t0, t1)
+        held_out = [v.channel(ch) if ch and v.n_channels > 1 else v for v in held_all]
+        outputs = outputs_for(ch)
+        docs, fits, results = [], [], []
+        for direction in directions:
+            fit = fit_log(
+                train,
+                opts["model"],
+                direction,
+                n_operators=opts["operators"],
+                n_deadzones=opts["deadzones"],
+                smooth_sigma=opts["smooth"],
+                initial=opts["initial"],
+                refine=opts["refine"],
+                tdnn={
+                    "delays": opts["delays"],
+                    "hidden": opts["hidden"],
+                    "epochs": opts["epochs"],
+                    "seed": opts["seed"],
+                    "division": opts["division"],
+                    "memory_operators": opts["memory_operators"],
+                },
+                progress=_progress() if opts["model"] == "tdnn" else None,
+            )
+            validation = [evaluate(fit, v) for v in held_out]
+            for v in validation:
+                if "warning" in v:
+                    note(ctx, f"warning: {v['file']}: {v['warning']}")
+            prov = {
+                **train.provenance(),
+                "train_range_s": [t0, t1],
+                "n_train": train.n,
+                "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
             }
-        )
-    for path, doc in docs:
-        save_artifact(path, doc)
+            body = {
+                "model": fit.model_name,
+                "direction": direction,
+                "params": fit.params,
+                "metrics": {"train": fit.train, "validation": validation},
+                "fit": fit.info,
+                "units": {
+                    "input": log.units["input" if direction == "forward" else "output"],
+                    "output": log.units["output" if direction == "forward" else "input"],
+                },
+            }
+            docs.append(
+                (outputs[direction], make_artifact("hysteresis-model", body, provenance=prov))
+            )
+            fits.append(fit)
+            results.append(
+                {
+                    "output": outputs[direction],
+                    "direction": direction,
+                    "channel": ch,
+                    "metrics": body["metrics"],
+                    "fit": fit.info,
+                }
+            )
+        for path, doc in docs:
+            save_artifact(path, doc)
+        return {"fits": fits, "results": results, "train": train, "held": held_out}
+
+    done = run_channels(channels, work)
     if opts["plot"]:
-        _plot(opts["plot"], fits, train, held_out)
+        first = next(iter(done.values()))
+        _plot(opts["plot"], first["fits"], first["train"], first["held"])
     if opts["as_json"]:
-        echo_json({"model": opts["model"], "results": results})
+        echo_json(
+            {"model": opts["model"], "results": [r for d in done.values() for r in d["results"]]}
+        )
         return
-    for res, fit in zip(results, fits, strict=True):
-        _table(res, fit, train)
+    if len(done) == 1:
+        d = next(iter(done.values()))
+        for res, fit in zip(d["results"], d["fits"], strict=True):
+            _table(res, fit, d["train"])
+        return
+    names = [str(c) for c in done]
+    for k, direction in enumerate(directions):
+        unit = "um" if direction == "forward" else "V"
+        first = next(iter(done.values()))["results"][k]
+        rows = [
+            ("train RMSE", [d["results"][k]["metrics"]["train"]["rmse"] for d in done.values()])
+        ]
+        rows.append(
+            ("train max", [d["results"][k]["metrics"]["train"]["max_error"] for d in done.values()])
+        )
+        for i, v in enumerate(first["metrics"]["validation"]):
+            vals = [
+                d["results"][k]["metrics"]["validation"][i]["metrics"]["rmse"]
+                for d in done.values()
+            ]
+            rows.append((f"{v['file']} RMSE", vals))
+        if opts["model"] == "rdpi":
+            for key in ("c1", "c2", "c3", "c4"):
+                rows.append((key, [d["fits"][k].params[key] for d in done.values()]))
+        column_table(
+            f"{opts['model']} {direction} models [{unit}], one column per actuator", rows, names
+        )
+        for ch in done:
+            click.echo(f"  {ch}: {outputs_for(ch)[direction]}")
 
 
 def _progress() -> Any:

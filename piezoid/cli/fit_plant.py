@@ -6,6 +6,7 @@ from typing import Any
 
 import click
 
+from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -62,7 +63,9 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     Prints the transfer function, poles, resonances, DC gain, fit error and the
     reduced models; writes a plant-model artifact.
     """
-    check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
+    all_channels = opts["channel"] == "all"
+    if not all_channels:
+        check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
     band = parse_range(opts["band"], "--band")
 
     from piezoid.artifacts import make_artifact, save_artifact
@@ -72,64 +75,125 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     method = opts["method"]
     if method == "auto":
         method = "frf" if is_frf_csv(path) else None
+    log = None
     if method == "frf":
-        frf = read_frf(path)
-        frf = frf.band(*band) if band != (None, None) else frf
-        from piezoid.data import read_table
-
-        _, source, sha = read_table(path)
-        prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
+        if all_channels:
+            raise click.UsageError("--channel all needs a log, not an FRF file")
+        channels: list[str | None] = [None]
     else:
         log = read_log_from_options(path, opts)
         if method is None:
             method = "stepped-sine" if log.frequency_hz is not None else "broadband"
-        frf = frf_from_log(log, method, settle_cycles=opts["settle"], band_hz=band)
-        prov = log.provenance()
-    weights = opts["weights"]
-    if weights == "auto":
-        weights = "coherence" if frf.coherence is not None else "ones"
-    pf = fit_plant(
-        frf,
-        opts["nb"],
-        opts["na"],
-        weights=weights,
-        max_iter=opts["max_iter"],
-        tol=opts["tol"],
-        allow_unstable=opts["allow_unstable"],
-    )
-    body = plant_body(pf)
-    body["method"] = method
-    prov.update({"method": method, "weights": weights, "band_hz": list(band)})
-    doc = make_artifact("plant-model", body, provenance=prov)
-    save_artifact(opts["output"], doc)
-    if opts["frf_out"]:
-        write_frf(
-            opts["frf_out"], frf, comments=[f"piezoid fit-plant: {method} FRF of {prov['file']}"]
-        )
-    if opts["plot"]:
-        from piezoid.artifacts import write_atomic
-        from piezoid.validate.plots import figure_png, plot_bode
+        channels = channel_names(log, opts["channel"])
 
-        write_atomic(opts["plot"], figure_png(plot_bode(pf.frf, pf.fit.num, pf.fit.den)))
-    for w in pf.warnings:
-        note(ctx, f"note: {w}")
+    def path_for(p: str | None, ch: str | None) -> str | None:
+        return per_channel_path(p, ch) if (p and ch) else p
+
+    if all_channels:
+        check_outputs(
+            *[path_for(opts[k], ch) for ch in channels for k in ("output", "frf_out", "plot")],
+            overwrite=opts["overwrite"],
+        )
+
+    def work(ch: str | None) -> dict[str, Any]:
+        if log is None:
+            frf = read_frf(path)
+            frf = frf.band(*band) if band != (None, None) else frf
+            from piezoid.data import read_table
+
+            _, source, sha = read_table(path)
+            prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
+        else:
+            lg = log.channel(ch) if ch else log
+            frf = frf_from_log(lg, method, settle_cycles=opts["settle"], band_hz=band)
+            prov = lg.provenance()
+        weights = opts["weights"]
+        if weights == "auto":
+            weights = "coherence" if frf.coherence is not None else "ones"
+        pf = fit_plant(
+            frf,
+            opts["nb"],
+            opts["na"],
+            weights=weights,
+            max_iter=opts["max_iter"],
+            tol=opts["tol"],
+            allow_unstable=opts["allow_unstable"],
+        )
+        body = plant_body(pf)
+        body["method"] = method
+        prov.update({"method": method, "weights": weights, "band_hz": list(band)})
+        doc = make_artifact("plant-model", body, provenance=prov)
+        out = path_for(opts["output"], ch)
+        save_artifact(out, doc)
+        if opts["frf_out"]:
+            write_frf(
+                path_for(opts["frf_out"], ch),
+                frf,
+                comments=[f"piezoid fit-plant: {method} FRF of {prov['file']}"],
+            )
+        if opts["plot"]:
+            from piezoid.artifacts import write_atomic
+            from piezoid.validate.plots import figure_png, plot_bode
+
+            fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=str(ch or ""))
+            write_atomic(path_for(opts["plot"], ch), figure_png(fig))
+        for w in pf.warnings:
+            note(ctx, f"note: {w}")
+        return {"doc": doc, "frf": frf, "output": out}
+
+    done = run_channels(channels, work)
     if opts["as_json"]:
         echo_json(
             {
-                "output": opts["output"],
-                "tf": doc["tf"],
-                "poles": doc["poles"],
-                "resonances": doc["resonances"],
-                "dc_gain": doc["dc_gain"],
-                "gain_limit": doc["gain_limit"],
-                "reduced": doc["reduced"],
-                "diagnostics": {
-                    k: v for k, v in doc["diagnostics"].items() if "per_point" not in k
-                },
+                "plants": [
+                    {
+                        "channel": ch,
+                        "output": d["output"],
+                        "tf": d["doc"]["tf"],
+                        "poles": d["doc"]["poles"],
+                        "resonances": d["doc"]["resonances"],
+                        "dc_gain": d["doc"]["dc_gain"],
+                        "gain_limit": d["doc"]["gain_limit"],
+                        "reduced": d["doc"]["reduced"],
+                        "diagnostics": {
+                            k: v for k, v in d["doc"]["diagnostics"].items() if "per_point" not in k
+                        },
+                    }
+                    for ch, d in done.items()
+                ]
             }
         )
         return
-    _print(doc, opts["output"], frf)
+    if len(done) == 1:
+        d = next(iter(done.values()))
+        _print(d["doc"], d["output"], d["frf"])
+        return
+    _print_columns(done)
+
+
+def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:
+    names = [str(c) for c in done]
+    docs = [d["doc"] for d in done.values()]
+
+    def red(key: str, field: str) -> list[Any]:
+        return [doc["reduced"][key].get(field, "-") for doc in docs]
+
+    rows = [
+        ("resonance [Hz]", red("second_order", "freq_hz")),
+        ("xi_m", red("second_order", "xi_m")),
+        ("DC gain", [doc["dc_gain"] for doc in docs]),
+        ("Gamma", red("third_order", "gamma")),
+        ("b2", red("third_order", "b2")),
+        ("b1", red("third_order", "b1")),
+        ("b0", red("third_order", "b0")),
+        ("delta", red("second_order", "delta")),
+        ("2 xi_m w_m", red("second_order", "two_xi_omega")),
+        ("w_m^2", red("second_order", "omega_m2")),
+        ("relative fit error", [doc["diagnostics"]["rel_error"] for doc in docs]),
+    ]
+    column_table("plants, one column per actuator (seed 000 Tables 2 and 4)", rows, names)
+    for ch, d in done.items():
+        click.echo(f"  {ch}: {d['output']}")
 
 
 def _poly(c: list[float]) -> str:

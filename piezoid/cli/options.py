@@ -27,7 +27,10 @@ def log_options(f: F) -> F:
             help="Output (displacement) column; comma-separated for channels (default: auto).",
         ),
         click.option("--fs", type=float, help="Sample rate [Hz] when the log has no time column."),
-        click.option("--channel", help="Channel to use in a multi-channel log (e.g. PEA2)."),
+        click.option(
+            "--channel",
+            help="Channel of a multi-channel log (e.g. PEA2), or all where a command supports it.",
+        ),
         click.option(
             "--allow-jitter",
             is_flag=True,
@@ -58,7 +61,7 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         allow_jitter=bool(opts.get("allow_jitter")),
     )
     channel = opts.get("channel")
-    return log.channel(channel) if channel else log
+    return log.channel(channel) if channel and channel != "all" else log
 
 
 def parse_range(text: str | None, option: str) -> tuple[float | None, float | None]:

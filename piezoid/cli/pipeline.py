@@ -34,13 +34,14 @@ def pipeline_cmd(
 
     Prints the time each stage took and the path of report.html.
     """
-    from piezoid.validate.pipeline import pipeline_outputs, run_pipeline
+    from piezoid.validate.pipeline import dataset_channels, pipeline_outputs, run_pipeline
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise click.UsageError(f"{out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
-    check_outputs(*[str(p) for p in pipeline_outputs(out).values()], overwrite=overwrite)
+    channels = dataset_channels(dataset_dir) if Path(dataset_dir).is_dir() else None
+    check_outputs(*[str(p) for p in pipeline_outputs(out, channels).values()], overwrite=overwrite)
     res = run_pipeline(dataset_dir, out, stage=opts["stage"])
     for w in res.warnings:
         note(ctx, f"warning: {w}")

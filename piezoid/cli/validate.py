@@ -19,11 +19,20 @@ def json_path(html_path: str) -> str:
 @click.command("validate")
 @click.option(
     "--plant",
-    "plant_path",
+    "plant_paths",
     required=True,
+    multiple=True,
     type=click.Path(dir_okay=False),
-    help="plant-model artifact.",
+    help="plant-model artifact (one per actuator with --pose).",
 )
+@click.option(
+    "--pose",
+    "pose_path",
+    type=click.Path(dir_okay=False),
+    help="Pose reference CSV (t, dz [um], theta_x, theta_y [mrad]) for a three-actuator stage.",
+)
+@click.option("--l-mm", type=float, default=89.0, show_default=True, help="Stage geometry l [mm].")
+@click.option("--h-mm", type=float, default=77.0, show_default=True, help="Stage geometry h [mm].")
 @click.option(
     "--controller",
     "controller_paths",
@@ -68,24 +77,47 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
     """
     out_json = json_path(opts["output"])
     check_outputs(opts["output"], out_json, overwrite=opts["overwrite"])
-    from piezoid.errors import AcceptanceError
-    from piezoid.validate.run import run_report
+    from piezoid.validate.run import run_pose_report, run_report
 
+    criteria = {
+        k: v
+        for k, v in (("max_rmse", opts["max_rmse"]), ("max_error", opts["max_error"]))
+        if v is not None
+    }
+    if opts["pose_path"] or len(opts["plant_paths"]) > 1:
+        doc, html_text = run_pose_report(
+            plant_paths=list(opts["plant_paths"]),
+            controller_paths=list(opts["controller_paths"]),
+            hysteresis_paths=list(opts["hysteresis_paths"]),
+            pose_path=opts["pose_path"],
+            stage=opts["stage"],
+            noise_rms=opts["noise"],
+            seed=opts["seed"],
+            criteria=criteria,
+            l_mm=opts["l_mm"],
+            h_mm=opts["h_mm"],
+        )
+        _finish(ctx, opts, doc, html_text, out_json)
+        return
     doc, html_text = run_report(
-        plant_path=opts["plant_path"],
+        plant_path=opts["plant_paths"][0],
         controller_paths=list(opts["controller_paths"]),
         hysteresis_paths=list(opts["hysteresis_paths"]),
         stage=opts["stage"],
         reference_path=opts["reference_path"],
         noise_rms=opts["noise"],
         seed=opts["seed"],
-        criteria={
-            k: v
-            for k, v in (("max_rmse", opts["max_rmse"]), ("max_error", opts["max_error"]))
-            if v is not None
-        },
+        criteria=criteria,
     )
+    _finish(ctx, opts, doc, html_text, out_json)
+
+
+def _finish(
+    ctx: click.Context, opts: dict[str, Any], doc: dict[str, Any], html_text: str, out_json: str
+) -> None:
+    """Write report.json and report.html, print the summary, exit 3 on failed criteria."""
     from piezoid.artifacts import save_artifact, write_atomic
+    from piezoid.errors import AcceptanceError
 
     save_artifact(out_json, doc)
     write_atomic(opts["output"], html_text)

@@ -135,6 +135,7 @@ def simulate_loop(
     noise_rms: float = 0.0,
     seed: int = 0,
     stage: object | None = None,
+    channel: int = 0,
 ) -> LoopResult:
     """Run one configuration (see the module docstring).
 
@@ -187,7 +188,7 @@ def simulate_loop(
     if stage is not None:
         from piezoid.simulate import StageStepper
 
-        bench = StageStepper(stage, 1.0 / ts, u0=v_range[0])
+        bench = StageStepper(stage, 1.0 / ts, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
     bounded = True
     for k in range(r.size):

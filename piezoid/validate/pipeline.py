@@ -30,19 +30,27 @@ class PipelineResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def pipeline_outputs(out_dir: str | Path) -> dict[str, Path]:
-    """Every file the pipeline writes, by role."""
+def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> dict[str, Path]:
+    """Every file the pipeline writes, by role (per channel ``NAME.<channel>.json``)."""
     out = Path(out_dir)
-    files = {
-        "hysteresis": out / "hysteresis.json",
-        "hysteresis_inverse": out / "hysteresis.inverse.json",
-        "plant": out / "plant.json",
-        "report": out / "report.html",
-        "report_json": out / "report.json",
-    }
-    for m in CONTROLLERS:
-        files[f"controller_{m}"] = out / f"controller.{m}.json"
+    files = {"report": out / "report.html", "report_json": out / "report.json"}
+    for ch in channels or [None]:
+        tag = f".{ch}" if ch else ""
+        key = f"_{ch}" if ch else ""
+        files[f"hysteresis{key}"] = out / f"hysteresis{tag}.json"
+        files[f"hysteresis_inverse{key}"] = out / f"hysteresis{tag}.inverse.json"
+        files[f"plant{key}"] = out / f"plant{tag}.json"
+        for m in CONTROLLERS:
+            files[f"controller{key}_{m}"] = out / f"controller{tag}.{m}.json"
     return files
+
+
+def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
+    """The actuator channels of a dataset (None for a single-actuator one)."""
+    from piezoid.data import read_log
+
+    log = read_log(_pick(Path(dataset_dir), "ident_multirate.csv", "ident_two_tone.csv"))
+    return list(log.channels) if log.n_channels > 1 else None
 
 
 def _pick(directory: Path, *names: str) -> Path:
@@ -66,6 +74,9 @@ def run_pipeline(
     d = Path(dataset_dir)
     if not d.is_dir():
         raise DataError(f"{d}: not a dataset directory")
+    channels = dataset_channels(d)
+    if channels:
+        return _run_multi(d, Path(out_dir), channels, stage)
     files = pipeline_outputs(out_dir)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
@@ -135,6 +146,136 @@ def run_pipeline(
     timings.append(
         (
             "validation and report" + (f" (on stage {stage})" if stage else ""),
+            time.perf_counter() - t3,
+        )
+    )
+    timings.append(("total", time.perf_counter() - t0))
+    written = {k: str(v) for k, v in files.items() if v.exists()}
+    return PipelineResult(written, timings, warnings, doc["summary"])
+
+
+def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> PipelineResult:
+    """The pipeline per actuator, then one pose-level validation (issue 8)."""
+    from piezoid.artifacts import make_artifact, save_artifact, write_atomic
+    from piezoid.data import read_log
+    from piezoid.design.api import controller_body, design_method
+    from piezoid.hysteresis.fitting import evaluate, fit_log, model_from_artifact
+    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.validate.pose import (
+        default_pose,
+        pose_images,
+        pose_report_document,
+        run_pose_validation,
+    )
+    from piezoid.validate.report import render_html
+
+    files = pipeline_outputs(out, channels)
+    timings: list[tuple[str, float]] = []
+    warnings: list[str] = []
+    t0 = time.perf_counter()
+    ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
+    held = [read_log(p) for p in sorted(d.glob("sine_*hz.csv")) + sorted(d.glob("steps.csv"))]
+    plant_log = read_log(_pick(d, "stepped_sine.csv", "noise.csv"))
+    method = "stepped-sine" if plant_log.frequency_hz is not None else "broadband"
+    ts = plant_log.dt
+    per: list[dict] = []
+    hdocs_all, pdocs, cdocs_all = [], [], []
+    for ch in channels:
+        t_ch = time.perf_counter()
+        hdocs = []
+        for direction, key in (
+            ("forward", f"hysteresis_{ch}"),
+            ("inverse", f"hysteresis_inverse_{ch}"),
+        ):
+            lg = ident.channel(ch)
+            fit = fit_log(lg, "rdpi", direction)
+            body = {
+                "model": "rdpi",
+                "direction": direction,
+                "params": fit.params,
+                "metrics": {
+                    "train": fit.train,
+                    "validation": [
+                        evaluate(fit, v.channel(ch) if v.n_channels > 1 else v) for v in held
+                    ],
+                },
+                "fit": fit.info,
+            }
+            doc = make_artifact("hysteresis-model", body, provenance=lg.provenance())
+            save_artifact(files[key], doc)
+            hdocs.append(doc)
+        lg = plant_log.channel(ch)
+        pf = fit_plant(frf_from_log(lg, method), 2, 3)
+        pdoc = make_artifact(
+            "plant-model", {**plant_body(pf), "method": method}, provenance=lg.provenance()
+        )
+        save_artifact(files[f"plant_{ch}"], pdoc)
+        cdocs = []
+        for m in CONTROLLERS:
+            try:
+                body = controller_body(design_method(pdoc, m, ts), pdoc, ts, "tustin")
+            except (FitError, ParameterError) as exc:
+                warnings.append(f"{ch} {m}: {exc}")
+                continue
+            if body["stable_on_full_plant"] is False:
+                warnings.append(f"{ch} {m}: unstable on the full plant; left out")
+                continue
+            cdoc = make_artifact(
+                "controller",
+                body,
+                provenance={
+                    "plant": files[f"plant_{ch}"].name,
+                    "plant_provenance": pdoc["provenance"],
+                },
+            )
+            save_artifact(files[f"controller_{ch}_{m}"], cdoc)
+            cdocs.append(cdoc)
+        per.append(
+            {
+                "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),
+                "controllers": cdocs,
+                "hysteresis": model_from_artifact(hdocs[0], "forward"),
+                "feedforward": model_from_artifact(hdocs[1], "inverse"),
+            }
+        )
+        hdocs_all.append(hdocs)
+        pdocs.append(pdoc)
+        cdocs_all.append(cdocs)
+        timings.append(
+            (f"{ch}: hysteresis, plant, {len(cdocs)} designs", time.perf_counter() - t_ch)
+        )
+    t3 = time.perf_counter()
+    if stage is None and d.name in ("ttp",):
+        stage = d.name
+    st = None
+    if stage:
+        from piezoid.simulate import load_stage
+
+        st = load_stage(stage)
+    pose = default_pose(ts)
+    l_mm, h_mm = (st.l_mm, st.h_mm) if st is not None else (89.0, 77.0)
+    vals, pmetrics, traces = run_pose_validation(per, pose, ts, stage=st, l_mm=l_mm, h_mm=h_mm)
+    body = pose_report_document(
+        channels,
+        vals,
+        pmetrics,
+        plant_docs=pdocs,
+        controllers=cdocs_all,
+        hysteresis_docs=hdocs_all,
+        criteria={},
+    )
+    doc = make_artifact(
+        "report",
+        body,
+        provenance={"dataset": d.name, "stage": stage, "ts": ts, "pose": "default_pose"},
+    )
+    save_artifact(files["report_json"], doc)
+    write_atomic(
+        files["report"], render_html(doc, pose_images(channels, vals, pose, traces, pdocs, ts))
+    )
+    timings.append(
+        (
+            "pose validation and report" + (f" (on stage {stage})" if stage else ""),
             time.perf_counter() - t3,
         )
     )

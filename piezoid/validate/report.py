@@ -97,6 +97,7 @@ def run_validation(
     noise_rms: float = 0.015,
     band_um: float = 0.05,
     seed: int = 0,
+    channel: int = 0,
 ) -> Validation:
     """Run every configuration on every reference (see the module docstring)."""
     configs: list[tuple[str, Any, dict[str, Any] | None]] = []
@@ -132,7 +133,7 @@ def run_validation(
         base = None
         if rname != "step":
             # the uncompensated open loop: the reference scaled linearly onto the drive range
-            base = _open_loop_width(plant, ts, r, hysteresis, stage, seed)
+            base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel)
         for name, ff, ctl in configs:
             res = simulate_loop(
                 r,
@@ -144,6 +145,7 @@ def run_validation(
                 noise_rms=noise_rms,
                 seed=seed,
                 stage=stage,
+                channel=channel,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
@@ -160,7 +162,7 @@ def run_validation(
     return Validation(runs, traces, [c[0] for c in configs], notes)
 
 
-def _open_loop_width(plant, ts, r, hysteresis, stage, seed) -> float | None:
+def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel=0) -> float | None:
     from piezoid.validate.loop import simulate_loop as sim
 
     class _Linear:
@@ -175,7 +177,16 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed) -> float | None:
     if not np.isfinite(dc) or dc <= 0:
         return None
     lin = _Linear(float(r.min()) / dc, float(r.max()) / dc, float(r.min()), float(r.max()))
-    res = sim(r, ts, plant, hysteresis=hysteresis, feedforward=lin, stage=stage, seed=seed)
+    res = sim(
+        r,
+        ts,
+        plant,
+        hysteresis=hysteresis,
+        feedforward=lin,
+        stage=stage,
+        seed=seed,
+        channel=channel,
+    )
     if not res.bounded:
         return None
     skip = max(1, r.size // 10)

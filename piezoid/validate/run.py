@@ -98,3 +98,110 @@ def run_report(
     }
     doc = make_artifact("report", body, provenance=prov)
     return doc, render_html(doc, images)
+
+
+def _channel_of(doc: dict[str, Any]) -> str | None:
+    prov = doc.get("provenance", {})
+    chans = prov.get("channels") or prov.get("plant_provenance", {}).get("channels") or []
+    chans = [c for c in chans if c]
+    return chans[0] if len(chans) == 1 else None
+
+
+def run_pose_report(
+    *,
+    plant_paths: list[str],
+    controller_paths: list[str],
+    hysteresis_paths: list[str],
+    pose_path: str | None,
+    stage: str | None,
+    noise_rms: float,
+    seed: int,
+    criteria: dict[str, float],
+    l_mm: float,
+    h_mm: float,
+) -> tuple[dict[str, Any], str]:
+    """Multi-axis validation from artifact files, grouped by their channel (PEA1..3)."""
+    import numpy as np
+
+    from piezoid.artifacts import load_artifact, make_artifact
+    from piezoid.data import read_pose
+    from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.validate.pose import (
+        default_pose,
+        pose_images,
+        pose_report_document,
+        run_pose_validation,
+    )
+    from piezoid.validate.report import render_html
+
+    plants = [load_artifact(p, "plant-model") for p in plant_paths]
+    if len(plants) != 3:
+        raise ParameterError(
+            f"a pose validation needs three plants (one per actuator), got {len(plants)}"
+        )
+    names = [_channel_of(d) or f"PEA{i + 1}" for i, d in enumerate(plants)]
+    if len(set(names)) != 3:
+        raise ParameterError(f"the three plants must belong to three channels, got {names}")
+    ctl = [load_artifact(p, "controller") for p in controller_paths]
+    hys = [load_artifact(p, "hysteresis-model") for p in hysteresis_paths]
+    ts = plants[0].get("provenance", {}).get("dt_s")
+    if ts is None:
+        raise ParameterError("the plants carry no sample period")
+    per, cdocs, hdocs = [], [], []
+    for name, pdoc in zip(names, plants, strict=True):
+        cs = [c for c in ctl if _channel_of(c) == name]
+        hs = [h for h in hys if _channel_of(h) == name]
+        fwd = next(
+            (model_from_artifact(h, "forward") for h in hs if h["direction"] == "forward"), None
+        )
+        inv = next(
+            (model_from_artifact(h, "inverse") for h in hs if h["direction"] == "inverse"), None
+        )
+        if inv is None:
+            inv = next(
+                (model_from_artifact(h, "inverse") for h in hs if h["model"] in ("pi", "mpi")), None
+            )
+        per.append(
+            {
+                "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),
+                "controllers": cs,
+                "hysteresis": fwd,
+                "feedforward": inv,
+            }
+        )
+        cdocs.append(cs)
+        hdocs.append(hs)
+    if pose_path:
+        pr = read_pose(pose_path)
+        if abs(pr.dt - ts) > 1e-6 * ts:
+            raise ParameterError(f"{pr.source}: sampled at {pr.dt:g} s, the loops run at {ts:g} s")
+        pose = pr.pose
+    else:
+        pose = default_pose(ts)
+    st = None
+    if stage:
+        from piezoid.simulate import load_stage
+
+        st = load_stage(stage)
+    vals, pmetrics, traces = run_pose_validation(
+        per, np.asarray(pose), ts, stage=st, noise_rms=noise_rms, seed=seed, l_mm=l_mm, h_mm=h_mm
+    )
+    body = pose_report_document(
+        names,
+        vals,
+        pmetrics,
+        plant_docs=plants,
+        controllers=cdocs,
+        hysteresis_docs=hdocs,
+        criteria=criteria,
+    )
+    prov = {
+        "plants": [Path(p).name for p in plant_paths],
+        "pose": Path(pose_path).name if pose_path else None,
+        "stage": stage,
+        "ts": ts,
+        "l_mm": l_mm,
+        "h_mm": h_mm,
+    }
+    doc = make_artifact("report", body, provenance=prov)
+    return doc, render_html(doc, pose_images(names, vals, np.asarray(pose), traces, plants, ts))
