@@ -102,7 +102,7 @@ def test_explicit_columns_override(write_csv):
 
 
 def test_mismatched_channel_counts():
-    with pytest.raises(DataError, match="2 input columns but 3 output columns"):
+    with pytest.raises(DataError, match=r"channel 3 has an output column \(y3\) but no input"):
         detect_columns(["t", "u1", "u2", "y1", "y2", "y3"])
 
 

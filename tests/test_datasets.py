@@ -25,6 +25,8 @@ def test_datasets_present_and_small():
         "stack-a/steps.csv",
         "ttp/ident_two_tone.csv",
         "ttp/steps.csv",
+        "ttp/ident_multirate.csv",
+        "ttp/noise.csv",
     } | {f"stack-a/sine_{f}hz.csv" for f in (1, 5, 10, 20, 50, 100)}
     assert expected <= names
     assert sum(p.stat().st_size for p in FILES) < 25e6

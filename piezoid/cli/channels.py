@@ -41,11 +41,12 @@ def run_channels(
     for ch in channels:
         try:
             results[ch] = work(ch)
-        except PiezoidError as exc:
+        except Exception as exc:  # one channel's failure must not hide the others
             if len(channels) == 1:
                 raise
-            failed.append(f"channel {ch}: {exc}")
-            click.echo(f"piezoid: error: channel {ch}: {exc}", err=True)
+            what = str(exc) if isinstance(exc, PiezoidError) else f"{type(exc).__name__}: {exc}"
+            failed.append(f"channel {ch}: {what}")
+            click.echo(f"piezoid: error: channel {ch}: {what}", err=True)
     if failed:
         ok = ", ".join(str(c) for c in results) or "none"
         raise PiezoidError(f"{len(failed)} channel(s) failed ({'; '.join(failed)}); done: {ok}")

@@ -143,32 +143,29 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
 
     done = run_channels(channels, work)
     if opts["as_json"]:
-        echo_json(
-            {
-                "plants": [
-                    {
-                        "channel": ch,
-                        "output": d["output"],
-                        "tf": d["doc"]["tf"],
-                        "poles": d["doc"]["poles"],
-                        "resonances": d["doc"]["resonances"],
-                        "dc_gain": d["doc"]["dc_gain"],
-                        "gain_limit": d["doc"]["gain_limit"],
-                        "reduced": d["doc"]["reduced"],
-                        "diagnostics": {
-                            k: v for k, v in d["doc"]["diagnostics"].items() if "per_point" not in k
-                        },
-                    }
-                    for ch, d in done.items()
-                ]
-            }
-        )
+        entries = [_json_entry(ch, d) for ch, d in done.items()]
+        echo_json(entries[0] if len(entries) == 1 else {"plants": entries})
         return
     if len(done) == 1:
         d = next(iter(done.values()))
         _print(d["doc"], d["output"], d["frf"])
         return
     _print_columns(done)
+
+
+def _json_entry(ch: str | None, d: dict[str, Any]) -> dict[str, Any]:
+    doc = d["doc"]
+    return {
+        "channel": ch,
+        "output": d["output"],
+        "tf": doc["tf"],
+        "poles": doc["poles"],
+        "resonances": doc["resonances"],
+        "dc_gain": doc["dc_gain"],
+        "gain_limit": doc["gain_limit"],
+        "reduced": doc["reduced"],
+        "diagnostics": {k: v for k, v in doc["diagnostics"].items() if "per_point" not in k},
+    }
 
 
 def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:

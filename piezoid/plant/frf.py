@@ -221,7 +221,10 @@ def frf_h1(
         keep &= f <= hi
     if not keep.any():
         raise DataError(f"{log.source}: no excited frequencies in the band")
-    coh = np.abs(puy[keep]) ** 2 / (puu[keep] * pyy[keep])
+    if not np.any(pyy[keep] > 0):
+        raise DataError(f"{log.source}: the output does not respond (its spectrum is zero)")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coh = np.where(pyy[keep] > 0, np.abs(puy[keep]) ** 2 / (puu[keep] * pyy[keep]), 0.0)
     note = (
         f"H1 by Welch: {nperseg}-sample Hann segments, 50 % overlap, "
         f"{fs / nperseg:.3g} Hz resolution; frequencies with input PSD 30 dB below peak dropped"
