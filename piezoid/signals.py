@@ -23,6 +23,7 @@ __all__ = [
     "decaying_triangle",
     "excitation",
     "grid_li2019",
+    "linear_grid",
     "log_grid",
     "sawtooth",
     "sine",
@@ -186,6 +187,13 @@ def log_grid(f0_hz: float, f1_hz: float, n: int) -> np.ndarray:
     if not f1_hz > f0_hz or n < 2:
         raise ParameterError(f"need f1 > f0 and n >= 2, got {f0_hz}:{f1_hz}, n={n}")
     return np.geomspace(f0_hz, f1_hz, n)
+
+
+def linear_grid(f0_hz: float, f1_hz: float, step_hz: float) -> np.ndarray:
+    """Frequencies ``f0, f0 + step, ..., f1`` [Hz] (f1 included when it falls on the grid)."""
+    if not (0 < f0_hz < f1_hz and step_hz > 0):
+        raise ParameterError(f"need 0 < f0 < f1 and step > 0, got {f0_hz}:{f1_hz}:{step_hz}")
+    return np.arange(f0_hz, f1_hz + 0.5 * step_hz, step_hz)
 
 
 def grid_li2019() -> np.ndarray:

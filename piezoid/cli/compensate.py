@@ -115,8 +115,6 @@ def _compensate_pose(
     ctx: click.Context, model_paths: str, pose_path: str, opts: dict[str, Any]
 ) -> None:
     """Three inverse models, one pose trajectory: the three actuators' feedforward."""
-    import numpy as np
-
     from piezoid.artifacts import load_artifact
     from piezoid.data import read_pose, write_log
     from piezoid.errors import ParameterError
@@ -162,9 +160,8 @@ def _compensate_pose(
         cols[f"u_{name}_V"] = u
     summary: dict[str, Any] = {"output": opts["output"], "actuators": names, "n": int(pose.t.size)}
     if opts["stage"]:
-        from piezoid.metrics import tracking_metrics
-        from piezoid.simulate import load_stage, simulate
-        from piezoid.validate.pose import pose_errors
+        from piezoid.simulate import load_stage
+        from piezoid.validate.openloop import pose_open_loop
 
         stage = load_stage(opts["stage"])
         if len(stage.actuators) != 3:
@@ -172,19 +169,18 @@ def _compensate_pose(
                 f"--pose --stage needs a three-actuator stage; {stage.name} has "
                 f"{len(stage.actuators)}"
             )
-        res = simulate(stage, np.column_stack(drives), 1.0 / pose.dt, seed=opts["seed"])
-        e = strokes - res.y
-        skip = max(1, e.shape[0] // 10)
-        summary["actuators_rmse_um"] = {
-            n: tracking_metrics(strokes[skip:, i], res.y[skip:, i])["rmse"]
-            for i, n in enumerate(names)
-        }
-        ep = pose_errors(e, l_mm=opts["l_mm"], h_mm=opts["h_mm"])[skip:]
-        summary["pose_rmse"] = {
-            "dz_um": float(np.sqrt(np.mean(ep[:, 0] ** 2))),
-            "theta_x_mrad": float(np.sqrt(np.mean(ep[:, 1] ** 2))),
-            "theta_y_mrad": float(np.sqrt(np.mean(ep[:, 2] ** 2))),
-        }
+        summary.update(
+            pose_open_loop(
+                stage,
+                strokes,
+                drives,
+                1.0 / pose.dt,
+                names,
+                l_mm=opts["l_mm"],
+                h_mm=opts["h_mm"],
+                seed=opts["seed"],
+            )
+        )
     write_log(
         opts["output"],
         cols,

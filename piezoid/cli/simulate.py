@@ -6,7 +6,6 @@ import json
 import shlex
 
 import click
-import numpy as np
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 from piezoid.signals import EXCITATIONS as SIGNALS
@@ -21,14 +20,12 @@ def _floats(text: str | None, option: str) -> tuple[float, ...] | None:
         raise click.BadParameter(f"expected comma-separated numbers, got {text!r}") from None
 
 
-def _dense(text: str) -> np.ndarray:
+def _dense(text: str) -> tuple[float, float, float]:
     try:
         f0, f1, step = (float(p) for p in text.split(":"))
     except ValueError:
         raise click.BadParameter(f"expected F0:F1:STEP in Hz, got {text!r}") from None
-    if not (0 < f0 < f1 and step > 0):
-        raise click.BadParameter(f"need 0 < F0 < F1 and STEP > 0, got {text!r}")
-    return np.arange(f0, f1 + 0.5 * step, step)
+    return f0, f1, step
 
 
 def _band(text: str) -> tuple[float, float]:
@@ -94,7 +91,7 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
     noise and 7 nm quantisation. The file records the command that made it.
     """
     from piezoid.data import write_log
-    from piezoid.signals import excitation, grid_li2019, log_grid
+    from piezoid.signals import excitation, grid_li2019, linear_grid, log_grid
     from piezoid.simulate import load_stage, log_columns, simulate
 
     stage = load_stage(str(opts["stage"]))
@@ -114,7 +111,7 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
         elif opts["grid"] == "log" or freqs is None:
             freqs = tuple(log_grid(max(band[0], 1.0), band[1], int(opts["n_freqs"])))
         if opts["dense"]:
-            freqs = tuple(np.union1d(freqs, _dense(str(opts["dense"]))))
+            freqs = tuple(sorted(set(freqs) | set(linear_grid(*_dense(str(opts["dense"]))))))
     low = stage.v_min if opts["low"] is None else float(opts["low"])  # type: ignore[arg-type]
     high = stage.v_max if opts["high"] is None else float(opts["high"])  # type: ignore[arg-type]
     exc = excitation(

@@ -7,7 +7,7 @@ import numpy as np
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.simulate import StageSpec, simulate
 
-__all__ = ["open_loop_check"]
+__all__ = ["open_loop_check", "pose_open_loop"]
 
 
 def open_loop_check(
@@ -45,3 +45,39 @@ def open_loop_check(
     }
     out.update(tracking_metrics(r, y_comp, u))
     return out
+
+
+def pose_open_loop(
+    stage: StageSpec,
+    strokes: np.ndarray,
+    drives: list[np.ndarray],
+    fs_hz: float,
+    names: list[str],
+    *,
+    l_mm: float,
+    h_mm: float,
+    seed: int = 0,
+) -> dict[str, dict[str, float]]:
+    """Run three feedforward drives through a three-actuator stage; errors per actuator and pose.
+
+    Returns ``actuators_rmse_um`` (per actuator name) and ``pose_rmse`` (``dz_um``,
+    ``theta_x_mrad``, ``theta_y_mrad``), after the first tenth of the run.
+    """
+    from piezoid.validate.pose import pose_errors
+
+    res = simulate(stage, np.column_stack(drives), fs_hz, seed=seed)
+    e = strokes - res.y
+    skip = max(1, e.shape[0] // 10)
+    per = {
+        n: tracking_metrics(strokes[skip:, i], res.y[skip:, i])["rmse"] for i, n in enumerate(names)
+    }
+    ep = pose_errors(e, l_mm=l_mm, h_mm=h_mm)[skip:]
+    rms = np.sqrt(np.mean(ep**2, axis=0))
+    return {
+        "actuators_rmse_um": per,
+        "pose_rmse": {
+            "dz_um": float(rms[0]),
+            "theta_x_mrad": float(rms[1]),
+            "theta_y_mrad": float(rms[2]),
+        },
+    }

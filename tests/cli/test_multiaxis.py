@@ -38,6 +38,10 @@ def work(tmp_path_factory):
     assert r.exit_code == 0, r.output
     r = run("fit-plant", TTP / "noise.csv", "--channel", "all", "-o", d / "p.json")
     assert r.exit_code == 0, r.output
+    plants = [d / f"p.{ch}.json" for ch in CHANNELS]
+    r = run("design-controller", *plants, "--method", "pavpf", "-o", d / "c.json")
+    assert r.exit_code == 0, r.output
+    assert "one column per actuator" in r.stdout
     return d
 
 
@@ -56,10 +60,6 @@ def test_plants_close_to_the_stage(work, ch, g):
 
 
 def test_three_pavpf_designs_one_command(work):
-    plants = [work / f"p.{ch}.json" for ch in CHANNELS]
-    r = run("design-controller", *plants, "--method", "pavpf", "-o", work / "c.json")
-    assert r.exit_code == 0, r.output
-    assert "one column per actuator" in r.stdout
     for ch in CHANNELS:
         doc = load_artifact(work / f"c.{ch}.json", "controller")
         assert doc["method"] == "pavpf" and doc["stable_on_full_plant"]
