@@ -54,7 +54,7 @@ def _best(f, repeats: int = 7) -> float:
     return best
 
 
-def _scipy_lm(w: np.ndarray, h: np.ndarray, nb: int, na: int) -> float:
+def _scipy_lm(w: np.ndarray, h: np.ndarray, nb: int, na: int) -> tuple[float, float]:
     from scipy.optimize import least_squares
 
     start = fit_tf(w, h, nb, na, max_iter=0)
@@ -70,8 +70,8 @@ def _scipy_lm(w: np.ndarray, h: np.ndarray, nb: int, na: int) -> float:
         return np.concatenate([e.real, e.imag])
 
     t0 = time.perf_counter()
-    least_squares(resid, np.concatenate([b0, a0]), method="lm", xtol=1e-12, ftol=1e-12)
-    return time.perf_counter() - t0
+    sol = least_squares(resid, np.concatenate([b0, a0]), method="lm", xtol=1e-12, ftol=1e-12)
+    return time.perf_counter() - t0, float(2 * sol.cost)
 
 
 def main() -> None:
@@ -81,11 +81,14 @@ def main() -> None:
         nb, na = CASES[name][3]
         fit = fit_tf(w, h, nb, na)
         dt = _best(lambda w=w, h=h, nb=nb, na=na: fit_tf(w, h, nb, na))
-        lm = _scipy_lm(w, h, nb, na)
+        lm, v_lm = _scipy_lm(w, h, nb, na)
         print(
             f"  {name} ({src}) nb={nb} na={na}: {1e3 * dt:7.2f} ms, {fit.iterations} iterations "
-            f"({fit.stop_reason}); scipy lm from the same start {1e3 * lm:7.2f} ms; "
-            f"goal <= {1e3 * goal:.0f} ms"
+            f"({fit.stop_reason}), V = {fit.cost:.8g}; goal <= {1e3 * goal:.0f} ms"
+        )
+        print(
+            f"    baseline: scipy least_squares(lm) from the same equation-error start "
+            f"{1e3 * lm:7.2f} ms, V = {v_lm:.8g} ({v_lm / fit.cost:.6f}x piezoid's)"
         )
     fs = 5000.0
     ss = stepped_sine(
