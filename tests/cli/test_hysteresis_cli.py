@@ -179,3 +179,56 @@ def test_non_invertible_model_is_refused(pi_model, tmp_path):
     assert r.exit_code == 1
     assert "weight w2 = -5 makes the loading curve non-increasing" in r.output
     assert not out.exists()
+
+
+def test_compare_hysteresis_table_and_json(tmp_path):
+    out = tmp_path / "cmp.json"
+    args = [
+        "compare-hysteresis",
+        STACK / "ident_two_tone.csv",
+        "--validate",
+        STACK / "sine_1hz.csv",
+        "--models",
+        "pi,mpi,tdnn",
+        "--epochs",
+        "20",
+        "-o",
+        out,
+    ]
+    r = run(*args)
+    assert r.exit_code == 0, r.output
+    for m in ("pi", "mpi", "tdnn"):
+        assert f"  {m} " in r.stdout
+    doc = json.loads(out.read_text())
+    assert [m["model"] for m in doc["models"]] == ["pi", "mpi", "tdnn"]
+    assert all(
+        m["fit_seconds"] > 0 and m["validation"][0]["file"] == "sine_1hz.csv" for m in doc["models"]
+    )
+    r = run("compare-hysteresis", STACK / "ident_two_tone.csv", "--models", "pi,bogus")
+    assert r.exit_code == 2 and "unknown model 'bogus'" in r.output
+
+
+def test_compensate_with_an_inverse_tdnn(tmp_path):
+    model = tmp_path / "nn.json"
+    r = run(
+        "fit-hysteresis",
+        STACK / "ident_two_tone.csv",
+        "--model",
+        "tdnn",
+        "--direction",
+        "inverse",
+        "--epochs",
+        "30",
+        "-o",
+        model,
+    )
+    assert r.exit_code == 0, r.output
+    assert load_artifact(model)["fit"]["training"]["epochs"] >= 1
+    ref = tmp_path / "ref.csv"
+    t = np.arange(5000) / 5000
+    ref.write_text(
+        "t,ref\n" + "".join(f"{a:.6f},{8 + 25 * (1 - np.cos(2 * np.pi * a)):.6f}\n" for a in t)
+    )
+    r = run("compensate", model, ref, "-o", tmp_path / "d.csv", "--stage", "stack-a", "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["open_loop"]["loop_reduction_pct"] > 30
