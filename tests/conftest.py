@@ -5,6 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+# reproducible property tests: the same examples on every machine and every run
+settings.register_profile("piezoid", derandomize=True, deadline=None)
+settings.load_profile("piezoid")
 
 REPO = Path(__file__).resolve().parents[1]
 DATASETS = REPO / "datasets"
