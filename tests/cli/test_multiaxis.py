@@ -151,3 +151,35 @@ def test_failing_channel_does_not_hide_the_others(tmp_path):
     assert r.exit_code == 1
     assert "channel PEA2" in r.output
     assert (tmp_path / "p.PEA1.json").exists()
+
+
+def test_pose_metrics_come_from_the_actuator_errors():
+    from piezoid.kinematics import pose_matrix
+    from piezoid.validate.pose import default_pose, run_pose_validation
+
+    ts = 2e-4
+    plants = [(list(g[0]), list(g[1])) for g in (G11, G22, G33)]
+    per = [
+        {"plant": p, "controllers": [], "hysteresis": None, "feedforward": _Gain(p)} for p in plants
+    ]
+    pose = default_pose(ts, duration_s=0.3)
+    vals, metrics, traces = run_pose_validation(per, pose, ts, noise_rms=0.0)
+    runs = [v.traces["pose"]["feedforward only"] for v in vals]
+    e = np.column_stack([r.r - r.y for r in runs])
+    expect = e @ pose_matrix().T
+    expect[:, 1:] *= 1e3
+    np.testing.assert_allclose(traces["feedforward only"], expect, rtol=1e-12, atol=1e-15)
+    skip = pose.shape[0] // 10
+    assert metrics["feedforward only"]["dz_rmse_um"] == pytest.approx(
+        float(np.sqrt(np.mean(expect[skip:, 0] ** 2))), rel=1e-12
+    )
+
+
+class _Gain:
+    """A static inverse: u = r / G(0)."""
+
+    def __init__(self, plant):
+        self.k = plant[1][-1] / plant[0][-1]
+
+    def predict(self, x, dt=None):
+        return np.asarray(x) * self.k
