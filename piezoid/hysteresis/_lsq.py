@@ -73,14 +73,57 @@ def bounded_lm(
     return x, cost
 
 
+def _nnls_partial(r: np.ndarray, c: np.ndarray, nonneg: np.ndarray) -> np.ndarray:
+    """``min ||r z - c||`` with ``z_i >= 0`` where ``nonneg`` and z_i free elsewhere.
+
+    Lawson-Hanson active set on a small (p x p) system; the free variables never leave
+    the passive set.
+    """
+    p = r.shape[1]
+    z = np.zeros(p)
+    passive = ~nonneg.copy()
+    tol = 10 * np.finfo(float).eps * np.linalg.norm(r, 1) * p
+
+    def ls(mask: np.ndarray) -> np.ndarray:
+        out = np.zeros(p)
+        if mask.any():
+            out[mask] = np.linalg.lstsq(r[:, mask], c, rcond=None)[0]
+        return out
+
+    z = ls(passive)
+    # free variables first; clip nonnegatives that a warm start might have set (none here)
+    for _ in range(3 * p + 10):
+        w = r.T @ (c - r @ z)
+        cand = nonneg & ~passive
+        if not cand.any() or w[cand].max() <= tol:
+            break
+        j = int(np.flatnonzero(cand)[np.argmax(w[cand])])
+        passive[j] = True
+        for _ in range(3 * p + 10):
+            s = ls(passive)
+            bad = passive & nonneg & (s <= 0)
+            if not bad.any():
+                z = s
+                break
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(bad, z / (z - s), np.inf)
+            alpha = float(np.min(ratio))
+            z = z + alpha * (s - z)
+            drop = passive & nonneg & (z <= tol)
+            passive &= ~drop
+            z[drop] = 0.0
+    return z
+
+
 def bounded_lstsq(
     a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray
 ) -> tuple[np.ndarray, float]:
     """``min ||a x - b||`` subject to ``lb <= x <= ub``, for tall ``a`` (n >> p).
 
-    The problem is first reduced by a thin QR factorisation (``||a x - b||² =
-    ||R x - Qᵀb||² + const``), so the bounded solver works on a p x p system instead of
-    re-factorising the n x p matrix at every active-set change.
+    Each variable may have a lower bound, an upper bound or none (not both). The problem
+    is reduced by a thin QR factorisation (``||a x - b||² = ||R x - Qᵀb||² + const``) and
+    the bounds are shifted to ``z >= 0`` for a Lawson-Hanson active-set solve on the
+    p x p system (no scipy.optimize import, which costs half a second).
 
     Returns
     -------
@@ -88,10 +131,18 @@ def bounded_lstsq(
     rms : float
         RMS of the residual ``a x - b`` over the n rows.
     """
-    from scipy.optimize import lsq_linear
-
+    lb = np.asarray(lb, dtype=np.float64)
+    ub = np.asarray(ub, dtype=np.float64)
+    has_lo, has_hi = np.isfinite(lb), np.isfinite(ub)
+    if np.any(has_lo & has_hi):
+        raise ValueError("bounded_lstsq takes one bound per variable at most")
     q, r = np.linalg.qr(a, mode="reduced")
     qtb = q.T @ b
-    sol = lsq_linear(r, qtb, bounds=(lb, ub), method="bvls")
-    resid = a @ sol.x - b
-    return sol.x, float(np.sqrt(np.mean(resid**2)))
+    # x = shift + sign * z with z >= 0 where bounded, sign = +1 (lower) or -1 (upper)
+    sign = np.where(has_hi, -1.0, 1.0)
+    shift = np.where(has_lo, lb, np.where(has_hi, ub, 0.0))
+    rs = r * sign
+    z = _nnls_partial(rs, qtb - r @ shift, has_lo | has_hi)
+    x = shift + sign * z
+    resid = a @ x - b
+    return x, float(np.sqrt(np.mean(resid**2)))
