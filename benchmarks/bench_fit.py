@@ -14,16 +14,21 @@ import tempfile
 import time
 from pathlib import Path
 
+REPEATS = 3
+
 
 def _cli() -> list[str]:
     exe = shutil.which("piezoid")
     return [exe] if exe else [sys.executable, "-m", "piezoid"]
 
 
-def _wall(args: list[str]) -> float:
-    t0 = time.perf_counter()
-    subprocess.run(_cli() + args, check=True, capture_output=True)
-    return time.perf_counter() - t0
+def _wall(args: list[str], repeats: int = 1) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        subprocess.run(_cli() + args, check=True, capture_output=True)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def main() -> None:
@@ -42,8 +47,8 @@ def main() -> None:
                 str(log),
             ]
         )
-        base = _wall(["info", str(log)])
-        print("bench_fit: fit-hysteresis on a 100000-sample log (wall time, one run each)")
+        base = _wall(["info", str(log)], REPEATS)
+        print(f"bench_fit: fit-hysteresis on a 100000-sample log (wall time, best of {REPEATS})")
         print(f"  info (start-up + read)  {base:6.2f} s")
         for model, goal in (("pi", 1.0), ("mpi", 3.0), ("rdpi", 10.0)):
             wall = _wall(

@@ -274,7 +274,9 @@ def fit_mpi(
 
         costs = [float(np.sum(resid(s0) ** 2)) for s0 in starts]
         x0 = starts[int(np.argmin(costs))]
-        best, cost = bounded_lm(resid, jac, x0, lb_ref, ub, max_iter=max_iter)
+        # stop when an accepted step gains less than 1e-6 of the cost: further gains are
+        # below what the fit can tell from the data
+        best, cost = bounded_lm(resid, jac, x0, lb_ref, ub, max_iter=max_iter, rtol=1e-6)
         if cost < min(costs) or costs[1] < costs[0]:
             theta = best
             refined = True
