@@ -188,7 +188,7 @@ def fit_mpi(
     n_deadzones: int = 15,
     initial: str | np.ndarray = "zero",
     refine: bool = True,
-    max_iter: int = 30,
+    max_iter: int = 20,
 ) -> MPIFit:
     """Fit a modified PI model (seed 003 defaults: 25 play operators, 15 dead zones).
 
