@@ -326,9 +326,17 @@ class SimResult:
     n_clipped: tuple[int, ...]
 
 
+def _bw_substeps(h: float, s: float, adk: float, c: float, p: BoucWen, m: int) -> float:
+    """Advance the Bouc-Wen state h by m linear sub-steps of size s [V]."""
+    b, g, a_s = p.beta, p.gamma, abs(s)
+    for _ in range(m):
+        h += c * (adk * s - b * a_s * h - g * s * abs(h))
+    return h
+
+
 def _bouc_wen(u: np.ndarray, dt: float, p: BoucWen, substeps: int) -> np.ndarray:
     """Displacement x [µm] of the hysteresis block for a voltage sequence u [V]."""
-    d, a0, b, g = p.d_um_per_v, p.alpha, p.beta, p.gamma
+    d, a0 = p.d_um_per_v, p.alpha
     rho, v0 = p.rate_gain, p.rate_ref_v_per_s
     du = np.diff(u, prepend=u[0])
     rate = np.abs(du) / dt
@@ -338,12 +346,9 @@ def _bouc_wen(u: np.ndarray, dt: float, p: BoucWen, substeps: int) -> np.ndarray
     step = du / substeps
     h_out = np.empty_like(u)
     h = 0.0
-    m = substeps
     for k, (s, adk, c) in enumerate(zip(step.tolist(), ad.tolist(), scale.tolist(), strict=True)):
         if s != 0.0:
-            a_s = abs(s)
-            for _ in range(m):
-                h += c * (adk * s - b * a_s * h - g * s * abs(h))
+            h = _bw_substeps(h, s, adk, c, p, substeps)
         h_out[k] = h
     return d * (u + p.asymmetry_per_v * u * u) - h_out
 
@@ -493,17 +498,11 @@ class StageStepper:
         u = min(max(u_cmd, st.v_min), st.v_max)
         du = u - self.u
         if du != 0.0:
-            adk = (
-                p.alpha
-                * p.d_um_per_v
-                * (1.0 + p.rate_gain * np.tanh(abs(du) / self.dt / p.rate_ref_v_per_s))
+            adk = (p.alpha * p.d_um_per_v) * (
+                1.0 + p.rate_gain * np.tanh(abs(du) / self.dt / p.rate_ref_v_per_s)
             )
             c = 1.0 + p.width_slope_per_v * (u - 0.5 * du)
-            s_ = du / st.substeps
-            h = self.h
-            for _ in range(st.substeps):
-                h += c * (adk * s_ - p.beta * abs(s_) * h - p.gamma * s_ * abs(h))
-            self.h = h
+            self.h = _bw_substeps(self.h, du / st.substeps, adk, c, p, st.substeps)
         self.u = u
         xh = self._static(u)
         w = xh
