@@ -43,11 +43,10 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
         return
     from piezoid.artifacts import load_artifact
     from piezoid.data import read_reference, write_log
-    from piezoid.hysteresis.compensation import feedforward
-    from piezoid.hysteresis.fitting import displacement_range, model_from_artifact
+    from piezoid.hysteresis.fitting import model_from_artifact
 
     doc = load_artifact(model_path, "hysteresis-model")
-    inverse = model_from_artifact(doc, "inverse")
+    model_from_artifact(doc, "inverse")  # refuse a model without an inverse before any work
     stage = None
     if opts["stage"]:
         from piezoid.simulate import load_stage
@@ -56,25 +55,7 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
     ref = read_reference(
         ref_path, time_col=opts["time_col"], ref_col=opts["ref_col"], fs=opts["fs"]
     )
-    ff = feedforward(
-        inverse,
-        ref.r,
-        ref.dt,
-        v_range=(opts["vmin"], opts["vmax"]),
-        model_range=displacement_range(doc),
-    )
-    if ff.n_reference_clamped:
-        note(
-            ctx,
-            f"warning: {ff.n_reference_clamped} of {ref.r.size} reference samples lie outside "
-            "the displacement range the model was fitted on; clamped to it",
-        )
-    if ff.n_drive_clamped:
-        note(
-            ctx,
-            f"warning: {ff.n_drive_clamped} of {ref.r.size} drive samples clamped to the "
-            f"amplifier range {opts['vmin']:g}..{opts['vmax']:g} V",
-        )
+    ff = _feedforward_noted(ctx, doc, ref.r, ref.dt, opts, "")
     cols = {"t_s": ref.t, "ref_um": ref.r, "u_V": ff.u}
     summary: dict[str, Any] = {
         "output": opts["output"],
@@ -118,8 +99,6 @@ def _compensate_pose(
     from piezoid.artifacts import load_artifact
     from piezoid.data import read_pose, write_log
     from piezoid.errors import ParameterError
-    from piezoid.hysteresis.compensation import feedforward
-    from piezoid.hysteresis.fitting import displacement_range, model_from_artifact
     from piezoid.kinematics import pose_to_strokes
 
     paths = [p for p in model_paths.split(",") if p]
@@ -135,25 +114,7 @@ def _compensate_pose(
         chans = [c for c in doc.get("provenance", {}).get("channels", []) if c]
         name = chans[0] if len(chans) == 1 else f"PEA{i + 1}"
         names.append(name)
-        ff = feedforward(
-            model_from_artifact(doc, "inverse"),
-            strokes[:, i],
-            pose.dt,
-            v_range=(opts["vmin"], opts["vmax"]),
-            model_range=displacement_range(doc),
-        )
-        if ff.n_reference_clamped:
-            note(
-                ctx,
-                f"warning: {name}: {ff.n_reference_clamped} reference samples clamped to the "
-                "model's range",
-            )
-        if ff.n_drive_clamped:
-            note(
-                ctx,
-                f"warning: {name}: {ff.n_drive_clamped} drive samples clamped to the "
-                "amplifier range",
-            )
+        ff = _feedforward_noted(ctx, doc, strokes[:, i], pose.dt, opts, f"{name}: ")
         cols[f"ref_{name}_um"] = ff.reference
         drives.append(ff.u)
     for name, u in zip(names, drives, strict=True):
@@ -200,3 +161,33 @@ def _compensate_pose(
             f"  open loop on {opts['stage']}: RMSE {per}; dz {pr['dz_um']:.4g} um, "
             f"theta_x {pr['theta_x_mrad']:.4g} mrad, theta_y {pr['theta_y_mrad']:.4g} mrad"
         )
+
+
+def _feedforward_noted(
+    ctx: click.Context, doc: dict[str, Any], ref: Any, dt: float, opts: dict[str, Any], who: str
+) -> Any:
+    """The inverse model's drive for a reference, with the clamping warnings on stderr."""
+    from piezoid.hysteresis.compensation import feedforward
+    from piezoid.hysteresis.fitting import displacement_range, model_from_artifact
+
+    ff = feedforward(
+        model_from_artifact(doc, "inverse"),
+        ref,
+        dt,
+        v_range=(opts["vmin"], opts["vmax"]),
+        model_range=displacement_range(doc),
+    )
+    n = len(ref)
+    if ff.n_reference_clamped:
+        note(
+            ctx,
+            f"warning: {who}{ff.n_reference_clamped} of {n} reference samples lie outside "
+            "the displacement range the model was fitted on; clamped to it",
+        )
+    if ff.n_drive_clamped:
+        note(
+            ctx,
+            f"warning: {who}{ff.n_drive_clamped} of {n} drive samples clamped to the "
+            f"amplifier range {opts['vmin']:g}..{opts['vmax']:g} V",
+        )
+    return ff
