@@ -111,112 +111,47 @@ def design_method(
 
 
 def simulate_design(
-    design: Design, full: tuple[list[float], list[float]], ts: float
+    controller: dict[str, Any], full: tuple[list[float], list[float]], ts: float
 ) -> dict[str, Any]:
     """Closed-loop check on the full plant: a 20 %-stroke step and a 5 Hz sine.
 
-    Returns ``bounded``, the final step error [µm] and the sine's RMS error [µm]; for
-    methods without a feedback law (fhan) an empty dict.
+    ``controller`` is the controller document (gains, blocks, discretisation). The loop
+    starts at rest at the amplifier minimum, settles at 40 % of the stroke and steps to
+    60 % at 0.2 s (final error over the last 0.1 s); the sine spans 20-80 %. Returns
+    ``bounded``, the final step error [µm] and the sine's RMS error [µm]; for methods
+    without a feedback law (fhan) an empty dict.
     """
+    from piezoid.design.laws import controller_law
+
+    if controller["method"] == "fhan":
+        return {}
     plant = DiscretePlant.from_tf(*full, ts)
-    v_range = tuple(design.extra.get("v_range", (0.0, 150.0)))
+    v_range = tuple(controller["extra"].get("v_range", (0.0, 150.0)))
     stroke = plant.dc * (v_range[1] - v_range[0])
-    n = int(0.4 / ts)
+    n = int(0.6 / ts)
     t = np.arange(n) * ts
-    y0 = 0.4 * stroke
-    step = np.where(t >= 0.02, 0.6 * stroke, y0)
+    step = np.where(t >= 0.2, 0.6 * stroke, 0.4 * stroke)
     sine = 0.5 * stroke - 0.3 * stroke * np.cos(2 * np.pi * 5 * t)
     out: dict[str, Any] = {}
     for name, ref in (("step", step), ("sine", sine)):
-        law = _law(design, ts, v_range, ref, plant.dc)
-        if law is None:
-            return {}
-        ys, _ = run_loop(plant, law, n, u0=ref[0] / plant.dc)
+        law = controller_law(controller, ts, v_range)
+        rdot = np.gradient(ref, ts)
+        rddot = np.gradient(rdot, ts)
+        ys, _ = run_loop(
+            plant,
+            lambda k, y, r=ref, d1=rdot, d2=rddot, f=law: f(r[k], d1[k], d2[k], y, 0.0),
+            n,
+            u0=v_range[0],
+        )
         bounded = bool(np.all(np.isfinite(ys)) and np.max(np.abs(ys)) < 10 * stroke)
         err = ref - ys
         if name == "step":
-            out["step_final_error_um"] = float(np.mean(np.abs(err[t > 0.3]))) if bounded else None
+            out["step_final_error_um"] = float(np.mean(np.abs(err[t > 0.5]))) if bounded else None
         else:
             out["sine_rmse_um"] = float(np.sqrt(np.mean(err[t > 0.2] ** 2))) if bounded else None
         out[f"{name}_bounded"] = bounded
     out["bounded"] = bool(out["step_bounded"] and out["sine_bounded"])
     return out
-
-
-def _law(design: Design, ts: float, v_range, ref: np.ndarray, dc: float):
-    rdot = np.gradient(ref, ts)
-    rddot = np.gradient(rdot, ts)
-    m = design.method
-    if m in ("pid", "multirate", "rc"):
-        from piezoid.design.pid import PIDLaw
-
-        # the RC's own check is its stability bound; its feedback loop is simulated here
-        gains = design.extra["pid_gains"] if m == "rc" else design.gains
-        law = PIDLaw(gains, ts, v_range, ref[0] / dc)
-        return lambda k, y: law(ref[k], y)
-    if m in ("pavpf", "pvpf"):
-        from piezoid.design.common import discretise
-
-        blocks = discretise(design.blocks, ts)
-        (cd_name, ct_name) = list(blocks)[:2]
-        cd, ct = _Filter(**blocks[cd_name]), _Filter(**blocks[ct_name])
-        # start the integrator at the operating point: u = Ct(e) + Cd(y) = ref0 / dc at rest
-        cd.preload(ref[0], ref[0] / dc, design.blocks[cd_name], ct_is_integrator=False)
-        ct.preload(
-            0.0, ref[0] / dc - cd.output_at_rest, design.blocks[ct_name], ct_is_integrator=True
-        )
-        return lambda k, y: min(max(ct(ref[k] - y) + cd(y), v_range[0]), v_range[1])
-    if m == "smc":
-        from piezoid.design.smc import SMCLaw
-
-        law = SMCLaw(design.gains, design.extra["first_order"], ts, v_range)
-        return lambda k, y: law(ref[k], rdot[k], y)
-    if m == "backstepping":
-        from piezoid.design.backstepping import BacksteppingLaw
-
-        law = BacksteppingLaw(design.gains, design.extra["second_order"], ts, v_range)
-        return lambda k, y: law(ref[k], rdot[k], rddot[k], y)
-    return None
-
-
-class _Filter:
-    """A difference equation ``a y = b e`` run sample by sample."""
-
-    def __init__(self, b: list[float], a: list[float]) -> None:
-        self.b = np.asarray(b, float)
-        self.a = np.asarray(a, float)
-        self.e = np.zeros(self.b.size)
-        self.y = np.zeros(self.a.size - 1)
-        self.output_at_rest = 0.0
-
-    def preload(
-        self,
-        e0: float,
-        target: float,
-        cont: tuple[list[float], list[float]],
-        *,
-        ct_is_integrator: bool,
-    ) -> None:
-        """Start at rest: input e0 held forever (integrator: output held at ``target``)."""
-        num, den = cont
-        if ct_is_integrator:
-            self.e[:] = 0.0
-            self.y[:] = target
-            self.output_at_rest = target
-        else:
-            g0 = float(num[-1]) / float(den[-1])
-            self.e[:] = e0
-            self.y[:] = g0 * e0
-            self.output_at_rest = g0 * e0
-
-    def __call__(self, e: float) -> float:
-        self.e = np.roll(self.e, 1)
-        self.e[0] = e
-        y = float(self.b @ self.e - self.a[1:] @ self.y)
-        self.y = np.roll(self.y, 1)
-        if self.y.size:
-            self.y[0] = y
-        return y
 
 
 def controller_body(
@@ -225,7 +160,14 @@ def controller_body(
     """Fields of a ``controller`` artifact, with the analysis and the full-plant checks."""
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
     ana = analyse(design, full, ts, method=discretisation)
-    sim = simulate_design(design, full, ts)
+    law_doc = {
+        "method": design.method,
+        "gains": design.gains,
+        "continuous": {k: {"num": list(n), "den": list(d)} for k, (n, d) in design.blocks.items()},
+        "discrete": ana["discrete"],
+        "extra": design.extra,
+    }
+    sim = simulate_design(law_doc, full, ts)
     pf = ana.get("predicted_full", {})
     stable_full = None if not pf else bool(pf["stable"] and pf["stable_sampled"])
     if design.method == "rc":
@@ -235,7 +177,7 @@ def controller_body(
     return {
         "method": design.method,
         "gains": design.gains,
-        "continuous": {k: {"num": list(n), "den": list(d)} for k, (n, d) in design.blocks.items()},
+        "continuous": law_doc["continuous"],
         "discrete": ana["discrete"],
         "loop": design.loop,
         "design_model": {"num": design.model[0], "den": design.model[1]},

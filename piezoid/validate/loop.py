@@ -13,16 +13,15 @@ back-calculation, RC around the PID, SMC, backstepping).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from piezoid.design._sim import DiscretePlant
-from piezoid.errors import ParameterError
+from piezoid.design.laws import controller_law
 
-__all__ = ["LoopResult", "controller_law", "simulate_loop"]
+__all__ = ["LoopResult", "simulate_loop"]
 
 
 @dataclass(frozen=True)
@@ -43,84 +42,6 @@ class LoopResult:
     u: np.ndarray
     u_ff: np.ndarray
     bounded: bool
-
-
-class _Filter:
-    """``a y = b e`` in powers of z^-1, one sample per call."""
-
-    def __init__(self, b: list[float], a: list[float]) -> None:
-        self.b = np.asarray(b, float)
-        self.a = np.asarray(a, float)
-        self.e = np.zeros(self.b.size)
-        self.y = np.zeros(max(self.a.size - 1, 0))
-
-    def __call__(self, e: float) -> float:
-        self.e[1:] = self.e[:-1]
-        self.e[0] = e
-        out = float(self.b @ self.e - (self.a[1:] @ self.y if self.y.size else 0.0))
-        if self.y.size:
-            self.y[1:] = self.y[:-1]
-            self.y[0] = out
-        return out
-
-
-class _Repetitive:
-    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer."""
-
-    def __init__(self, g: dict[str, float]) -> None:
-        self.n, self.m1, self.kr, self.alpha = int(g["N"]), int(g["m1"]), g["kR"], g["alpha"]
-        self.delay = self.n - self.m1
-        self.buf = np.zeros(self.delay)
-        self.k = 0
-        self.q = 0.0
-
-    def __call__(self, e: float) -> float:
-        old = self.buf[self.k % self.delay]  # (q + e) from N - m1 samples ago
-        self.q = self.alpha * self.q + (1 - self.alpha) * old
-        self.buf[self.k % self.delay] = self.q + e
-        self.k += 1
-        return self.kr * self.q
-
-
-def controller_law(
-    doc: dict[str, Any], ts: float, v_range: tuple[float, float]
-) -> Callable[..., float]:
-    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact."""
-    method = doc["method"]
-    g = doc["gains"]
-    lo, hi = v_range
-    if method in ("pavpf", "pvpf"):
-        blocks = doc["discrete"]["blocks"]
-        names = list(doc["continuous"])
-        cd, ct = _Filter(**blocks[names[0]]), _Filter(**blocks[names[1]])
-
-        def law_pv(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            return min(max(u_ff + ct(r - y) + cd(y), lo), hi)
-
-        return law_pv
-    if method in ("pid", "multirate", "rc"):
-        from piezoid.design.pid import PIDLaw
-
-        gains = doc["extra"]["pid_gains"] if method == "rc" else g
-        pid = PIDLaw(gains, ts, v_range, 0.0)
-        rc = _Repetitive(g) if method == "rc" else None
-
-        def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            extra = rc(r - y) if rc is not None else 0.0
-            return pid(r, y, u_ff + extra)
-
-        return law_pid
-    if method == "smc":
-        from piezoid.design.smc import SMCLaw
-
-        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
-        return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
-    if method == "backstepping":
-        from piezoid.design.backstepping import BacksteppingLaw
-
-        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
-        return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
-    raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")
 
 
 def simulate_loop(
