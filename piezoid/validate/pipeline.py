@@ -60,15 +60,95 @@ def _pick(directory: Path, *names: str) -> Path:
     raise DataError(f"{directory}: none of {', '.join(names)} found")
 
 
+def _read_dataset(d: Path) -> tuple[Any, list[Any], Any]:
+    """Identification log, held-out logs and plant log of a dataset directory."""
+    from piezoid.data import read_log
+
+    ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
+    names = ("sine_*hz.csv", "minor_loops.csv", "steps.csv")
+    held = [read_log(p) for pattern in names for p in sorted(d.glob(pattern))]
+    plant_log = read_log(_pick(d, "stepped_sine.csv", "noise.csv"))
+    return ident, held, plant_log
+
+
+def _identify_and_design(
+    ident: Any,
+    held: list[Any],
+    plant_log: Any,
+    channel: str | None,
+    files: dict[str, Path],
+    timings: list[tuple[str, float]],
+    warnings: list[str],
+) -> tuple[list[dict], dict, list[dict]]:
+    """Hysteresis (RDPI forward + inverse), plant and every controller of one actuator.
+
+    Writes the artifacts named in ``files`` and appends stage timings and warnings.
+    Returns the hysteresis documents (forward, inverse), the plant and the controllers.
+    """
+    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.design.api import controller_body, design_method
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+
+    key = f"_{channel}" if channel else ""
+    label = f"{channel}: " if channel else ""
+
+    def pick(lg: Any) -> Any:
+        return lg.channel(channel) if channel and lg.n_channels > 1 else lg
+
+    t0 = time.perf_counter()
+    lg = pick(ident)
+    hdocs = []
+    for direction, name in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
+        fit = fit_log(lg, "rdpi", direction)
+        body = {
+            "model": "rdpi",
+            "direction": direction,
+            "params": fit.params,
+            "metrics": {"train": fit.train, "validation": [evaluate(fit, pick(v)) for v in held]},
+            "fit": fit.info,
+        }
+        doc = make_artifact("hysteresis-model", body, provenance=lg.provenance())
+        save_artifact(files[f"{name}{key}"], doc)
+        hdocs.append(doc)
+    timings.append((f"{label}hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
+
+    t1 = time.perf_counter()
+    pl = pick(plant_log)
+    method = "stepped-sine" if pl.frequency_hz is not None else "broadband"
+    pf = fit_plant(frf_from_log(pl, method), 2, 3)
+    pdoc = make_artifact(
+        "plant-model", {**plant_body(pf), "method": method}, provenance=pl.provenance()
+    )
+    save_artifact(files[f"plant{key}"], pdoc)
+    timings.append((f"{label}plant ({method}, nb=2, na=3)", time.perf_counter() - t1))
+
+    t2 = time.perf_counter()
+    ts = pl.dt
+    cdocs = []
+    for m in CONTROLLERS:
+        try:
+            design = design_method(pdoc, m, ts, hysteresis=files[f"hysteresis_inverse{key}"].name)
+            body = controller_body(design, pdoc, ts, "tustin")
+        except (FitError, ParameterError) as exc:
+            warnings.append(f"{label}{m}: {exc}")
+            continue
+        if body["stable_on_full_plant"] is False:
+            warnings.append(f"{label}{m}: unstable on the full plant; left out")
+            continue
+        prov = {"plant": files[f"plant{key}"].name, "plant_provenance": pdoc["provenance"]}
+        cdoc = make_artifact("controller", body, provenance=prov)
+        save_artifact(files[f"controller{key}_{m}"], cdoc)
+        cdocs.append(cdoc)
+    timings.append((f"{label}controllers ({len(cdocs)} designs)", time.perf_counter() - t2))
+    return hdocs, pdoc, cdocs
+
+
 def run_pipeline(
     dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None
 ) -> PipelineResult:
     """Run every stage (see the module docstring) and write the artifacts into ``out_dir``."""
-    from piezoid.artifacts import make_artifact, save_artifact, write_atomic
-    from piezoid.data import read_log
-    from piezoid.design.api import controller_body, design_method
-    from piezoid.hysteresis.fitting import evaluate, fit_log
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.artifacts import save_artifact, write_atomic
     from piezoid.validate.run import run_report
 
     d = Path(dataset_dir)
@@ -81,52 +161,9 @@ def run_pipeline(
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
     t0 = time.perf_counter()
-
-    ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
-    held = [read_log(p) for p in sorted(d.glob("sine_*hz.csv")) + sorted(d.glob("minor_loops.csv"))]
-    for direction, key in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
-        fit = fit_log(ident, "rdpi", direction)
-        body = {
-            "model": "rdpi",
-            "direction": direction,
-            "params": fit.params,
-            "metrics": {"train": fit.train, "validation": [evaluate(fit, v) for v in held]},
-            "fit": fit.info,
-        }
-        save_artifact(
-            files[key], make_artifact("hysteresis-model", body, provenance=ident.provenance())
-        )
-    timings.append(("hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
-
-    t1 = time.perf_counter()
-    plant_log = read_log(_pick(d, "stepped_sine.csv", "noise.csv"))
-    method = "stepped-sine" if plant_log.frequency_hz is not None else "broadband"
-    pf = fit_plant(frf_from_log(plant_log, method), 2, 3)
-    pdoc = make_artifact(
-        "plant-model", {**plant_body(pf), "method": method}, provenance=plant_log.provenance()
-    )
-    save_artifact(files["plant"], pdoc)
-    timings.append((f"plant ({method}, nb=2, na=3)", time.perf_counter() - t1))
-
-    t2 = time.perf_counter()
-    ts = plant_log.dt
-    controllers = []
-    for m in CONTROLLERS:
-        try:
-            design = design_method(pdoc, m, ts, hysteresis=files["hysteresis_inverse"].name)
-            body = controller_body(design, pdoc, ts, "tustin")
-        except (FitError, ParameterError) as exc:
-            warnings.append(f"{m}: {exc}")
-            continue
-        if body["stable_on_full_plant"] is False:
-            warnings.append(f"{m}: unstable on the full plant; left out")
-            continue
-        save_artifact(
-            files[f"controller_{m}"],
-            make_artifact("controller", body, provenance={"plant": "plant.json"}),
-        )
-        controllers.append(str(files[f"controller_{m}"]))
-    timings.append((f"controllers ({len(controllers)} designs)", time.perf_counter() - t2))
+    ident, held, plant_log = _read_dataset(d)
+    _, _, cdocs = _identify_and_design(ident, held, plant_log, None, files, timings, warnings)
+    controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
     t3 = time.perf_counter()
     if stage is None and d.name in ("stack-a",):
@@ -157,10 +194,7 @@ def run_pipeline(
 def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
-    from piezoid.data import read_log
-    from piezoid.design.api import controller_body, design_method
-    from piezoid.hysteresis.fitting import evaluate, fit_log, model_from_artifact
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.hysteresis.fitting import model_from_artifact
     from piezoid.validate.pose import (
         default_pose,
         pose_images,
@@ -173,63 +207,14 @@ def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> Pi
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
     t0 = time.perf_counter()
-    ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
-    held = [read_log(p) for p in sorted(d.glob("sine_*hz.csv")) + sorted(d.glob("steps.csv"))]
-    plant_log = read_log(_pick(d, "stepped_sine.csv", "noise.csv"))
-    method = "stepped-sine" if plant_log.frequency_hz is not None else "broadband"
+    ident, held, plant_log = _read_dataset(d)
     ts = plant_log.dt
     per: list[dict] = []
     hdocs_all, pdocs, cdocs_all = [], [], []
     for ch in channels:
-        t_ch = time.perf_counter()
-        hdocs = []
-        for direction, key in (
-            ("forward", f"hysteresis_{ch}"),
-            ("inverse", f"hysteresis_inverse_{ch}"),
-        ):
-            lg = ident.channel(ch)
-            fit = fit_log(lg, "rdpi", direction)
-            body = {
-                "model": "rdpi",
-                "direction": direction,
-                "params": fit.params,
-                "metrics": {
-                    "train": fit.train,
-                    "validation": [
-                        evaluate(fit, v.channel(ch) if v.n_channels > 1 else v) for v in held
-                    ],
-                },
-                "fit": fit.info,
-            }
-            doc = make_artifact("hysteresis-model", body, provenance=lg.provenance())
-            save_artifact(files[key], doc)
-            hdocs.append(doc)
-        lg = plant_log.channel(ch)
-        pf = fit_plant(frf_from_log(lg, method), 2, 3)
-        pdoc = make_artifact(
-            "plant-model", {**plant_body(pf), "method": method}, provenance=lg.provenance()
+        hdocs, pdoc, cdocs = _identify_and_design(
+            ident, held, plant_log, ch, files, timings, warnings
         )
-        save_artifact(files[f"plant_{ch}"], pdoc)
-        cdocs = []
-        for m in CONTROLLERS:
-            try:
-                body = controller_body(design_method(pdoc, m, ts), pdoc, ts, "tustin")
-            except (FitError, ParameterError) as exc:
-                warnings.append(f"{ch} {m}: {exc}")
-                continue
-            if body["stable_on_full_plant"] is False:
-                warnings.append(f"{ch} {m}: unstable on the full plant; left out")
-                continue
-            cdoc = make_artifact(
-                "controller",
-                body,
-                provenance={
-                    "plant": files[f"plant_{ch}"].name,
-                    "plant_provenance": pdoc["provenance"],
-                },
-            )
-            save_artifact(files[f"controller_{ch}_{m}"], cdoc)
-            cdocs.append(cdoc)
         per.append(
             {
                 "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),
@@ -241,9 +226,6 @@ def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> Pi
         hdocs_all.append(hdocs)
         pdocs.append(pdoc)
         cdocs_all.append(cdocs)
-        timings.append(
-            (f"{ch}: hysteresis, plant, {len(cdocs)} designs", time.perf_counter() - t_ch)
-        )
     t3 = time.perf_counter()
     if stage is None and d.name in ("ttp",):
         stage = d.name
