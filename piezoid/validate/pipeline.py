@@ -154,14 +154,13 @@ def run_pipeline(
     d = Path(dataset_dir)
     if not d.is_dir():
         raise DataError(f"{d}: not a dataset directory")
-    channels = dataset_channels(d)
-    if channels:
-        return _run_multi(d, Path(out_dir), channels, stage)
+    t0 = time.perf_counter()
+    ident, held, plant_log = _read_dataset(d)
+    if ident.n_channels > 1:
+        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0)
     files = pipeline_outputs(out_dir)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
-    t0 = time.perf_counter()
-    ident, held, plant_log = _read_dataset(d)
     _, _, cdocs = _identify_and_design(ident, held, plant_log, None, files, timings, warnings)
     controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
@@ -191,7 +190,9 @@ def run_pipeline(
     return PipelineResult(written, timings, warnings, doc["summary"])
 
 
-def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> PipelineResult:
+def _run_multi(
+    d: Path, out: Path, logs: tuple[Any, list[Any], Any], stage: str | None, t0: float
+) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
     from piezoid.hysteresis.fitting import model_from_artifact
@@ -203,11 +204,11 @@ def _run_multi(d: Path, out: Path, channels: list[str], stage: str | None) -> Pi
     )
     from piezoid.validate.report import render_html
 
+    ident, held, plant_log = logs
+    channels = list(ident.channels)
     files = pipeline_outputs(out, channels)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
-    t0 = time.perf_counter()
-    ident, held, plant_log = _read_dataset(d)
     ts = plant_log.dt
     per: list[dict] = []
     hdocs_all, pdocs, cdocs_all = [], [], []
