@@ -17,7 +17,7 @@ import hashlib
 import io
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -143,19 +143,7 @@ class Log:
         if isinstance(cols.get("input"), tuple):
             cols["input"] = cols["input"][k]
         cols["output"] = self.columns["output"][k]
-        return Log(
-            t=self.t,
-            u=u,
-            y=self.y[:, k],
-            dt=self.dt,
-            columns=cols,
-            units=self.units,
-            channels=(name,),
-            source=self.source,
-            sha256=self.sha256,
-            frequency_hz=self.frequency_hz,
-            resampled=self.resampled,
-        )
+        return replace(self, u=u, y=self.y[:, k], columns=cols, channels=(name,))
 
     def between(self, t0: float | None, t1: float | None) -> Log:
         """The samples with ``t0 <= t < t1`` [s] (either bound may be None).
@@ -173,19 +161,8 @@ class Log:
                 f"{self.source}: empty time range {t0}:{t1} s "
                 f"(the log spans {self.t[0]:.6g} to {self.t[-1]:.6g} s)"
             )
-        return Log(
-            t=self.t[keep],
-            u=self.u[keep],
-            y=self.y[keep],
-            dt=self.dt,
-            columns=self.columns,
-            units=self.units,
-            channels=self.channels,
-            source=self.source,
-            sha256=self.sha256,
-            frequency_hz=None if self.frequency_hz is None else self.frequency_hz[keep],
-            resampled=self.resampled,
-        )
+        freq = None if self.frequency_hz is None else self.frequency_hz[keep]
+        return replace(self, t=self.t[keep], u=self.u[keep], y=self.y[keep], frequency_hz=freq)
 
     def provenance(self) -> dict[str, object]:
         """Where this log came from, for an artifact's ``provenance`` field."""
@@ -590,20 +567,10 @@ def read_log(
     freq = _get(cols["frequency"]) if cols["frequency"] is not None else None
     units = {role: _unit_for(role, cols[role]) for role in ROLE_NAMES}
 
-    if cols["time"] is not None:
-        t = _get(cols["time"]) * _TIME_SCALE.get(units["time"].lower(), 1.0)
-        units["time"] = "s"
-        t, (u, y), freq, dt, resampled = _check_time(
-            t, [u, y], freq, source=source, col=cols["time"], fs=fs, allow_jitter=allow_jitter
-        )
-    else:
-        if fs is None:
-            raise DataError(
-                f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
-            )
-        dt = 1.0 / fs
-        t = np.arange(n, dtype=np.float64) * dt
-        resampled = False
+    units["time"] = "s"
+    t, (u, y), freq, dt, resampled = _time_axis(
+        frame, cols["time"], [u, y], freq, source=source, fs=fs, allow_jitter=allow_jitter
+    )
     _check_input_varies(u, cols["input"], source)
 
     return Log(
@@ -619,6 +586,31 @@ def read_log(
         frequency_hz=freq,
         resampled=resampled,
     )
+
+
+def _time_axis(
+    frame: Any,
+    tcol: str | None,
+    arrays: list[np.ndarray],
+    freq: np.ndarray | None,
+    *,
+    source: str,
+    fs: float | None,
+    allow_jitter: bool,
+) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None, float, bool]:
+    """Time [s] from the time column (ms/us converted, checked) or from ``fs``."""
+    if tcol is not None:
+        t = numeric_column(frame[tcol].to_numpy(), tcol, source)
+        t = t * _TIME_SCALE.get(_unit_for("time", tcol).lower(), 1.0)
+        return _check_time(
+            t, arrays, freq, source=source, col=tcol, fs=fs, allow_jitter=allow_jitter
+        )
+    if fs is None:
+        raise DataError(
+            f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
+        )
+    dt = 1.0 / fs
+    return np.arange(arrays[0].shape[0], dtype=np.float64) * dt, arrays, freq, dt, False
 
 
 def _check_time(
@@ -878,19 +870,9 @@ def read_reference(
         raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
     r = numeric_column(frame[rcol].to_numpy(), rcol, source)
     unit = _unit_for("output", rcol)
-    if tcol is not None:
-        t = numeric_column(frame[tcol].to_numpy(), tcol, source)
-        t = t * _TIME_SCALE.get(_unit_for("time", tcol).lower(), 1.0)
-        t, (r,), _, dt, _ = _check_time(
-            t, [r], None, source=source, col=tcol, fs=fs, allow_jitter=allow_jitter
-        )
-    elif fs is not None:
-        dt = 1.0 / fs
-        t = np.arange(n) * dt
-    else:
-        raise DataError(
-            f"{source}: no time column found (looked for t|time); pass --fs or --time-col"
-        )
+    t, (r,), _, dt, _ = _time_axis(
+        frame, tcol, [r], None, source=source, fs=fs, allow_jitter=allow_jitter
+    )
     return Reference(t=t, r=r, dt=dt, column=rcol, unit=unit, source=source, sha256=sha)
 
 
@@ -946,14 +928,7 @@ def read_pose(path: str | Path, *, fs: float | None = None) -> Pose:
             vals[k] = vals[k] * 1e-3  # mrad -> rad
     tcol = next((n_ for n_, p in parsed.items() if _role_of(p) == "time"), None)
     arrays = [vals["dz"], vals["theta_x"], vals["theta_y"]]
-    if tcol is not None:
-        t = numeric_column(frame[tcol].to_numpy(), tcol, source)
-        t, arrays, _, dt, _ = _check_time(
-            t, arrays, None, source=source, col=tcol, fs=fs, allow_jitter=False
-        )
-    elif fs is not None:
-        dt = 1.0 / fs
-        t = np.arange(n) * dt
-    else:
-        raise DataError(f"{source}: no time column found (looked for t|time); pass --fs")
+    t, arrays, _, dt, _ = _time_axis(
+        frame, tcol, arrays, None, source=source, fs=fs, allow_jitter=False
+    )
     return Pose(t=t, pose=np.column_stack(arrays), dt=dt, source=source, sha256=sha)
