@@ -162,27 +162,26 @@ def run_validation(
     return Validation(runs, traces, [c[0] for c in configs], notes)
 
 
+@dataclass(frozen=True)
+class _StaticInverse:
+    """The uncompensated drive: the reference divided by the plant's DC gain [V/µm]."""
+
+    gain: float
+
+    def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
+        return np.asarray(x) / self.gain
+
+
 def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel=0) -> float | None:
-    from piezoid.validate.loop import simulate_loop as sim
-
-    class _Linear:
-        def __init__(self, lo, hi, rlo, rhi):
-            self.a = (hi - lo) / max(rhi - rlo, 1e-300)
-            self.lo, self.rlo = lo, rlo
-
-        def predict(self, x, dt=None):
-            return self.lo + self.a * (np.asarray(x) - self.rlo)
-
     dc = float(plant[0][-1]) / float(plant[1][-1])
     if not np.isfinite(dc) or dc <= 0:
         return None
-    lin = _Linear(float(r.min()) / dc, float(r.max()) / dc, float(r.min()), float(r.max()))
-    res = sim(
+    res = simulate_loop(
         r,
         ts,
         plant,
         hysteresis=hysteresis,
-        feedforward=lin,
+        feedforward=_StaticInverse(dc),
         stage=stage,
         seed=seed,
         channel=channel,
