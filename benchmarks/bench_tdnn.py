@@ -14,7 +14,7 @@ import numpy as np
 
 from piezoid.hysteresis import tdnn as T
 from piezoid.signals import bursts, time_vector
-from piezoid.simulate import builtin_stage, simulate
+from piezoid.stage import builtin_stage, simulate
 
 
 def main() -> None:

@@ -49,7 +49,7 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
     model_from_artifact(doc, "inverse")  # refuse a model without an inverse before any work
     stage = None
     if opts["stage"]:
-        from piezoid.simulate import load_stage
+        from piezoid.stage import load_stage
 
         stage = load_stage(opts["stage"])
     ref = read_reference(
@@ -121,7 +121,7 @@ def _compensate_pose(
         cols[f"u_{name}_V"] = u
     summary: dict[str, Any] = {"output": opts["output"], "actuators": names, "n": int(pose.t.size)}
     if opts["stage"]:
-        from piezoid.simulate import load_stage
+        from piezoid.stage import load_stage
         from piezoid.validate.openloop import pose_open_loop
 
         stage = load_stage(opts["stage"])

@@ -69,7 +69,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     band = parse_range(opts["band"], "--band")
 
     from piezoid.artifacts import make_artifact, save_artifact
-    from piezoid.frfio import is_frf_csv, read_frf, write_frf
+    from piezoid.plant.frfio import is_frf_csv, read_frf, write_frf
     from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
 
     method = opts["method"]

@@ -34,7 +34,7 @@ def pipeline_cmd(
 
     Prints the time each stage took and the path of report.html.
     """
-    from piezoid.validate.pipeline import dataset_channels, pipeline_outputs, run_pipeline
+    from piezoid.pipeline import dataset_channels, pipeline_outputs, run_pipeline
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():

@@ -92,7 +92,7 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
     """
     from piezoid.data import write_log
     from piezoid.signals import excitation, grid_li2019, linear_grid, log_grid
-    from piezoid.simulate import load_stage, log_columns, simulate
+    from piezoid.stage import load_stage, log_columns, simulate
 
     stage = load_stage(str(opts["stage"]))
     if opts["describe"]:

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design._sim import DiscretePlant, run_loop
 from piezoid.design.common import Design, analyse
+from piezoid.design.discrete_plant import DiscretePlant, run_loop
 from piezoid.errors import FitError, ParameterError
 
 __all__ = ["METHODS", "controller_body", "design_method", "simulate_design"]

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezoid.design._sim import DiscretePlant, run_loop
 from piezoid.design.common import Design
+from piezoid.design.discrete_plant import DiscretePlant, run_loop
 from piezoid.errors import FitError
 
 __all__ = ["PIDLaw", "design_pid", "pid_block"]

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from piezoid.design._sim import sine_test
 from piezoid.design.common import Design
+from piezoid.design.discrete_plant import sine_test
 from piezoid.errors import FitError
 
 __all__ = ["SMCLaw", "design_smc", "disturbance_bound"]

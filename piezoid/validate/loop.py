@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design._sim import DiscretePlant
+from piezoid.design.discrete_plant import DiscretePlant
 from piezoid.design.laws import controller_law
 
 __all__ = ["LoopResult", "simulate_loop"]
@@ -107,7 +107,7 @@ def simulate_loop(
     a, b, c = dp.a, dp.b, dp.c
     bench = None
     if stage is not None:
-        from piezoid.simulate import StageStepper
+        from piezoid.stage import StageStepper
 
         bench = StageStepper(stage, 1.0 / ts, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)

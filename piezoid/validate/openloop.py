@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezoid.metrics import loop_width, tracking_metrics
-from piezoid.simulate import StageSpec, simulate
+from piezoid.stage import StageSpec, simulate
 
 __all__ = ["open_loop_check", "pose_open_loop"]
 

@@ -52,7 +52,7 @@ def run_report(
             )
     st = None
     if stage:
-        from piezoid.simulate import load_stage
+        from piezoid.stage import load_stage
 
         st = load_stage(stage)
     plant = ([float(v) for v in plant_doc["tf"]["num"]], [float(v) for v in plant_doc["tf"]["den"]])
@@ -180,7 +180,7 @@ def run_pose_report(
         pose = default_pose(ts)
     st = None
     if stage:
-        from piezoid.simulate import load_stage
+        from piezoid.stage import load_stage
 
         st = load_stage(stage)
     vals, pmetrics, traces = run_pose_validation(

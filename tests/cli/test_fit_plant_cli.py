@@ -11,7 +11,7 @@ from conftest import DATASETS, shared_path
 
 from piezoid.artifacts import load_artifact
 from piezoid.cli.main import cli
-from piezoid.frfio import read_frf
+from piezoid.plant.frfio import read_frf
 from piezoid.plant.identify import to_control
 
 

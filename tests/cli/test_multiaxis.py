@@ -12,7 +12,7 @@ from conftest import DATASETS
 from piezoid.artifacts import load_artifact
 from piezoid.cli.main import cli
 from piezoid.kinematics import strokes_to_pose
-from piezoid.simulate import G11, G22, G33
+from piezoid.stage import G11, G22, G33
 
 TTP = DATASETS / "ttp"
 CHANNELS = ("PEA1", "PEA2", "PEA3")

@@ -8,8 +8,8 @@ from scipy.signal import cont2discrete, lfilter
 
 from piezoid.data import Log
 from piezoid.errors import DataError
-from piezoid.frfio import read_frf, write_frf
 from piezoid.plant.frf import frf_correlation, frf_h1, frf_lockin
+from piezoid.plant.frfio import read_frf, write_frf
 from piezoid.signals import bandlimited_noise, stepped_sine
 
 FS = 5000.0

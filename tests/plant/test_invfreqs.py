@@ -7,7 +7,7 @@ import pytest
 from conftest import shared_path
 
 from piezoid.errors import ParameterError
-from piezoid.frfio import read_frf
+from piezoid.plant.frfio import read_frf
 from piezoid.plant.invfreqs import fit_tf, freqresp
 from piezoid.signals import grid_li2019
 

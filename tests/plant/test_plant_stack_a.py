@@ -9,7 +9,7 @@ from conftest import DATASETS
 from piezoid.data import read_log
 from piezoid.plant.identify import fit_plant, frf_from_log
 from piezoid.plant.reduce import second_order
-from piezoid.simulate import builtin_stage
+from piezoid.stage import builtin_stage
 
 ACT = builtin_stage("stack-a").actuators[0]
 TRUTH = second_order(np.array(ACT.num), np.array(ACT.den))

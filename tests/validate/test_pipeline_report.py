@@ -138,7 +138,7 @@ def test_pipeline_refuses_existing_outputs(out):
 
 def test_stage_stepper_matches_simulate():
     from piezoid import signals as sg
-    from piezoid.simulate import StageStepper, builtin_stage, simulate
+    from piezoid.stage import StageStepper, builtin_stage, simulate
 
     st = builtin_stage("stack-a")
     t = sg.time_vector(0.5, 5000)

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 
 from piezoid import signals as sg
 from piezoid.errors import ParameterError
-from piezoid.simulate import builtin_stage, load_stage, simulate, stage_from_dict
+from piezoid.stage import builtin_stage, load_stage, simulate, stage_from_dict
 
 FS = 5000.0
 

@@ -1,14 +1,4 @@
-"""Logs: reading, validating and holding sampled actuator data.
-
-A log is a table sampled at a constant period: time ``t`` [s], drive voltage ``u`` [V]
-and displacement ``y`` [µm], optionally with several channels (``u_PEA1``, ``y_PEA1``,
-...) and a ``frequency_hz`` column that marks stepped-sine segments.
-
-Column names are matched after removing a unit suffix (``t_s``, ``voltage_V``,
-``y [um]``, ``disp (µm)``) and, for multi-channel logs, a channel suffix
-(``y_PEA2`` is channel ``PEA2`` of the output). Rows in messages are data rows counted
-from 1, the header and comment lines not counted.
-"""
+"""Reading and writing logs, references and poses as CSV."""
 
 from __future__ import annotations
 
@@ -17,339 +7,14 @@ import hashlib
 import io
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from piezoid.data.columns import _TIME_SCALE, _parse_name, _role_of, _unit_for, detect_columns
+from piezoid.data.log import JITTER_LIMIT, REFERENCE_NAMES, ROLE_NAMES, Log, Pose, Reference
 from piezoid.errors import DataError
-
-__all__ = [
-    "Log",
-    "Pose",
-    "Reference",
-    "canonical_columns",
-    "detect_columns",
-    "numeric_column",
-    "read_log",
-    "read_pose",
-    "read_reference",
-    "read_table",
-    "summarize_log",
-    "write_log",
-]
-
-#: Accepted spellings of each role, after the unit suffix is removed (lower case).
-ROLE_NAMES: dict[str, tuple[str, ...]] = {
-    "time": ("t", "time"),
-    "input": ("u", "v", "voltage", "input"),
-    "output": ("y", "x", "disp", "displacement", "output"),
-    "frequency": ("frequency", "freq", "f"),
-}
-
-#: Unit suffixes recognised at the end of a column name, and what they mean.
-_UNIT_SUFFIXES = ("s", "ms", "us", "v", "kv", "um", "µm", "nm", "mm", "m", "hz")
-_CANONICAL_UNITS = {u.lower(): u for u in ("s", "ms", "us", "V", "kV", "um", "nm", "mm", "m", "Hz")}
-_CANONICAL_UNITS["µm"] = "um"
-_TIME_SCALE = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
-_DEFAULT_UNITS = {"time": "s", "input": "V", "output": "um", "frequency": "Hz"}
-
-#: Relative sample-period spread above which a log is rejected (1 %).
-JITTER_LIMIT = 0.01
-
-
-@dataclass(frozen=True)
-class Log:
-    """One validated log sampled at a constant period.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n,)
-        Time [s], uniformly spaced.
-    u : ndarray, shape (n,) or (n, channels)
-        Drive voltage [V] (or the unit of the input column).
-    y : ndarray, shape (n,) or (n, channels)
-        Displacement [µm] (or the unit of the output column).
-    dt : float
-        Sample period [s].
-    columns : dict
-        Role (``time``, ``input``, ``output``, ``frequency``) to the column name(s) used.
-    units : dict
-        Role to unit string.
-    channels : tuple of str
-        Channel names; ``("",)`` for a single-channel log.
-    source : str
-        File name the log came from.
-    sha256 : str
-        SHA-256 of the file's bytes.
-    frequency_hz : ndarray or None
-        Stepped-sine frequency [Hz] of each sample (0 outside segments), when present.
-    resampled : bool
-        True when the log was resampled onto a uniform grid (``allow_jitter``).
-    """
-
-    t: np.ndarray
-    u: np.ndarray
-    y: np.ndarray
-    dt: float
-    columns: dict[str, str | tuple[str, ...] | None]
-    units: dict[str, str]
-    channels: tuple[str, ...]
-    source: str
-    sha256: str
-    frequency_hz: np.ndarray | None = None
-    resampled: bool = False
-
-    @property
-    def n(self) -> int:
-        """Number of samples."""
-        return int(self.t.shape[0])
-
-    @property
-    def fs(self) -> float:
-        """Sample rate [Hz]."""
-        return 1.0 / self.dt
-
-    @property
-    def duration(self) -> float:
-        """Time span of the log [s], ``(n - 1) * dt``."""
-        return float(self.t[-1] - self.t[0])
-
-    @property
-    def n_channels(self) -> int:
-        """Number of output channels."""
-        return 1 if self.y.ndim == 1 else int(self.y.shape[1])
-
-    def channel(self, name: str) -> Log:
-        """Return the single-channel log of channel ``name``.
-
-        Raises
-        ------
-        DataError
-            When the log has no channel of that name.
-        """
-        if self.y.ndim == 1:
-            if name in ("", self.channels[0]):
-                return self
-            raise DataError(f"{self.source}: has no channel {name!r} (it has one channel)")
-        if name not in self.channels:
-            raise DataError(
-                f"{self.source}: has no channel {name!r}; channels are {', '.join(self.channels)}"
-            )
-        k = self.channels.index(name)
-        u = self.u if self.u.ndim == 1 else self.u[:, k]
-        cols = dict(self.columns)
-        if isinstance(cols.get("input"), tuple):
-            cols["input"] = cols["input"][k]
-        cols["output"] = self.columns["output"][k]
-        return replace(self, u=u, y=self.y[:, k], columns=cols, channels=(name,))
-
-    def between(self, t0: float | None, t1: float | None) -> Log:
-        """The samples with ``t0 <= t < t1`` [s] (either bound may be None).
-
-        Raises
-        ------
-        DataError
-            When no sample falls in the range.
-        """
-        lo = -np.inf if t0 is None else t0
-        hi = np.inf if t1 is None else t1
-        keep = (self.t >= lo) & (self.t < hi)
-        if not keep.any():
-            raise DataError(
-                f"{self.source}: empty time range {t0}:{t1} s "
-                f"(the log spans {self.t[0]:.6g} to {self.t[-1]:.6g} s)"
-            )
-        freq = None if self.frequency_hz is None else self.frequency_hz[keep]
-        return replace(self, t=self.t[keep], u=self.u[keep], y=self.y[keep], frequency_hz=freq)
-
-    def provenance(self) -> dict[str, object]:
-        """Where this log came from, for an artifact's ``provenance`` field."""
-        return {
-            "file": self.source,
-            "sha256": self.sha256,
-            "columns": {k: list(v) if isinstance(v, tuple) else v for k, v in self.columns.items()},
-            "dt_s": self.dt,
-            "n": self.n,
-            "channels": list(self.channels),
-            "resampled": self.resampled,
-        }
-
-
-@dataclass(frozen=True)
-class _ColumnName:
-    name: str
-    base: str
-    channel: str
-    unit: str | None
-
-
-_UNIT_RE = re.compile(r"^(?P<stem>.*?)\s*[\[(](?P<unit>[^\])]*)[\])]\s*$")
-
-
-def _parse_name(name: str) -> _ColumnName:
-    """Split a column name into base, channel and unit (all matching case-insensitively)."""
-    stem = name.strip()
-    unit: str | None = None
-    m = _UNIT_RE.match(stem)
-    if m:
-        stem, unit = m.group("stem"), m.group("unit").strip()
-    else:
-        parts = re.split(r"[_\s]+", stem)
-        if len(parts) > 1 and parts[-1].lower() in _UNIT_SUFFIXES:
-            unit = parts[-1]
-            stem = stem[: -len(parts[-1])].rstrip("_ ")
-    low = stem.lower()
-    for names in ROLE_NAMES.values():
-        if low in names:
-            return _ColumnName(name, low, "", unit)
-    m = re.match(r"^([a-z]+)[_\s-]*([a-z]*\d+|[a-z]+\d*)$", low)
-    if m and m.group(1) in ROLE_NAMES["input"] + ROLE_NAMES["output"]:
-        # keep the channel's own spelling (PEA1, not pea1)
-        channel = stem[len(stem) - len(m.group(2)) :]
-        return _ColumnName(name, m.group(1), channel, unit)
-    return _ColumnName(name, low, "", unit)
-
-
-def _role_of(parsed: _ColumnName) -> str | None:
-    for role, names in ROLE_NAMES.items():
-        if parsed.base in names and (parsed.channel == "" or role in ("input", "output")):
-            if role == "frequency" and parsed.base == "f" and parsed.unit is None:
-                return None  # a bare "f" is too vague to be a frequency column
-            return role
-    return None
-
-
-def detect_columns(
-    names: Sequence[str],
-    *,
-    source: str = "<log>",
-    time_col: str | None = None,
-    input_col: str | Sequence[str] | None = None,
-    output_col: str | Sequence[str] | None = None,
-    frequency_col: str | None = None,
-) -> dict[str, str | tuple[str, ...] | None]:
-    """Choose the time, input, output and frequency columns of a table.
-
-    Parameters
-    ----------
-    names : sequence of str
-        The table's column names.
-    source : str
-        File name used in messages.
-    time_col, input_col, output_col, frequency_col : str or sequence of str, optional
-        Explicit choices; a sequence selects several channels.
-
-    Returns
-    -------
-    dict
-        ``time`` (str or None), ``input`` and ``output`` (str, or tuple of str for
-        channels), ``frequency`` (str or None).
-
-    Raises
-    ------
-    DataError
-        A named column is missing, a role matches several columns, or no input or
-        output column is found.
-    """
-    names = list(names)
-    parsed = [_parse_name(n) for n in names]
-
-    def _check(col: str, opt: str) -> str:
-        if col not in names:
-            raise DataError(
-                f"{source}: no column {col!r} (from {opt}); columns are {', '.join(names)}"
-            )
-        return col
-
-    chosen: dict[str, str | tuple[str, ...] | None] = {}
-    explicit = {
-        "time": time_col,
-        "input": input_col,
-        "output": output_col,
-        "frequency": frequency_col,
-    }
-    option = {
-        "time": "--time-col",
-        "input": "--input-col",
-        "output": "--output-col",
-        "frequency": "--frequency-col",
-    }
-    for role, value in explicit.items():
-        if value is None:
-            continue
-        if isinstance(value, str):
-            chosen[role] = _check(value, option[role])
-        else:
-            chosen[role] = tuple(_check(v, option[role]) for v in value)
-            if len(chosen[role]) == 1:
-                chosen[role] = chosen[role][0]
-
-    for role in ("time", "input", "output", "frequency"):
-        if role in chosen:
-            continue
-        plain = [p for p in parsed if _role_of(p) == role and p.channel == ""]
-        chan = [p for p in parsed if _role_of(p) == role and p.channel != ""]
-        if len(plain) > 1:
-            listed = " and ".join(repr(p.name) for p in plain)
-            raise DataError(
-                f"{source}: ambiguous {role} column: {listed} both match; pass {option[role]}"
-            )
-        if plain and chan:
-            listed = ", ".join(repr(p.name) for p in [*plain, *chan])
-            raise DataError(
-                f"{source}: ambiguous {role} column: {listed} all match; pass {option[role]}"
-            )
-        if plain:
-            chosen[role] = plain[0].name
-        elif chan:
-            seen = [p.channel for p in chan]
-            dup = sorted({c for c in seen if seen.count(c) > 1})
-            if dup:
-                raise DataError(
-                    f"{source}: ambiguous {role} column for channel {dup[0]}; pass {option[role]}"
-                )
-            chosen[role] = tuple(p.name for p in chan) if len(chan) > 1 else chan[0].name
-        else:
-            chosen[role] = None
-
-    for role in ("input", "output"):
-        if chosen[role] is None:
-            raise DataError(
-                f"{source}: no {role} column found (looked for "
-                f"{'|'.join(ROLE_NAMES[role])}); columns are {', '.join(names)}; "
-                f"pass {option[role]}"
-            )
-    used: list[str] = []
-    for v in chosen.values():
-        if v is None:
-            continue
-        for col in (v,) if isinstance(v, str) else v:
-            if col in used:
-                raise DataError(f"{source}: column {col!r} is used for two roles")
-            used.append(col)
-    n_in = 1 if isinstance(chosen["input"], str) else len(chosen["input"])
-    n_out = 1 if isinstance(chosen["output"], str) else len(chosen["output"])
-    if n_in > 1 or n_out > 1:
-        ins = {_parse_name(c).channel: c for c in _as_tuple(chosen["input"])}
-        outs = {_parse_name(c).channel: c for c in _as_tuple(chosen["output"])}
-        if n_in > 1:
-            for ch in sorted(set(ins) - set(outs)):
-                raise DataError(
-                    f"{source}: channel {ch} has an input column ({ins[ch]}) but no output column"
-                )
-            for ch in sorted(set(outs) - set(ins)):
-                raise DataError(
-                    f"{source}: channel {ch} has an output column ({outs[ch]}) but no input column"
-                )
-    if n_in not in (1, n_out):
-        raise DataError(
-            f"{source}: {n_in} input columns but {n_out} output columns; "
-            "give one input per output channel or a single shared input"
-        )
-    return chosen
-
 
 _HEAD_BYTES = 1 << 16
 
@@ -380,12 +45,6 @@ def _decode_head(head: bytes) -> str:
     return head.decode("utf-8-sig")
 
 
-def _as_tuple(cols: str | tuple[str, ...] | None) -> tuple[str, ...]:
-    if cols is None:
-        return ()
-    return (cols,) if isinstance(cols, str) else tuple(cols)
-
-
 def _sniff(first_line: str) -> tuple[str, str]:
     """Delimiter and decimal mark from the header line."""
     counts = {d: first_line.count(d) for d in (",", ";", "\t")}
@@ -407,16 +66,6 @@ def _first_content_line(text: str) -> tuple[str, str | None]:
         else:
             return header, line
     return header or "", None
-
-
-def _unit_for(role: str, cols: str | tuple[str, ...] | None) -> str:
-    if cols is None:
-        return _DEFAULT_UNITS[role]
-    first = cols if isinstance(cols, str) else cols[0]
-    unit = _parse_name(first).unit
-    if not unit:
-        return _DEFAULT_UNITS[role]
-    return _CANONICAL_UNITS.get(unit.lower(), unit)
 
 
 def numeric_column(values: np.ndarray, col: str, source: str) -> np.ndarray:
@@ -769,57 +418,6 @@ def summarize_log(log: Log) -> dict[str, object]:
     }
 
 
-def canonical_columns(log: Log) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """The log's columns under piezoid's own names (``t_s``, ``u_V``, ``y_um``, ...).
-
-    Values are printed with 10 significant digits, enough for any logged quantity.
-    """
-    cols: dict[str, np.ndarray] = {"t_s": log.t}
-    u2 = log.u.reshape(log.n, -1)
-    y2 = log.y.reshape(log.n, -1)
-    single = y2.shape[1] == 1
-    uu, yu = log.units["input"], log.units["output"]
-    for k in range(u2.shape[1]):
-        cols[f"u_{uu}" if u2.shape[1] == 1 else f"u_{log.channels[k]}_{uu}"] = u2[:, k]
-    for k in range(y2.shape[1]):
-        cols[f"y_{yu}" if single else f"y_{log.channels[k]}_{yu}"] = y2[:, k]
-    if log.frequency_hz is not None:
-        cols["frequency_hz"] = log.frequency_hz
-    fmt = dict.fromkeys(cols, "%.10g")
-    return cols, fmt
-
-
-#: Accepted names of a reference column (after the unit suffix is removed).
-REFERENCE_NAMES = ("ref", "reference", "r", "yd", "y_ref", "y_d", "x_d", "target", "desired")
-
-
-@dataclass(frozen=True)
-class Reference:
-    """A desired trajectory sampled at a constant period.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n,)
-        Time [s].
-    r : ndarray, shape (n,)
-        Reference (µm for a displacement reference).
-    dt : float
-        Sample period [s].
-    column : str
-    unit : str
-    source : str
-    sha256 : str
-    """
-
-    t: np.ndarray
-    r: np.ndarray
-    dt: float
-    column: str
-    unit: str
-    source: str
-    sha256: str
-
-
 def read_reference(
     path: str | Path,
     *,
@@ -874,27 +472,6 @@ def read_reference(
         frame, tcol, [r], None, source=source, fs=fs, allow_jitter=allow_jitter
     )
     return Reference(t=t, r=r, dt=dt, column=rcol, unit=unit, source=source, sha256=sha)
-
-
-@dataclass(frozen=True)
-class Pose:
-    """A tip-tilt-piston pose trajectory.
-
-    Attributes
-    ----------
-    t : ndarray
-        Time [s].
-    pose : ndarray, shape (n, 3)
-        Δz [µm], θx [rad], θy [rad].
-    dt : float
-    source, sha256 : str
-    """
-
-    t: np.ndarray
-    pose: np.ndarray
-    dt: float
-    source: str
-    sha256: str
 
 
 def read_pose(path: str | Path, *, fs: float | None = None) -> Pose:

@@ -232,7 +232,7 @@ def _run_multi(
         stage = d.name
     st = None
     if stage:
-        from piezoid.simulate import load_stage
+        from piezoid.stage import load_stage
 
         st = load_stage(stage)
     pose = default_pose(ts)
