@@ -13,7 +13,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["bounded_lm"]
+__all__ = [
+    "LSAccumulator",
+    "bounded_lm",
+    "bounded_lstsq",
+    "bounded_lstsq_r",
+    "triangular_factor",
+]
 
 
 def bounded_lm(
@@ -115,14 +121,99 @@ def _nnls_partial(r: np.ndarray, c: np.ndarray, nonneg: np.ndarray) -> np.ndarra
     return z
 
 
+def triangular_factor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The triangular factor ``R`` of ``[a | b]`` from one QR in ``mode="r"`` (no Q formed).
+
+    Returns a (p+1) x (p+1) upper-triangular array (zero rows appended when ``a`` has
+    fewer than p+1 rows): ``R[:p, :p]`` is the factor of ``a``, ``R[:p, p]`` is ``Qᵀb``
+    and ``|R[p, p]|`` is the norm of the unconstrained least-squares residual.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    ab = np.column_stack([a, np.asarray(b, dtype=np.float64).ravel()])
+    return _square(np.linalg.qr(ab, mode="r"), ab.shape[1])
+
+
+def _square(r: np.ndarray, k: int) -> np.ndarray:
+    if r.shape[0] < k:
+        r = np.vstack([r, np.zeros((k - r.shape[0], k))])
+    return r[:k]
+
+
+class LSAccumulator:
+    """The least-squares system ``min ||a x - b||`` accumulated over row chunks.
+
+    Keeps only the (p+1) x (p+1) triangular factor of ``[a | b]``: each chunk is
+    stacked under the current factor and re-factorised (``mode="r"``), so a long log
+    is fitted in memory proportional to the chunk, not to its length, and the result
+    equals the one-shot factor up to rounding (row signs may differ, which leaves
+    every solution unchanged).
+
+    Parameters
+    ----------
+    p : int
+        Number of unknowns (columns of ``a``).
+    """
+
+    def __init__(self, p: int) -> None:
+        self.p = int(p)
+        self.n = 0
+        self._r = np.zeros((0, self.p + 1))
+
+    def add(self, a: np.ndarray, b: np.ndarray) -> None:
+        """Append rows ``a`` (shape (k, p)) and targets ``b`` (shape (k,))."""
+        a = np.asarray(a, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != self.p:
+            raise ValueError(f"expected rows with {self.p} columns, got shape {a.shape}")
+        ab = np.column_stack([a, np.asarray(b, dtype=np.float64).ravel()])
+        self._r = _square(np.linalg.qr(np.vstack([self._r, ab]), mode="r"), self.p + 1)
+        self.n += a.shape[0]
+
+    @property
+    def factor(self) -> np.ndarray:
+        """The (p+1) x (p+1) triangular factor of ``[a | b]`` so far."""
+        return _square(self._r, self.p + 1)
+
+    def solve(self, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, float]:
+        """:func:`bounded_lstsq` on the accumulated rows."""
+        return bounded_lstsq_r(self.factor, self.n, lb, ub)
+
+
+def bounded_lstsq_r(
+    r_ab: np.ndarray, n: int, lb: np.ndarray, ub: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """:func:`bounded_lstsq` from the triangular factor of ``[a | b]`` over ``n`` rows.
+
+    ``r_ab`` is what :func:`triangular_factor` or :class:`LSAccumulator` return. The
+    residual RMS comes from the factor: ``||a x - b||² = ||R x - Qᵀb||² + R[p, p]²``.
+    """
+    lb = np.asarray(lb, dtype=np.float64)
+    ub = np.asarray(ub, dtype=np.float64)
+    has_lo, has_hi = np.isfinite(lb), np.isfinite(ub)
+    if np.any(has_lo & has_hi):
+        raise ValueError("bounded_lstsq takes one bound per variable at most")
+    p = lb.size
+    r = r_ab[:p, :p]
+    qtb = r_ab[:p, p]
+    # x = shift + sign * z with z >= 0 where bounded, sign = +1 (lower) or -1 (upper)
+    sign = np.where(has_hi, -1.0, 1.0)
+    shift = np.where(has_lo, lb, np.where(has_hi, ub, 0.0))
+    rs = r * sign
+    z = _nnls_partial(rs, qtb - r @ shift, has_lo | has_hi)
+    x = shift + sign * z
+    res = r @ x - qtb
+    sq = float(res @ res) + float(r_ab[p, p]) ** 2
+    return x, float(np.sqrt(sq / max(n, 1)))
+
+
 def bounded_lstsq(
     a: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray
 ) -> tuple[np.ndarray, float]:
     """``min ||a x - b||`` subject to ``lb <= x <= ub``, for tall ``a`` (n >> p).
 
     Each variable may have a lower bound, an upper bound or none (not both). The problem
-    is reduced by a thin QR factorisation (``||a x - b||² = ||R x - Qᵀb||² + const``) and
-    the bounds are shifted to ``z >= 0`` for a Lawson-Hanson active-set solve on the
+    is reduced by one QR factorisation of ``[a | b]`` in ``mode="r"`` (no Q is formed:
+    ``||a x - b||² = ||R x - Qᵀb||² + ρ²`` with ``Qᵀb`` and ρ read off the last column)
+    and the bounds are shifted to ``z >= 0`` for a Lawson-Hanson active-set solve on the
     p x p system (no scipy.optimize import, which costs half a second).
 
     Returns
@@ -131,18 +222,5 @@ def bounded_lstsq(
     rms : float
         RMS of the residual ``a x - b`` over the n rows.
     """
-    lb = np.asarray(lb, dtype=np.float64)
-    ub = np.asarray(ub, dtype=np.float64)
-    has_lo, has_hi = np.isfinite(lb), np.isfinite(ub)
-    if np.any(has_lo & has_hi):
-        raise ValueError("bounded_lstsq takes one bound per variable at most")
-    q, r = np.linalg.qr(a, mode="reduced")
-    qtb = q.T @ b
-    # x = shift + sign * z with z >= 0 where bounded, sign = +1 (lower) or -1 (upper)
-    sign = np.where(has_hi, -1.0, 1.0)
-    shift = np.where(has_lo, lb, np.where(has_hi, ub, 0.0))
-    rs = r * sign
-    z = _nnls_partial(rs, qtb - r @ shift, has_lo | has_hi)
-    x = shift + sign * z
-    resid = a @ x - b
-    return x, float(np.sqrt(np.mean(resid**2)))
+    a = np.asarray(a, dtype=np.float64)
+    return bounded_lstsq_r(triangular_factor(a, b), a.shape[0], lb, ub)
