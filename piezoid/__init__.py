@@ -1,10 +1,53 @@
 """piezoid: models and controllers for piezoelectric actuators from CSV logs.
 
-Importing the package is cheap on purpose: it loads nothing but this module.
-The numeric subpackages (``piezoid.data``, ``piezoid.hysteresis``, ...) are
-imported explicitly by whoever needs them.
+The Python API (``import piezoid as pz``)::
+
+    log = pz.read_log("ident.csv")
+    hyst = pz.fit_hysteresis(log, model="rdpi", direction="inverse")
+    plant = pz.fit_plant(pz.read_log("stepped_sine.csv"), nb=2, na=3)
+    design = pz.design_controller(plant, method="pavpf")
+
+Importing the package is cheap on purpose: it loads nothing but this module. The API
+names are resolved on first use (module ``__getattr__``), and the numeric
+subpackages (``piezoid.data``, ``piezoid.hysteresis``, ...) load with them.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+#: public name -> module that defines it
+_LAZY: dict[str, str] = {
+    "read_log": "piezoid.api",
+    "fit_hysteresis": "piezoid.api",
+    "fit_plant": "piezoid.api",
+    "design_controller": "piezoid.api",
+    "pipeline": "piezoid.api",
+    "load": "piezoid.results",
+    "HysteresisFit": "piezoid.results",
+    "PlantFit": "piezoid.results",
+    "Design": "piezoid.results",
+    "Validation": "piezoid.results",
+    "Log": "piezoid.data",
+}
+
+__all__ = ["__version__", "validate", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "validate":
+        # the subpackage, callable as the API function (see piezoid.validate)
+        return importlib.import_module("piezoid.validate")
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'piezoid' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | {"validate"})

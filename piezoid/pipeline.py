@@ -14,10 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from piezoid.errors import DataError, FitError, ParameterError
+from piezoid.registry import DESIGN_METHODS
 
 __all__ = ["PipelineResult", "pipeline_outputs", "run_pipeline"]
 
-CONTROLLERS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
+CONTROLLERS = tuple(DESIGN_METHODS)
 
 
 @dataclass
@@ -85,10 +86,11 @@ def _identify_and_design(
     Writes the artifacts named in ``files`` and appends stage timings and warnings.
     Returns the hysteresis documents (forward, inverse), the plant and the controllers.
     """
-    from piezoid.artifacts import make_artifact, save_artifact
-    from piezoid.design.api import controller_body, design_method
-    from piezoid.hysteresis.fitting import evaluate, fit_log
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.artifacts import save_artifact
+    from piezoid.design.api import controller_artifact, controller_body, design_method
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.plant.identify import fit_plant, frf_from_log
+    from piezoid.results import hysteresis_artifact, plant_artifact
 
     key = f"_{channel}" if channel else ""
     label = f"{channel}: " if channel else ""
@@ -101,14 +103,7 @@ def _identify_and_design(
     hdocs = []
     for direction, name in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
         fit = fit_log(lg, "rdpi", direction)
-        body = {
-            "model": "rdpi",
-            "direction": direction,
-            "params": fit.params,
-            "metrics": {"train": fit.train, "validation": [evaluate(fit, pick(v)) for v in held]},
-            "fit": fit.info,
-        }
-        doc = make_artifact("hysteresis-model", body, provenance=lg.provenance())
+        doc = hysteresis_artifact(fit, lg, [pick(v) for v in held])
         save_artifact(files[f"{name}{key}"], doc)
         hdocs.append(doc)
     timings.append((f"{label}hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
@@ -117,9 +112,7 @@ def _identify_and_design(
     pl = pick(plant_log)
     method = "stepped-sine" if pl.frequency_hz is not None else "broadband"
     pf = fit_plant(frf_from_log(pl, method), 2, 3)
-    pdoc = make_artifact(
-        "plant-model", {**plant_body(pf), "method": method}, provenance=pl.provenance()
-    )
+    pdoc = plant_artifact(pf, method, pl.provenance(), weights="ones")
     save_artifact(files[f"plant{key}"], pdoc)
     timings.append((f"{label}plant ({method}, nb=2, na=3)", time.perf_counter() - t1))
 
@@ -136,8 +129,7 @@ def _identify_and_design(
         if body["stable_on_full_plant"] is False:
             warnings.append(f"{label}{m}: unstable on the full plant; left out")
             continue
-        prov = {"plant": files[f"plant{key}"].name, "plant_provenance": pdoc["provenance"]}
-        cdoc = make_artifact("controller", body, provenance=prov)
+        cdoc = controller_artifact(body, pdoc, files[f"plant{key}"].name, ts)
         save_artifact(files[f"controller{key}_{m}"], cdoc)
         cdocs.append(cdoc)
     timings.append((f"{label}controllers ({len(cdocs)} designs)", time.perf_counter() - t2))

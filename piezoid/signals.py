@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.registry import EXCITATIONS
 
 __all__ = [
     "EXCITATIONS",
@@ -267,17 +268,6 @@ def stepped_sine(
 
 
 #: Signal names accepted by :func:`excitation` (and ``piezoid simulate --signal``).
-EXCITATIONS = (
-    "two-tone",
-    "sine",
-    "triangle",
-    "sawtooth",
-    "minor-loop",
-    "bursts",
-    "stepped-sine",
-    "noise",
-    "steps",
-)
 
 
 @dataclass(frozen=True)

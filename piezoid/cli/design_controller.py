@@ -9,8 +9,9 @@ import click
 
 from piezoid.cli.channels import column_table, per_channel_path, run_channels
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.registry import DESIGN_METHODS
 
-METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
+METHODS = tuple(DESIGN_METHODS)
 
 
 def method_path(path: str, method: str) -> str:
@@ -74,8 +75,8 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     identified plant; nonlinear laws checked by closed-loop simulation.
     """
     methods = list(METHODS) if opts["method"] == "all" else [opts["method"]]
-    from piezoid.artifacts import load_artifact, make_artifact, save_artifact
-    from piezoid.design.api import controller_body, design_method
+    from piezoid.artifacts import load_artifact, save_artifact
+    from piezoid.design.api import controller_artifact, controller_body, design_method
     from piezoid.errors import FitError, ParameterError
 
     several = len(plant_paths) > 1
@@ -140,12 +141,8 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
                 note(ctx, f"warning: {msg}")
                 rows.append({"method": m, "error": msg})
                 continue
-            prov = {
-                "plant": Path(plant_path).name,
-                "plant_provenance": doc.get("provenance", {}),
-                "ts": ts,
-            }
-            docs.append((outputs[m], make_artifact("controller", body, provenance=prov)))
+            artifact = controller_artifact(body, doc, Path(plant_path).name, ts)
+            docs.append((outputs[m], artifact))
             rows.append(_row(body, outputs[m]))
         if not docs:
             raise FitError("no design succeeded")

@@ -18,6 +18,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.registry import HYSTERESIS_MODELS
 
 
 def inverse_path(path: str) -> str:
@@ -30,7 +31,7 @@ def inverse_path(path: str) -> str:
 @click.argument("log_path", metavar="LOG", type=click.Path(dir_okay=False))
 @click.option(
     "--model",
-    type=click.Choice(["pi", "mpi", "rdpi", "tdnn"]),
+    type=click.Choice(list(HYSTERESIS_MODELS)),
     default="pi",
     show_default=True,
     help="pi: classical PI (seed 001); mpi: modified PI with dead zones (seed 003); "
@@ -107,8 +108,9 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         check_outputs(*outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"])
     t0, t1 = parse_range(opts["train_range"], "--train-range")
 
-    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.artifacts import save_artifact
     from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.results import hysteresis_artifact
 
     log = read_log_from_options(log_path, opts)
     channels = channel_names(log, opts["channel"])
@@ -149,26 +151,9 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             for v in validation:
                 if "warning" in v:
                     note(ctx, f"warning: {v['file']}: {v['warning']}")
-            prov = {
-                **train.provenance(),
-                "train_range_s": [t0, t1],
-                "n_train": train.n,
-                "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
-            }
-            body = {
-                "model": fit.model_name,
-                "direction": direction,
-                "params": fit.params,
-                "metrics": {"train": fit.train, "validation": validation},
-                "fit": fit.info,
-                "units": {
-                    "input": log.units["input" if direction == "forward" else "output"],
-                    "output": log.units["output" if direction == "forward" else "input"],
-                },
-            }
-            docs.append(
-                (outputs[direction], make_artifact("hysteresis-model", body, provenance=prov))
-            )
+            artifact = hysteresis_artifact(fit, train, held_out, validation, (t0, t1))
+            body = artifact
+            docs.append((outputs[direction], artifact))
             fits.append(fit)
             results.append(
                 {

@@ -68,9 +68,10 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
     band = parse_range(opts["band"], "--band")
 
-    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.artifacts import save_artifact
     from piezoid.plant.frfio import is_frf_csv, read_frf, write_frf
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.plant.identify import fit_plant, frf_from_log
+    from piezoid.results import plant_artifact
 
     method = opts["method"]
     if method == "auto":
@@ -119,10 +120,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             tol=opts["tol"],
             allow_unstable=opts["allow_unstable"],
         )
-        body = plant_body(pf)
-        body["method"] = method
-        prov.update({"method": method, "weights": weights, "band_hz": list(band)})
-        doc = make_artifact("plant-model", body, provenance=prov)
+        doc = plant_artifact(pf, method, prov, weights=weights, band_hz=band)
         out = path_for(opts["output"], ch)
         save_artifact(out, doc)
         if opts["frf_out"]:

@@ -8,7 +8,7 @@ import shlex
 import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
-from piezoid.signals import EXCITATIONS as SIGNALS
+from piezoid.registry import EXCITATIONS as SIGNALS
 
 
 def _floats(text: str | None, option: str) -> tuple[float, ...] | None:

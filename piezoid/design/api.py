@@ -14,10 +14,19 @@ import numpy as np
 from piezoid.design.common import Design, analyse
 from piezoid.design.discrete_plant import DiscretePlant, run_loop
 from piezoid.errors import FitError, ParameterError
+from piezoid.registry import DESIGN_METHODS, design_method_spec
 
-__all__ = ["METHODS", "controller_body", "design_method", "simulate_design"]
+__all__ = [
+    "METHODS",
+    "controller_artifact",
+    "controller_body",
+    "design_method",
+    "plant_document",
+    "simulate_design",
+]
 
-METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
+#: Design methods, from the registry (:data:`piezoid.registry.DESIGN_METHODS`).
+METHODS = tuple(DESIGN_METHODS)
 
 
 def _reduced(doc: dict[str, Any], name: str, method: str) -> dict[str, Any]:
@@ -31,8 +40,27 @@ def _reduced(doc: dict[str, Any], name: str, method: str) -> dict[str, Any]:
     return r
 
 
+def plant_document(plant: Any) -> dict[str, Any]:
+    """The ``plant-model`` fields of a plant given as an artifact dict or a fitted plant.
+
+    Accepts a loaded artifact (dict), a :class:`piezoid.plant.identify.PlantFit`, or any
+    object with ``to_artifact()`` (the API's typed results).
+    """
+    if isinstance(plant, dict):
+        return plant
+    if hasattr(plant, "to_artifact"):
+        return plant.to_artifact()
+    from piezoid.plant.identify import PlantFit, plant_body
+
+    if isinstance(plant, PlantFit):
+        return plant_body(plant)
+    raise ParameterError(
+        f"a plant must be a plant-model artifact or a fitted plant, got {type(plant).__name__}"
+    )
+
+
 def design_method(
-    doc: dict[str, Any],
+    doc: Any,
     method: str,
     ts: float,
     *,
@@ -42,14 +70,14 @@ def design_method(
     hysteresis: str | None = None,
     multirate_n: int = 10,
 ) -> Design:
-    """Design one method on a plant-model artifact (dict).
+    """Design one method on a plant.
 
     Parameters
     ----------
-    doc : dict
-        A loaded ``plant-model`` artifact.
+    doc : dict or PlantFit
+        A loaded ``plant-model`` artifact, or a fitted plant (see :func:`plant_document`).
     method : str
-        One of :data:`METHODS`.
+        One of :data:`METHODS` (the design registry, :mod:`piezoid.registry`).
     ts : float
         Sample period [s].
     omega_b : float, optional
@@ -63,51 +91,88 @@ def design_method(
     multirate_n : int
         Feedforward updates per feedback sample (multirate).
     """
-    if method not in METHODS:
-        raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
-    full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
+    spec = design_method_spec(method)
+    opts = {
+        "omega_b": omega_b,
+        "period_s": period_s,
+        "v_range": tuple(v_range),
+        "hysteresis": hysteresis,
+        "multirate_n": multirate_n,
+    }
+    return spec.get("designer")(plant_document(doc), float(ts), opts)
+
+
+def _full(doc: dict[str, Any]) -> tuple[list[float], list[float]]:
+    return [float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]]
+
+
+def _omega_m(doc: dict[str, Any]) -> float | None:
     second = doc["reduced"].get("second_order", {})
-    omega_m = second.get("omega_m") if "error" not in second else None
-    if method == "pavpf":
-        from piezoid.design.pavpf import design_pavpf
+    return second.get("omega_m") if "error" not in second else None
 
-        return design_pavpf(
-            _reduced(doc, "third_order", method), full, omega_b=omega_b, omega_m=omega_m
-        )
-    if method == "pvpf":
-        from piezoid.design.pvpf import design_pvpf
 
-        return design_pvpf(_reduced(doc, "second_order", method), omega_b=omega_b)
-    if method in ("pid", "rc", "multirate"):
-        from piezoid.design.pid import design_pid
+def _pavpf(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.pavpf import design_pavpf
 
-        pid = design_pid(full, ts, v_range=v_range, omega_m=omega_m)
-        if method == "pid":
-            return pid
-        if method == "rc":
-            from piezoid.design.repetitive import design_rc
+    return design_pavpf(
+        _reduced(doc, "third_order", "pavpf"),
+        _full(doc),
+        omega_b=o["omega_b"],
+        omega_m=_omega_m(doc),
+    )
 
-            rc = design_rc(full, pid.blocks["C"], ts, period_s)
-            extra = {**rc.extra, "pid_gains": pid.gains, "v_range": list(v_range)}
-            return Design(
-                rc.method, rc.gains, rc.blocks, rc.loop, rc.model, rc.notes + pid.notes, extra
-            )
-        from piezoid.design.multirate import design_multirate
 
-        return design_multirate(pid, ts, n=multirate_n, hysteresis=hysteresis)
-    if method == "smc":
-        from piezoid.design.smc import design_smc
+def _pvpf(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.pvpf import design_pvpf
 
-        return design_smc(
-            _reduced(doc, "first_order", method), full, ts, omega_m=omega_m, v_range=v_range
-        )
-    if method == "backstepping":
-        from piezoid.design.backstepping import design_backstepping
+    return design_pvpf(_reduced(doc, "second_order", "pvpf"), omega_b=o["omega_b"])
 
-        return design_backstepping(_reduced(doc, "second_order", method), full, ts, v_range=v_range)
+
+def _pid(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.pid import design_pid
+
+    return design_pid(_full(doc), ts, v_range=o["v_range"], omega_m=_omega_m(doc))
+
+
+def _rc(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.repetitive import design_rc
+
+    pid = _pid(doc, ts, o)
+    rc = design_rc(_full(doc), pid.blocks["C"], ts, o["period_s"])
+    extra = {**rc.extra, "pid_gains": pid.gains, "v_range": list(o["v_range"])}
+    return Design(rc.method, rc.gains, rc.blocks, rc.loop, rc.model, rc.notes + pid.notes, extra)
+
+
+def _multirate(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.multirate import design_multirate
+
+    return design_multirate(_pid(doc, ts, o), ts, n=o["multirate_n"], hysteresis=o["hysteresis"])
+
+
+def _smc(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.smc import design_smc
+
+    return design_smc(
+        _reduced(doc, "first_order", "smc"),
+        _full(doc),
+        ts,
+        omega_m=_omega_m(doc),
+        v_range=o["v_range"],
+    )
+
+
+def _backstepping(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
+    from piezoid.design.backstepping import design_backstepping
+
+    return design_backstepping(
+        _reduced(doc, "second_order", "backstepping"), _full(doc), ts, v_range=o["v_range"]
+    )
+
+
+def _fhan(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
     from piezoid.design.fhan import design_fhan
 
-    return design_fhan(_reduced(doc, "second_order", method), ts, v_range=v_range)
+    return design_fhan(_reduced(doc, "second_order", "fhan"), ts, v_range=o["v_range"])
 
 
 def simulate_design(
@@ -123,7 +188,7 @@ def simulate_design(
     """
     from piezoid.design.laws import controller_law
 
-    if controller["method"] == "fhan":
+    if not design_method_spec(controller["method"]).feedback:
         return {}
     plant = DiscretePlant.from_tf(*full, ts)
     v_range = tuple(controller["extra"].get("v_range", (0.0, 150.0)))
@@ -154,10 +219,9 @@ def simulate_design(
     return out
 
 
-def controller_body(
-    design: Design, doc: dict[str, Any], ts: float, discretisation: str
-) -> dict[str, Any]:
+def controller_body(design: Design, doc: Any, ts: float, discretisation: str) -> dict[str, Any]:
     """Fields of a ``controller`` artifact, with the analysis and the full-plant checks."""
+    doc = plant_document(doc)
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
     ana = analyse(design, full, ts, method=discretisation)
     law_doc = {
@@ -188,3 +252,17 @@ def controller_body(
         "warnings": ana.get("warnings", []),
         "extra": design.extra,
     }
+
+
+def controller_artifact(
+    body: dict[str, Any], plant_doc: dict[str, Any], plant_name: str, ts: float
+) -> dict[str, Any]:
+    """The ``controller`` artifact of a design body (from :func:`controller_body`).
+
+    Used by ``design-controller``, the pipeline and :func:`piezoid.design_controller`, so
+    the three write the same bytes for the same plant.
+    """
+    from piezoid.artifacts import make_artifact
+
+    prov = {"plant": plant_name, "plant_provenance": plant_doc.get("provenance", {}), "ts": ts}
+    return make_artifact("controller", body, provenance=prov)

@@ -12,6 +12,7 @@ rate-dependent PI inverse is identified on swapped data (seed 000).
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -20,6 +21,7 @@ import numpy as np
 from piezoid.data import Log
 from piezoid.errors import FitError, ParameterError
 from piezoid.metrics import fit_metrics
+from piezoid.registry import HYSTERESIS_MODELS, hysteresis_spec
 
 __all__ = [
     "DEFAULT_OPERATORS",
@@ -32,11 +34,12 @@ __all__ = [
     "model_from_artifact",
 ]
 
-MODELS = ("pi", "mpi", "rdpi", "tdnn")
+#: Model names, from the registry (:data:`piezoid.registry.HYSTERESIS_MODELS`).
+MODELS = tuple(HYSTERESIS_MODELS)
 DIRECTIONS = ("forward", "inverse")
 #: Default operator counts: seed 001 (PI, 10), seed 003 (MPI, 25 play + 15 dead zones),
 #: seed 000 (RDPI, 10).
-DEFAULT_OPERATORS = {"pi": 10, "mpi": 25, "rdpi": 10, "tdnn": 0}
+DEFAULT_OPERATORS = {name: spec.default_operators for name, spec in HYSTERESIS_MODELS.items()}
 DEFAULT_DEADZONES = 15
 #: A validation log whose input rates exceed the identification's by this factor gets a warning.
 RATE_WARNING_FACTOR = 3.0
@@ -270,38 +273,22 @@ def model_from_artifact(doc: dict[str, Any], direction: str | None = None) -> Pr
     want = stored if direction is None else direction
     if stored not in DIRECTIONS or want not in DIRECTIONS:
         raise ParameterError(f"direction must be forward or inverse, got {stored!r}")
+    spec = hysteresis_spec(name)
+    loader = spec.get("loader")
     p = doc["params"]
-    if name == "pi":
-        from piezoid.hysteresis.pi import PIModel
-
-        fwd = PIModel.from_params(p)
-        fwd.inverse()  # refuse a non-invertible model up front
+    if spec.analytic_inverse:
+        fwd = loader.from_params(p)
+        # refuse a non-invertible model up front
+        getattr(fwd, "hysteresis", fwd).inverse()
         return fwd if want == "forward" else _Inverted(fwd)
-    if name == "mpi":
-        from piezoid.hysteresis.mpi import MPIModel
-
-        fwd_m = MPIModel.from_params(p)
-        fwd_m.hysteresis.inverse()
-        return fwd_m if want == "forward" else _Inverted(fwd_m)
-    if name == "tdnn":
-        from piezoid.hysteresis.tdnn import TDNNModel
-
-        if want != stored:
-            raise ParameterError(
-                f"this tdnn model is the {stored} model; the {want} network must be trained on its "
-                f"own (fit-hysteresis --model tdnn --direction {want})"
-            )
-        return TDNNModel.from_params(p)
-    if name == "rdpi":
-        from piezoid.hysteresis.rdpi import RDPIModel
-
-        if want != stored:
-            raise ParameterError(
-                f"this rdpi model is the {stored} model; the rate-dependent {want} model "
-                f"must be identified on its own (fit-hysteresis --direction {want})"
-            )
-        return RDPIModel.from_params(p, direction=stored)
-    raise ParameterError(f"unknown hysteresis model {name!r}; models are {', '.join(MODELS)}")
+    if want != stored:
+        raise ParameterError(
+            f"this {name} model is the {stored} model; the {want} {name} model must be "
+            f"identified on its own (fit-hysteresis --model {name} --direction {want})"
+        )
+    if "direction" in inspect.signature(loader.from_params).parameters:
+        return loader.from_params(p, direction=stored)
+    return loader.from_params(p)
 
 
 def displacement_range(doc: dict[str, Any]) -> tuple[float, float] | None:

@@ -55,6 +55,21 @@ def plot_hysteresis_fits(
     return fig
 
 
+def plot_hysteresis_loop(x, measured, modelled, *, title: str, x_label: str, y_label: str, ax=None):
+    """Measured and modelled loop on one axis (a new figure when ``ax`` is None); returns ax."""
+    if ax is None:
+        plt = _pyplot()
+        _, ax = plt.subplots(figsize=(4.8, 3.8))
+    ax.plot(x, measured, color="0.6", lw=1.0, label="measured")
+    ax.plot(x, modelled, color="C0", lw=0.9, ls="--", label="model")
+    ax.set_title(title, fontsize=9)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
 def figure_png(fig, dpi: int = 110) -> bytes:
     """Render a figure to PNG bytes and close it."""
     import io

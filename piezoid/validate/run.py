@@ -7,7 +7,7 @@ from typing import Any
 
 from piezoid.errors import ParameterError
 
-__all__ = ["run_report"]
+__all__ = ["report_from_documents", "run_pose_report", "run_report"]
 
 
 def run_report(
@@ -22,20 +22,53 @@ def run_report(
     criteria: dict[str, float],
 ) -> tuple[dict[str, Any], str]:
     """Run a validation from artifact files; returns the report artifact and its HTML."""
-    from piezoid.artifacts import load_artifact, make_artifact
+    from piezoid.artifacts import load_artifact
+
+    return report_from_documents(
+        plant_doc=load_artifact(plant_path, "plant-model"),
+        controllers=[load_artifact(p, "controller") for p in controller_paths],
+        hysteresis_docs=[load_artifact(p, "hysteresis-model") for p in hysteresis_paths],
+        names={
+            "plant": Path(plant_path).name,
+            "controllers": [Path(p).name for p in controller_paths],
+            "hysteresis": [Path(p).name for p in hysteresis_paths],
+        },
+        stage=stage,
+        reference_path=reference_path,
+        noise_rms=noise_rms,
+        seed=seed,
+        criteria=criteria,
+    )
+
+
+def report_from_documents(
+    *,
+    plant_doc: dict[str, Any],
+    controllers: list[dict[str, Any]],
+    hysteresis_docs: list[dict[str, Any]],
+    names: dict[str, Any],
+    stage: str | None,
+    reference_path: str | None,
+    noise_rms: float,
+    seed: int,
+    criteria: dict[str, float],
+) -> tuple[dict[str, Any], str]:
+    """:func:`run_report` on loaded artifacts; ``names`` gives the file names to record
+    (``plant``: str, ``controllers`` and ``hysteresis``: lists)."""
+    from piezoid.artifacts import make_artifact
     from piezoid.data import read_reference
     from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.registry import hysteresis_spec
     from piezoid.validate.plots import report_images
     from piezoid.validate.report import references, render_html, report_document, run_validation
 
-    plant_doc = load_artifact(plant_path, "plant-model")
-    controllers = [load_artifact(p, "controller") for p in controller_paths]
-    hdocs = [load_artifact(p, "hysteresis-model") for p in hysteresis_paths]
+    hdocs = hysteresis_docs
+    plant_path = names["plant"]
     forward = inverse = None
     for d in hdocs:
         if d["direction"] == "forward":
             forward = model_from_artifact(d, "forward")
-            if d["model"] in ("pi", "mpi") and inverse is None:
+            if hysteresis_spec(d["model"]).analytic_inverse and inverse is None:
                 inverse = model_from_artifact(d, "inverse")
         else:
             inverse = model_from_artifact(d, "inverse")
@@ -84,13 +117,13 @@ def run_report(
         controllers=controllers,
         hysteresis_docs=hdocs,
         criteria=criteria,
-        inputs={"plant": Path(plant_path).name},
+        inputs={"plant": names["plant"]},
     )
     images = report_images(val, plant_doc, controllers, forward, ts)
     prov = {
-        "plant": Path(plant_path).name,
-        "controllers": [Path(p).name for p in controller_paths],
-        "hysteresis": [Path(p).name for p in hysteresis_paths],
+        "plant": names["plant"],
+        "controllers": list(names["controllers"]),
+        "hysteresis": list(names["hysteresis"]),
         "stage": stage,
         "noise_rms_um": noise_rms,
         "seed": seed,
@@ -126,6 +159,7 @@ def run_pose_report(
     from piezoid.artifacts import load_artifact, make_artifact
     from piezoid.data import read_pose
     from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.registry import hysteresis_spec
     from piezoid.validate.pose import (
         default_pose,
         pose_images,
@@ -159,7 +193,12 @@ def run_pose_report(
         )
         if inv is None:
             inv = next(
-                (model_from_artifact(h, "inverse") for h in hs if h["model"] in ("pi", "mpi")), None
+                (
+                    model_from_artifact(h, "inverse")
+                    for h in hs
+                    if hysteresis_spec(h["model"]).analytic_inverse
+                ),
+                None,
             )
         per.append(
             {

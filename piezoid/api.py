@@ -1,0 +1,375 @@
+"""The Python API: ``import piezoid as pz``.
+
+Logs in, typed results out (:mod:`piezoid.results`); every result saves the same
+artifact bytes as the matching CLI command for the same inputs.
+
+>>> import piezoid as pz                                      # doctest: +SKIP
+>>> log = pz.read_log("datasets/stack-a/ident_multirate.csv")  # doctest: +SKIP
+>>> hyst = pz.fit_hysteresis(log, model="pi")                  # doctest: +SKIP
+>>> hyst.metrics["train"]["rmse"]                              # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from piezoid.errors import FitError, ParameterError
+from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
+
+__all__ = [
+    "design_controller",
+    "fit_hysteresis",
+    "fit_plant",
+    "load",
+    "pipeline",
+    "read_log",
+    "validate",
+]
+
+#: TDNN options of ``fit-hysteresis`` (del Rio et al., Micromachines 2025): the API uses
+#: the same defaults so both write the same artifact.
+TDNN_DEFAULTS: dict[str, Any] = {
+    "delays": 25,
+    "hidden": 10,
+    "epochs": 1000,
+    "seed": 0,
+    "division": "contiguous",
+    "memory_operators": 0,
+}
+
+
+def read_log(path: str | Path, *, channel: str | None = None, **options: Any) -> Any:
+    """Read and validate a CSV log (:func:`piezoid.data.read_log`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The CSV file (time [s], drive voltage [V], displacement [µm], ...).
+    channel : str, optional
+        Keep only this actuator channel of a multi-channel log.
+    **options
+        ``time_col``, ``input_col``, ``output_col``, ``frequency_col``, ``fs``,
+        ``allow_jitter`` as in :func:`piezoid.data.read_log`.
+
+    Returns
+    -------
+    piezoid.data.Log
+    """
+    from piezoid.data import read_log as _read
+
+    log = _read(path, **options)
+    return log.channel(channel) if channel else log
+
+
+def _as_log(log: Any) -> Any:
+    return read_log(log) if isinstance(log, (str, Path)) else log
+
+
+def fit_hysteresis(
+    log: Any,
+    model: str = "pi",
+    direction: str = "forward",
+    *,
+    validate: Sequence[Any] = (),
+    train_range: tuple[float | None, float | None] = (None, None),
+    n_operators: int | None = None,
+    n_deadzones: int = 15,
+    smooth_sigma: float | None = None,
+    initial: str = "zero",
+    refine: bool = True,
+    tdnn: dict[str, Any] | None = None,
+) -> HysteresisFit:
+    """Fit a hysteresis model to a log (``piezoid fit-hysteresis``).
+
+    Parameters
+    ----------
+    log : Log or path
+        Identification data, one channel (voltage u [V], displacement y [µm]).
+    model : str
+        A name of :data:`piezoid.registry.HYSTERESIS_MODELS` (``pi``, ``mpi``, ``rdpi``,
+        ``tdnn``).
+    direction : {"forward", "inverse"}
+        ``forward``: voltage -> displacement; ``inverse``: displacement -> voltage.
+    validate : sequence of Log or path
+        Held-out logs, evaluated into ``metrics["validation"]``.
+    train_range : (float or None, float or None)
+        Fit on this time window of the log only [s].
+    n_operators, n_deadzones, smooth_sigma, initial, refine
+        As :func:`piezoid.hysteresis.fitting.fit_log`.
+    tdnn : dict, optional
+        TDNN options over :data:`TDNN_DEFAULTS`.
+
+    Returns
+    -------
+    HysteresisFit
+    """
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.results import hysteresis_artifact
+
+    lg = _as_log(log)
+    train = lg.between(*train_range)
+    held = [_as_log(v) for v in validate]
+    fit = fit_log(
+        train,
+        model,
+        direction,
+        n_operators=n_operators,
+        n_deadzones=n_deadzones,
+        smooth_sigma=smooth_sigma,
+        initial=initial,
+        refine=refine,
+        tdnn={**TDNN_DEFAULTS, **(tdnn or {})},
+    )
+    doc = hysteresis_artifact(fit, train, held, None, tuple(train_range))
+    return HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held)
+
+
+def fit_plant(
+    log_or_frf: Any,
+    nb: int = 2,
+    na: int = 3,
+    *,
+    method: str = "auto",
+    weights: str = "auto",
+    band_hz: tuple[float | None, float | None] = (None, None),
+    settle_cycles: float = 2.0,
+    max_iter: int = 50,
+    tol: float = 1e-8,
+    allow_unstable: bool = False,
+) -> PlantFit:
+    """Estimate the frequency response and fit ``B(s)/A(s)`` (``piezoid fit-plant``).
+
+    Parameters
+    ----------
+    log_or_frf : Log, FRF, or path
+        A log (voltage [V] in, displacement [µm] out), a measured FRF, or the path of
+        either (an FRF CSV is recognised by its columns).
+    nb, na : int
+        Numerator and denominator degrees.
+    method : {"auto", "stepped-sine", "correlation", "broadband", "frf"}
+        FRF estimator; ``auto``: stepped-sine when the log has ``frequency_hz``, else
+        broadband H1 (``frf`` for an FRF input).
+    weights : {"auto", "ones", "coherence", "inv-mag2"}
+        Fit weights; ``auto``: coherence when the estimate has one.
+    band_hz : (float or None, float or None)
+        Fit only this band [Hz].
+    settle_cycles, max_iter, tol, allow_unstable
+        As the ``fit-plant`` options.
+
+    Returns
+    -------
+    PlantFit
+    """
+    from piezoid.plant.frf import FRF
+    from piezoid.plant.identify import fit_plant as _fit
+    from piezoid.plant.identify import frf_from_log
+    from piezoid.results import plant_artifact
+
+    band = tuple(band_hz)
+    src = log_or_frf
+    if isinstance(src, (str, Path)):
+        from piezoid.plant.frfio import is_frf_csv, read_frf
+
+        if method in ("auto", "frf") and is_frf_csv(src):
+            from piezoid.data import read_table
+
+            frf = read_frf(src)
+            _, source, sha = read_table(src)
+            src = None
+            prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
+            method = "frf"
+        else:
+            src = read_log(src)
+    if isinstance(src, FRF):
+        frf, prov, method = src, {"kind": "frf"}, "frf"
+    if method == "frf":
+        frf = frf.band(*band) if band != (None, None) else frf
+    else:
+        if method == "auto":
+            method = "stepped-sine" if src.frequency_hz is not None else "broadband"
+        frf = frf_from_log(src, method, settle_cycles=settle_cycles, band_hz=band)
+        prov = src.provenance()
+    if weights == "auto":
+        weights = "coherence" if frf.coherence is not None else "ones"
+    pf = _fit(
+        frf, nb, na, weights=weights, max_iter=max_iter, tol=tol, allow_unstable=allow_unstable
+    )
+    return PlantFit(plant_artifact(pf, method, prov, weights=weights, band_hz=band), fit=pf)
+
+
+def _plant(plant: Any) -> PlantFit:
+    if isinstance(plant, PlantFit):
+        return plant
+    if isinstance(plant, (str, Path)):
+        loaded = load(plant)
+        if not isinstance(loaded, PlantFit):
+            raise ParameterError(f"{plant}: a {loaded.doc['piezoid']} artifact, not a plant-model")
+        return loaded
+    if isinstance(plant, dict):
+        return PlantFit(plant)
+    from piezoid.design.api import plant_document
+
+    return PlantFit(plant_document(plant), fit=plant)
+
+
+def design_controller(
+    plant: Any,
+    method: str = "pavpf",
+    *,
+    ts: float | None = None,
+    omega_b: float | None = None,
+    period_s: float = 0.2,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    hysteresis: Any = None,
+    multirate_n: int = 10,
+    discretisation: str = "tustin",
+    allow_unstable: bool = False,
+) -> Design:
+    """Design a controller on a plant (``piezoid design-controller``).
+
+    Parameters
+    ----------
+    plant : PlantFit, path, or plant-model artifact dict
+    method : str
+        A name of :data:`piezoid.registry.DESIGN_METHODS`.
+    ts : float, optional
+        Sample period [s]; default the plant log's.
+    omega_b : float, optional
+        Butterworth radius [rad/s] (pavpf, pvpf).
+    period_s : float
+        Reference period [s] (rc).
+    v_range : (float, float)
+        Amplifier range [V].
+    hysteresis : HysteresisFit or str, optional
+        Feedforward model (multirate); its file name is recorded.
+    multirate_n : int
+        Feedforward updates per feedback sample.
+    discretisation : {"tustin", "zoh"}
+    allow_unstable : bool
+        Keep a design that is unstable on the full identified plant.
+
+    Returns
+    -------
+    Design
+    """
+    from piezoid.design.api import controller_artifact, controller_body, design_method
+
+    pl = _plant(plant)
+    doc = pl.doc
+    step = ts if ts is not None else pl.dt
+    if step is None:
+        raise ParameterError("the plant came from an FRF with no sample period; pass ts=")
+    hyst = hysteresis.name if isinstance(hysteresis, HysteresisFit) else hysteresis
+    if isinstance(hyst, Path) or (isinstance(hyst, str) and ("/" in hyst or "\\" in hyst)):
+        hyst = Path(hyst).name
+    design = design_method(
+        doc,
+        method,
+        float(step),
+        omega_b=omega_b,
+        period_s=period_s,
+        v_range=v_range,
+        hysteresis=hyst,
+        multirate_n=multirate_n,
+    )
+    body = controller_body(design, doc, float(step), discretisation)
+    if body["stable_on_full_plant"] is False and not allow_unstable:
+        raise FitError(
+            f"{method}: the design is unstable on the full identified plant; "
+            "pass allow_unstable=True to keep it"
+        )
+    return Design(controller_artifact(body, doc, pl.name, step))
+
+
+def validate(
+    plant: Any,
+    controllers: Sequence[Any] = (),
+    *,
+    hysteresis: Sequence[Any] = (),
+    stage: str | None = None,
+    reference: str | Path | None = None,
+    noise_rms: float = 0.015,
+    seed: int = 0,
+    criteria: dict[str, float] | None = None,
+) -> Validation:
+    """Simulate the closed loops and build the report (``piezoid validate``).
+
+    Parameters
+    ----------
+    plant : PlantFit or path
+    controllers : sequence of Design or path
+    hysteresis : sequence of HysteresisFit or path
+        Forward model (the simulated actuator) and inverse (the feedforward).
+    stage : str, optional
+        Virtual stage to run the loops on (name or stage JSON).
+    reference : path, optional
+        Extra reference trajectory CSV.
+    noise_rms : float
+        Sensor noise RMS [µm].
+    seed : int
+        Sensor-noise seed.
+    criteria : dict, optional
+        ``max_rmse``, ``max_error``, ``max_mean_error`` [µm].
+
+    Returns
+    -------
+    Validation
+        ``.save("report.html")`` writes the HTML and ``report.json``.
+    """
+    from piezoid.validate.run import report_from_documents
+
+    def typed(x: Any, cls: type) -> Any:
+        out = load(x) if isinstance(x, (str, Path)) else x
+        if not isinstance(out, cls):
+            raise ParameterError(f"expected a {cls.__name__}, got {type(out).__name__}")
+        return out
+
+    pl = typed(plant, PlantFit)
+    cs = [typed(c, Design) for c in controllers]
+    hs = [typed(h, HysteresisFit) for h in hysteresis]
+    doc, html = report_from_documents(
+        plant_doc=pl.doc,
+        controllers=[c.doc for c in cs],
+        hysteresis_docs=[h.doc for h in hs],
+        names={
+            "plant": pl.name,
+            "controllers": [c.name for c in cs],
+            "hysteresis": [h.name for h in hs],
+        },
+        stage=stage,
+        reference_path=None if reference is None else str(reference),
+        noise_rms=noise_rms,
+        seed=seed,
+        criteria=dict(criteria or {}),
+    )
+    return Validation(doc, html=html)
+
+
+def pipeline(
+    dataset_dir: str | Path,
+    out_dir: str | Path,
+    *,
+    stage: str | None = None,
+    overwrite: bool = False,
+) -> Any:
+    """Fit, design and validate a whole dataset directory (``piezoid pipeline``).
+
+    Returns
+    -------
+    piezoid.pipeline.PipelineResult
+        Written files by role, per-stage wall times [s], warnings and the report summary.
+    """
+    from piezoid.pipeline import dataset_channels, pipeline_outputs, run_pipeline
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"{out} exists and is not a directory")
+    channels = dataset_channels(dataset_dir) if Path(dataset_dir).is_dir() else None
+    if not overwrite:
+        taken = [p for p in pipeline_outputs(out, channels).values() if p.exists()]
+        if taken:
+            raise ParameterError(f"{taken[0]} exists; pass overwrite=True to replace it")
+    out.mkdir(parents=True, exist_ok=True)
+    return run_pipeline(dataset_dir, out, stage=stage)

@@ -1,0 +1,421 @@
+"""Typed results of the Python API, and the artifact builders the CLI shares with it.
+
+Each result wraps one artifact document (the public JSON format) plus, when it was
+just computed, the live objects behind it. Every result has ``to_artifact()`` (the
+document, a plain dict) and ``save(path)`` (atomic JSON); :func:`load` turns a file
+back into the result of its kind.
+
+The ``*_artifact`` functions build the documents. The CLI commands, the pipeline and
+the API all call them, so the same inputs give the same bytes whichever way a user
+goes.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from piezoid.errors import ParameterError
+
+__all__ = [
+    "Design",
+    "HysteresisFit",
+    "PlantFit",
+    "Validation",
+    "hysteresis_artifact",
+    "load",
+    "plant_artifact",
+]
+
+
+# ---------------------------------------------------------------- artifact builders
+
+
+def hysteresis_artifact(
+    fit: Any,
+    train: Any,
+    held_out: list[Any] = (),  # type: ignore[assignment]
+    validation: list[dict[str, Any]] | None = None,
+    train_range: tuple[float | None, float | None] = (None, None),
+) -> dict[str, Any]:
+    """The ``hysteresis-model`` artifact of a fit.
+
+    Parameters
+    ----------
+    fit : piezoid.hysteresis.fitting.HysteresisFit
+        From :func:`piezoid.hysteresis.fitting.fit_log`.
+    train : Log
+        The data it was fitted on (after any channel and time selection).
+    held_out : list of Log
+        Validation logs.
+    validation : list of dict, optional
+        Their :func:`~piezoid.hysteresis.fitting.evaluate` entries; computed when not given.
+    train_range : (float or None, float or None)
+        The ``--train-range`` [s] that selected ``train``.
+    """
+    from piezoid.artifacts import make_artifact
+    from piezoid.hysteresis.fitting import evaluate
+
+    held_out = list(held_out)
+    if validation is None:
+        validation = [evaluate(fit, v) for v in held_out]
+    fwd = fit.direction == "forward"
+    prov = {
+        **train.provenance(),
+        "train_range_s": list(train_range),
+        "n_train": train.n,
+        "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
+    }
+    body = {
+        "model": fit.model_name,
+        "direction": fit.direction,
+        "params": fit.params,
+        "metrics": {"train": fit.train, "validation": validation},
+        "fit": fit.info,
+        "units": {
+            "input": train.units["input" if fwd else "output"],
+            "output": train.units["output" if fwd else "input"],
+        },
+    }
+    return make_artifact("hysteresis-model", body, provenance=prov)
+
+
+def plant_artifact(
+    pf: Any,
+    method: str,
+    provenance: dict[str, Any],
+    *,
+    weights: str,
+    band_hz: tuple[float | None, float | None] = (None, None),
+) -> dict[str, Any]:
+    """The ``plant-model`` artifact of a plant fit.
+
+    Parameters
+    ----------
+    pf : piezoid.plant.identify.PlantFit
+    method : str
+        FRF estimator used (``stepped-sine``, ``correlation``, ``broadband``, ``frf``).
+    provenance : dict
+        Where the data came from (a log's ``provenance()`` or an FRF file's name and hash).
+    weights : str
+        Fit weights used.
+    band_hz : (float or None, float or None)
+        Frequency band fitted [Hz].
+    """
+    from piezoid.artifacts import make_artifact
+    from piezoid.plant.identify import plant_body
+
+    body = plant_body(pf)
+    body["method"] = method
+    prov = {**provenance, "method": method, "weights": weights, "band_hz": list(band_hz)}
+    return make_artifact("plant-model", body, provenance=prov)
+
+
+# ---------------------------------------------------------------- typed results
+
+
+@dataclass
+class _Result:
+    """Shared part: the artifact document and where it lives on disk (if anywhere)."""
+
+    doc: dict[str, Any]
+    path: str | None = None
+
+    def to_artifact(self) -> dict[str, Any]:
+        """The artifact document (a deep copy: editing it leaves the result alone)."""
+        return copy.deepcopy(self.doc)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the artifact atomically as JSON; returns the path."""
+        from piezoid.artifacts import save_artifact
+
+        save_artifact(path, self.doc)
+        self.path = str(path)
+        return Path(path)
+
+    @property
+    def provenance(self) -> dict[str, Any]:
+        """Where the artifact came from (input files, hashes, sample period)."""
+        return self.doc.get("provenance", {})
+
+    @property
+    def name(self) -> str:
+        """The file name other artifacts record for this one (empty when never saved)."""
+        return Path(self.path).name if self.path else ""
+
+
+@dataclass
+class HysteresisFit(_Result):
+    """A hysteresis model in one direction (a ``hysteresis-model`` artifact).
+
+    ``predict(x)`` runs it on an input sampled at the identification log's period
+    unless ``dt`` is given; ``metrics`` holds ``train`` and ``validation`` (RMSE and max
+    error in the output's unit and in % of its span, R²).
+    """
+
+    predictor: Any = None
+    train_log: Any = None
+    held_out: list[Any] = field(default_factory=list)
+
+    @property
+    def model(self) -> str:
+        """``pi``, ``mpi``, ``rdpi`` or ``tdnn``."""
+        return self.doc["model"]
+
+    @property
+    def direction(self) -> str:
+        """``forward`` (voltage -> displacement) or ``inverse`` (displacement -> voltage)."""
+        return self.doc["direction"]
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """The model parameters as stored in the artifact."""
+        return self.doc["params"]
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """``{"train": {...}, "validation": [...]}`` (see :func:`piezoid.metrics.fit_metrics`)."""
+        return self.doc["metrics"]
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Units of the model's input and output."""
+        return self.doc.get("units", {})
+
+    @property
+    def dt(self) -> float | None:
+        """Sample period of the identification log [s]."""
+        return self.provenance.get("dt_s")
+
+    def _predictor(self) -> Any:
+        if self.predictor is None:
+            from piezoid.hysteresis.fitting import model_from_artifact
+
+            self.predictor = model_from_artifact(self.doc)
+        return self.predictor
+
+    def predict(self, x: Any, dt: float | None = None) -> Any:
+        """The model output for input ``x`` (1-D) sampled at ``dt`` [s].
+
+        Parameters
+        ----------
+        x : array_like
+            Voltage [V] for a forward model, displacement [µm] for an inverse one.
+        dt : float, optional
+            Sample period [s]; default the identification log's (it matters for the
+            rate-dependent and neural models only).
+        """
+        import numpy as np
+
+        step = self.dt if dt is None else dt
+        return self._predictor().predict(np.asarray(x, dtype=np.float64), step)
+
+    def inverse(self) -> HysteresisFit:
+        """The model of the other direction, for PI and modified PI (analytic inverse).
+
+        The inverse shares the forward artifact's parameters; its metrics are empty
+        because it was not evaluated on data. Rate-dependent and neural models are
+        identified per direction: fit the other one with ``direction=``.
+        """
+        from piezoid.hysteresis.fitting import model_from_artifact
+        from piezoid.registry import hysteresis_spec
+
+        if not hysteresis_spec(self.model).analytic_inverse:
+            other = "inverse" if self.direction == "forward" else "forward"
+            raise ParameterError(
+                f"a {self.model} model has no analytic inverse; fit it with direction={other!r}"
+            )
+        other = "inverse" if self.direction == "forward" else "forward"
+        doc = self.to_artifact()
+        doc["direction"] = other
+        doc["metrics"] = {"train": {}, "validation": []}
+        doc["fit"] = {**doc.get("fit", {}), "derived": f"analytic inverse of the {self.direction}"}
+        units = doc.get("units")
+        if units:
+            doc["units"] = {"input": units["output"], "output": units["input"]}
+        return HysteresisFit(doc, predictor=model_from_artifact(self.doc, other))
+
+    def plot(self, log: Any = None, ax: Any = None) -> Any:
+        """Measured and modelled loop (output against input) on a Matplotlib axis.
+
+        Parameters
+        ----------
+        log : Log, optional
+            Data to draw; default the log the model was fitted on (only known for a
+            fresh fit).
+        ax : matplotlib Axes, optional
+            Where to draw; a new figure when not given.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        from piezoid.hysteresis.fitting import io_for
+        from piezoid.validate.plots import plot_hysteresis_loop
+
+        data = self.train_log if log is None else log
+        if data is None:
+            raise ParameterError("this model was loaded from a file: pass the log to plot")
+        sigma = float(self.doc.get("fit", {}).get("smooth_sigma_samples", 0.0))
+        x, target = io_for(data, self.direction, sigma)
+        fwd = self.direction == "forward"
+        return plot_hysteresis_loop(
+            x,
+            target,
+            self._predictor().predict(x, data.dt),
+            title=f"{self.model} {self.direction}: {data.source}",
+            x_label="voltage [V]" if fwd else "displacement [um]",
+            y_label="displacement [um]" if fwd else "voltage [V]",
+            ax=ax,
+        )
+
+
+@dataclass
+class PlantFit(_Result):
+    """A plant model (a ``plant-model`` artifact): transfer function, FRF, reductions."""
+
+    fit: Any = None
+
+    @property
+    def num(self) -> list[float]:
+        """Numerator of G(s), descending powers of s (s in rad/s)."""
+        return [float(v) for v in self.doc["tf"]["num"]]
+
+    @property
+    def den(self) -> list[float]:
+        """Denominator of G(s), descending powers of s."""
+        return [float(v) for v in self.doc["tf"]["den"]]
+
+    @property
+    def reduced(self) -> dict[str, Any]:
+        """``third_order``, ``second_order``, ``first_order`` reductions."""
+        return self.doc["reduced"]
+
+    @property
+    def dt(self) -> float | None:
+        """Sample period of the plant log [s] (None for a plant from an FRF file)."""
+        return self.provenance.get("dt_s")
+
+    @property
+    def frf(self) -> Any:
+        """The fitted frequency response (:class:`piezoid.plant.frf.FRF`)."""
+        import numpy as np
+
+        from piezoid.plant.frf import FRF
+
+        f = self.doc["frf"]
+        coh = f.get("coherence")
+        h = np.asarray(f["re"], dtype=np.float64) + 1j * np.asarray(f["im"], dtype=np.float64)
+        return FRF(
+            np.asarray(f["freq_hz"], dtype=np.float64),
+            h,
+            None if coh is None else np.asarray(coh, dtype=np.float64),
+            str(f.get("method", "file")),
+        )
+
+    def to_control(self) -> Any:
+        """The plant as a ``control.TransferFunction`` (s in rad/s)."""
+        from piezoid.plant.identify import to_control
+
+        return to_control(self.doc)
+
+    def plot(self, title: str = "") -> Any:
+        """Bode plot of the measured FRF and the fitted model; returns the figure."""
+        from piezoid.validate.plots import plot_bode
+
+        return plot_bode(self.frf, self.num, self.den, title=title)
+
+
+@dataclass
+class Design(_Result):
+    """A controller design (a ``controller`` artifact)."""
+
+    @property
+    def method(self) -> str:
+        """The design method (see :data:`piezoid.registry.DESIGN_METHODS`)."""
+        return self.doc["method"]
+
+    @property
+    def gains(self) -> dict[str, float]:
+        """The gains named by the papers' symbols, as plain floats (numeric ones only)."""
+        return {
+            k: float(v)
+            for k, v in self.doc["gains"].items()
+            if isinstance(v, (int, float)) and not isinstance(v, bool)
+        }
+
+    @property
+    def discrete(self) -> dict[str, Any]:
+        """The discretised blocks and their sample period ``ts`` [s]."""
+        return self.doc["discrete"]
+
+    @property
+    def predicted(self) -> dict[str, Any]:
+        """Predicted closed-loop figures on the design ``model`` and on the ``full`` plant."""
+        return self.doc["predicted"]
+
+    @property
+    def stable_on_full_plant(self) -> bool | None:
+        """Closed loop stable on the full identified plant (None when not applicable)."""
+        return self.doc.get("stable_on_full_plant")
+
+
+@dataclass
+class Validation(_Result):
+    """A validation report (a ``report`` artifact) and its self-contained HTML."""
+
+    html: str = ""
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """Headline items, acceptance criteria and ``pass``."""
+        return self.doc["summary"]
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """Closed-loop metrics: ``[reference][configuration] -> {rmse, e_ma, e_mr, ...}`` [µm].
+
+        For a multi-axis report: ``[actuator][reference][configuration]``, and the pose
+        metrics under ``"pose"``.
+        """
+        runs = dict(self.doc.get("runs", {}))
+        if "pose" in self.doc:
+            runs["pose"] = self.doc["pose"]
+        return runs
+
+    @property
+    def passed(self) -> bool:
+        """True when every acceptance criterion holds."""
+        return bool(self.summary.get("pass"))
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``path`` (HTML) and the JSON report beside it; returns the HTML path."""
+        from piezoid.artifacts import save_artifact, write_atomic
+
+        html_path = Path(path)
+        json_path = html_path.with_suffix(".json")
+        if html_path.suffix == ".json":
+            raise ParameterError(f"{path}: give the HTML path; the JSON goes beside it")
+        save_artifact(json_path, self.doc)
+        write_atomic(html_path, self.html)
+        self.path = str(json_path)
+        return html_path
+
+
+_KIND_CLASS = {
+    "hysteresis-model": HysteresisFit,
+    "plant-model": PlantFit,
+    "controller": Design,
+    "report": Validation,
+}
+
+
+def load(path: str | Path) -> HysteresisFit | PlantFit | Design | Validation:
+    """Load any artifact as the typed result of its kind (kind and schema checked)."""
+    from piezoid.artifacts import load_artifact
+
+    doc = load_artifact(path)
+    cls = _KIND_CLASS[doc["piezoid"]]
+    return cls(doc, path=str(path))
