@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
-from piezoid.validate.report import Validation, run_validation
+from piezoid.validate.report import POSE_METRICS, Validation, acceptance, run_validation
 
 __all__ = ["default_pose", "pose_errors", "run_pose_validation"]
 
@@ -98,6 +98,7 @@ def run_pose_validation(
             x = ep[skip:, k]
             m[f"{label}_rmse_{unit}"] = float(np.sqrt(np.mean(x**2)))
             m[f"{label}_max_{unit}"] = float(np.max(np.abs(x)))
+            m[f"{label}_mean_abs_{unit}"] = float(np.mean(np.abs(x)))
         metrics[name] = m
     return vals, metrics, traces
 
@@ -115,15 +116,7 @@ def pose_report_document(
     """The ``report`` body for a multi-axis validation (per actuator and per pose coordinate)."""
     best = min(pose_metrics, key=lambda k: pose_metrics[k]["dz_rmse_um"]) if pose_metrics else ""
     bm = pose_metrics.get(best, {})
-    checks, passed = [], True
-    for key, limit in criteria.items():
-        metric = {"max_rmse": "dz_rmse_um", "max_error": "dz_max_um"}[key]
-        value = bm.get(metric)
-        ok = value is not None and value <= limit
-        passed &= ok
-        checks.append(f"{metric} of '{best}' = {value} <= {limit:g}: {'pass' if ok else 'FAIL'}")
-    if not checks:
-        checks.append("no acceptance criteria given")
+    checks, passed = acceptance(criteria, bm, POSE_METRICS, f"'{best}' on the pose trajectory")
     bounded = all(m.get("bounded") for v in vals for runs in v.runs.values() for m in runs.values())
     items = {
         "actuators": ", ".join(names),

@@ -260,6 +260,59 @@ def headline(val: Validation, reference: str = "triangle_5hz") -> tuple[str, dic
     return best, ok[best]
 
 
+#: Acceptance criterion -> the headline metric it bounds, single-axis reports [µm].
+SINGLE_AXIS_METRICS = {"max_rmse": "rmse", "max_error": "e_ma", "max_mean_error": "IAE"}
+#: The same criteria on a pose report: the piston (dz) errors of the best configuration [µm].
+POSE_METRICS = {
+    "max_rmse": "dz_rmse_um",
+    "max_error": "dz_max_um",
+    "max_mean_error": "dz_mean_abs_um",
+}
+
+
+def acceptance(
+    criteria: dict[str, float],
+    values: dict[str, Any],
+    metric_of: dict[str, str],
+    subject: str,
+) -> tuple[list[str], bool]:
+    """Check acceptance limits; one line per criterion and whether all of them hold.
+
+    Shared by the single-axis and the pose reports, so both accept the same criteria.
+
+    Parameters
+    ----------
+    criteria : dict
+        ``max_rmse``, ``max_error``, ``max_mean_error`` -> limit [µm].
+    values : dict
+        The headline metrics [µm].
+    metric_of : dict
+        Criterion -> metric key in ``values`` (:data:`SINGLE_AXIS_METRICS`,
+        :data:`POSE_METRICS`).
+    subject : str
+        What was measured, for the message (configuration and reference).
+    """
+    from piezoid.errors import ParameterError
+
+    checks: list[str] = []
+    passed = True
+    for key, limit in criteria.items():
+        if key not in metric_of:
+            raise ParameterError(
+                f"unknown acceptance criterion {key!r}; criteria are {', '.join(metric_of)}"
+            )
+        metric = metric_of[key]
+        value = values.get(metric)
+        ok = value is not None and value <= limit
+        passed &= ok
+        checks.append(
+            f"{metric} of {subject} = {_fmt(value)} um <= {limit:g} um: {'pass' if ok else 'FAIL'}"
+        )
+    if not checks:
+        checks.append("no acceptance criteria given")
+    return checks, bool(passed)
+
+
 def report_document(
     val: Validation,
     *,
@@ -271,19 +324,7 @@ def report_document(
 ) -> dict[str, Any]:
     """The ``report`` artifact body: summary (with pass/fail) and four sections."""
     best, hm = headline(val)
-    checks = []
-    passed = True
-    for key, limit in criteria.items():
-        metric = {"max_rmse": "rmse", "max_error": "e_ma", "max_mean_error": "IAE"}[key]
-        value = hm.get(metric)
-        ok = value is not None and value <= limit
-        passed &= ok
-        checks.append(
-            f"{metric} of '{best}' on triangle_5hz = {_fmt(value)} um <= {limit:g} um: "
-            f"{'pass' if ok else 'FAIL'}"
-        )
-    if not checks:
-        checks.append("no acceptance criteria given")
+    checks, passed = acceptance(criteria, hm, SINGLE_AXIS_METRICS, f"'{best}' on triangle_5hz")
     bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
     items = {
         "plant": inputs.get("plant", ""),
