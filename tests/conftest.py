@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,19 @@ settings.load_profile("piezoid")
 REPO = Path(__file__).resolve().parents[1]
 DATASETS = REPO / "datasets"
 SHARED = REPO.parent / "shared"
+
+
+def update_golden() -> bool:
+    """True when ``PIEZOID_UPDATE_GOLDEN=1`` asks to rewrite the pinned numbers.
+
+    Refused under ``CI=true``: a CI run must compare against the golden files, never
+    regenerate them (that would make every pinned test pass by construction).
+    """
+    if os.environ.get("PIEZOID_UPDATE_GOLDEN") != "1":
+        return False
+    if os.environ.get("CI", "").lower() in ("true", "1"):
+        pytest.fail("PIEZOID_UPDATE_GOLDEN=1 is refused under CI=true", pytrace=False)
+    return True
 
 
 def shared_path(*parts: str) -> Path:

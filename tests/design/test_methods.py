@@ -71,7 +71,9 @@ def test_discretised_blocks_match_below_a_tenth_of_fs(plant):
         hd = np.polyval(b, z) / np.polyval(a, z)
         # Tustin warps frequency by tan(wT/2)/(wT/2): 3.3 % at fs/10, more near Cd's poles
         np.testing.assert_allclose(hd, hc, rtol=0.08, err_msg=name)
-        assert control.sample_system(control.tf(num, den), TS, method="tustin") is not None
+        # python-control's Tustin map is the same bilinear map: same response to rounding
+        ref = control.sample_system(control.tf(num, den), TS, method="tustin")
+        np.testing.assert_allclose(np.asarray(ref(z)).ravel(), hd, rtol=1e-7, err_msg=name)
 
 
 def test_wrong_reduction_is_named(plant):

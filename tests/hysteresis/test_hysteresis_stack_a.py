@@ -9,10 +9,9 @@ rewrite them after an intended change.
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
-from conftest import DATASETS, REPO
+from conftest import DATASETS, REPO, update_golden
 
 from piezoid.data import read_log
 from piezoid.hysteresis.fitting import evaluate, fit_log
@@ -49,7 +48,7 @@ def table():
 
 
 def test_pinned_against_golden(table):
-    if os.environ.get("PIEZOID_UPDATE_GOLDEN") == "1":
+    if update_golden():
         GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
     golden = json.loads(GOLDEN.read_text())
     assert sorted(golden) == sorted(table)

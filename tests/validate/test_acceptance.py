@@ -21,7 +21,7 @@ def test_pose_mean_error_criterion():
 
 
 def test_missing_metric_fails_and_unknown_criterion_is_refused():
-    checks, ok = acceptance({"max_error": 1.0}, {}, SINGLE_AXIS_METRICS, "'pid'")
+    _, ok = acceptance({"max_error": 1.0}, {}, SINGLE_AXIS_METRICS, "'pid'")
     assert not ok  # an unbounded loop has no metric: never a pass
     with pytest.raises(ParameterError, match="unknown acceptance criterion 'max_iae'"):
         acceptance({"max_iae": 1.0}, {}, SINGLE_AXIS_METRICS, "'pid'")

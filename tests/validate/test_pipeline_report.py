@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 from html.parser import HTMLParser
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import DATASETS, REPO
+from conftest import DATASETS, REPO, update_golden
 
 from piezoid.artifacts import load_artifact
 from piezoid.cli.main import cli
@@ -99,7 +98,7 @@ def test_headline_metrics_pinned(out):
         for ref, by in doc["runs"].items()
         if ref in ("triangle_5hz", "sine_5hz", "step")
     }
-    if os.environ.get("PIEZOID_UPDATE_GOLDEN") == "1":
+    if update_golden():
         GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
     golden = json.loads(GOLDEN.read_text())
     for ref, by in golden.items():
