@@ -73,27 +73,64 @@ def clamp_scan(lo: np.ndarray, hi: np.ndarray, y0: np.ndarray) -> np.ndarray:
     n, m = lo.shape
     if n == 0:
         return np.empty((0, m))
-    blk = max(1, int(np.sqrt(n)))
-    nb = -(-n // blk)
-    pad = nb * blk - n
+    blk, nb, pad = _blocks(n)
     a = np.concatenate([lo, np.full((pad, m), -np.inf)]) if pad else np.asarray(lo, float)
     b = np.concatenate([hi, np.full((pad, m), np.inf)]) if pad else np.asarray(hi, float)
     # layout (position in block, block, operator): each position's slice is contiguous
     pa = np.ascontiguousarray(a.reshape(nb, blk, m).transpose(1, 0, 2))
-    pb = np.ascontiguousarray(b.reshape(nb, blk, m).transpose(1, 0, 2))
+    ph = np.ascontiguousarray(b.reshape(nb, blk, m).transpose(1, 0, 2))
+    return _scan_blocks(pa, ph, np.asarray(y0, dtype=np.float64), n)
+
+
+def _blocks(n: int) -> tuple[int, int, int]:
+    """Block length, block count and padding of the blocked scan (about sqrt(n) each)."""
+    blk = max(1, int(np.sqrt(n)))
+    nb = -(-n // blk)
+    return blk, nb, nb * blk - n
+
+
+def _scan_blocks(pa: np.ndarray, ph: np.ndarray, y0: np.ndarray, n: int) -> np.ndarray:
+    """The blocked scan on bounds laid out as (position in block, block, operator).
+
+    ``pa`` is overwritten by the prefix lower bounds; ``ph`` (the upper bounds) is read
+    only. Four in-place ufunc calls per position, no temporaries.
+    """
+    blk, nb, m = pa.shape
+    pb = np.empty_like(ph)
+    pb[0] = ph[0]
     for j in range(1, blk):
-        lo_j, hi_j = pa[j], pb[j]
+        lo_j, hi_j, b_j = pa[j], ph[j], pb[j]
         # compose: earlier prefix (pa[j-1], pb[j-1]) first, then clamp j
-        np.minimum(np.maximum(pa[j - 1], lo_j), hi_j, out=pa[j])
-        np.minimum(np.maximum(pb[j - 1], lo_j), hi_j, out=pb[j])
+        np.maximum(pb[j - 1], lo_j, out=b_j)
+        np.minimum(b_j, hi_j, out=b_j)
+        np.maximum(pa[j - 1], lo_j, out=lo_j)
+        np.minimum(lo_j, hi_j, out=lo_j)
     starts = np.empty((nb, m))
-    y = np.asarray(y0, dtype=np.float64)
+    y = y0
     last_a, last_b = pa[-1], pb[-1]
     for c in range(nb):
         starts[c] = y
         y = np.minimum(np.maximum(y, last_a[c]), last_b[c])
-    out = np.minimum(np.maximum(starts[None, :, :], pa), pb)
-    return out.transpose(1, 0, 2).reshape(nb * blk, m)[:n]
+    out = np.empty((nb, blk, m))
+    np.maximum(starts[:, None, :], pa.transpose(1, 0, 2), out=out)
+    np.minimum(out, pb.transpose(1, 0, 2), out=out)
+    return out.reshape(nb * blk, m)[:n]
+
+
+def _scan_shifted(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """:func:`clamp_scan` of ``lo = lo1 - r``, ``hi = hi1 + r`` (one threshold per column).
+
+    Builds the blocked layout straight from the 1-D bounds, so the (n, m) bounds are
+    never formed in sample order (two passes over n x m fewer than :func:`clamp_scan`).
+    """
+    n = lo1.size
+    blk, nb, pad = _blocks(n)
+    if pad:
+        lo1 = np.concatenate([lo1, np.full(pad, -np.inf)])
+        hi1 = np.concatenate([hi1, np.full(pad, np.inf)])
+    lt = np.ascontiguousarray(lo1.reshape(nb, blk).T)
+    ht = np.ascontiguousarray(hi1.reshape(nb, blk).T)
+    return _scan_blocks(lt[:, :, None] - r, ht[:, :, None] + r, y0, n)
 
 
 def count_runs(x: np.ndarray) -> int:
@@ -134,6 +171,76 @@ def _play_segments(
         else:
             c = np.maximum(y, x[s] - r)
             block = np.minimum(c, seg + r)
+        out[s:e] = block
+        y = block[-1]
+    return out
+
+
+#: Samples per chunk of the scans: bounds the temporaries to a few x CHUNK x m floats.
+CHUNK = 1 << 16
+
+
+def _chunked(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray, kernel) -> np.ndarray:
+    """Run ``kernel(lo1, hi1, r, y0)`` chunk by chunk, carrying the operator states."""
+    n = lo1.size
+    if n <= CHUNK:
+        return kernel(lo1, hi1, r, y0)
+    out = np.empty((n, r.size))
+    y = y0
+    for s in range(0, n, CHUNK):
+        e = min(s + CHUNK, n)
+        out[s:e] = kernel(lo1[s:e], hi1[s:e], r, y)
+        y = out[e - 1]
+    return out
+
+
+def _monotone_segments(
+    lo1: np.ndarray, hi1: np.ndarray, limit: int
+) -> list[tuple[int, int, bool]] | None:
+    """Greedy split into runs where ``hi1`` never falls (up) or ``lo1`` never rises (down).
+
+    In an up run the upper bounds cannot bind after the first sample (every earlier
+    lower bound lies below the current upper one), so the run is a running maximum;
+    symmetrically for a down run. Returns ``(start, end, up)`` triples, or None when
+    more than ``limit`` runs would be needed.
+    """
+    n = lo1.size
+    up_bad = np.flatnonzero(np.diff(hi1) < 0) + 1
+    dn_bad = np.flatnonzero(np.diff(lo1) > 0) + 1
+    segs: list[tuple[int, int, bool]] = []
+    s = 0
+    while s < n:
+        i = int(np.searchsorted(up_bad, s, side="right"))
+        j = int(np.searchsorted(dn_bad, s, side="right"))
+        e_up = int(up_bad[i]) if i < up_bad.size else n
+        e_dn = int(dn_bad[j]) if j < dn_bad.size else n
+        up = e_up >= e_dn
+        e = e_up if up else e_dn
+        segs.append((s, e, up))
+        if len(segs) > limit:
+            return None
+        s = e
+    return segs
+
+
+def _rate_kernel(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """Prefix clamps onto ``[lo1 - r, hi1 + r]``: monotone segments when few, else the scan."""
+    n = lo1.size
+    limit = n // 16
+    # a step where the upper bound falls and the lower bound rises starts a new run
+    forced = int(np.count_nonzero((np.diff(hi1) < 0) & (np.diff(lo1) > 0)))
+    segs = _monotone_segments(lo1, hi1, limit) if forced < limit else None
+    if segs is None:
+        return _scan_shifted(lo1, hi1, r, y0)
+    out = np.empty((n, r.size))
+    y = y0
+    for s, e, up in segs:
+        if up:
+            c = np.minimum(y, hi1[s] + r)
+            block = np.maximum(c, np.maximum.accumulate(lo1[s:e])[:, None] - r)
+        else:
+            c = np.maximum(y, lo1[s] - r)
+            block = np.minimum(c, np.minimum.accumulate(hi1[s:e])[:, None] + r)
         out[s:e] = block
         y = block[-1]
     return out
@@ -180,7 +287,7 @@ def play(
     if method == "segments":
         out = _play_segments(x, r, state, starts, dirs)
     elif method == "scan":
-        out = clamp_scan(x[:, None] - r, x[:, None] + r, state)
+        out = _chunked(x, x, r, state, _scan_shifted)
     else:
         raise ValueError(f"method must be auto, segments or scan, got {method!r}")
     return out, out[-1].copy()
@@ -228,7 +335,7 @@ def rate_play(
     rate = np.abs(np.diff(x, prepend=x[0] if x_prev is None else x_prev)) / dt
     s1 = x - c3 * rate
     s2 = x + c4 * rate
-    out = clamp_scan(s1[:, None] - r, s2[:, None] + r, state)
+    out = _chunked(s1, s2, r, state, _rate_kernel)
     return out, out[-1].copy()
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -80,3 +82,50 @@ def test_count_runs_and_scan_edge_cases():
     assert count_runs(np.array([0.0, 1, 2, 2, 1, 0, 3])) == 3
     assert count_runs(np.array([1.0, 1.0])) == 1
     assert clamp_scan(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(2)).shape == (0, 2)
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.05, 3.0])
+@pytest.mark.parametrize("chunk", [None, 257])
+def test_rate_play_segments_and_chunks_equal_loop(monkeypatch, noise, chunk):
+    from piezoid.hysteresis import operators
+
+    if chunk is not None:  # force the chunked path on a short log
+        monkeypatch.setattr(operators, "CHUNK", chunk)
+    n, dt = 3000, 2e-4
+    t = np.arange(n) * dt
+    x = 75 + 60 * np.sin(2 * np.pi * 7 * t) * np.exp(-t)
+    x = x + noise * np.random.default_rng(5).standard_normal(n)
+    r = np.linspace(0, 50, 7)
+    c3, c4 = 2e-4, 5e-4
+    rate = np.abs(np.diff(x, prepend=x[0])) / dt
+    lo = (x - c3 * rate)[:, None] - r
+    hi = (x + c4 * rate)[:, None] + r
+    y0 = np.linspace(-5, 5, r.size)
+    ref = loop_clamp(lo, hi, y0)
+    out, last = rate_play(x, r, c3, c4, dt, y0)
+    # both kernels take maxima and minima of the same numbers: equal bit for bit
+    assert np.array_equal(out, ref)
+    assert np.array_equal(last, ref[-1])
+
+
+def test_rate_kernel_uses_segments_on_smooth_input():
+    from piezoid.hysteresis.operators import _monotone_segments
+
+    n, dt = 20000, 2e-4
+    x = 75 + 60 * np.sin(2 * np.pi * 5 * np.arange(n) * dt)
+    rate = np.abs(np.diff(x, prepend=x[0])) / dt
+    segs = _monotone_segments(x - 1e-4 * rate, x + 1e-4 * rate, n // 16)
+    # a 5 Hz sine over 4 s has 40 reversals: a few runs per half period, far below n/16
+    assert segs is not None and len(segs) < 200
+    assert segs[0][0] == 0 and segs[-1][1] == n
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(segs))
+
+
+def test_play_scan_in_chunks_equals_loop(monkeypatch):
+    from piezoid.hysteresis import operators
+
+    monkeypatch.setattr(operators, "CHUNK", 100)
+    x = 50 + 40 * np.random.default_rng(2).standard_normal(1234)
+    r = np.array([0.0, 3.0, 20.0])
+    ref = loop_clamp(x[:, None] - r, x[:, None] + r, np.ones(3))
+    assert np.array_equal(play(x, r, np.ones(3), method="scan")[0], ref)
