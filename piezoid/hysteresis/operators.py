@@ -22,7 +22,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["clamp_scan", "count_runs", "dead_zone", "loop_clamp", "play", "rate_play"]
+__all__ = [
+    "clamp_scan",
+    "count_runs",
+    "dead_zone",
+    "loop_clamp",
+    "play",
+    "rate_kernel",
+    "rate_play",
+]
 
 
 def _as_state(y0: np.ndarray | float | None, m: int) -> np.ndarray:
@@ -223,8 +231,13 @@ def _monotone_segments(
     return segs
 
 
-def _rate_kernel(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
-    """Prefix clamps onto ``[lo1 - r, hi1 + r]``: monotone segments when few, else the scan."""
+def rate_kernel(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """Prefix clamps ``y(k) = clamp(y(k-1), lo1(k) - r, hi1(k) + r)`` from ``y(-1) = y0``.
+
+    The kernel of :func:`rate_play` for one chunk (``lo1 = s1``, ``hi1 = s2``): monotone
+    segments when the bounds have few reversals, else the blocked scan. Shapes: ``lo1``,
+    ``hi1`` (n,), ``r`` and ``y0`` (m,); returns (n, m).
+    """
     n = lo1.size
     limit = n // 16
     # a step where the upper bound falls and the lower bound rises starts a new run
@@ -335,7 +348,7 @@ def rate_play(
     rate = np.abs(np.diff(x, prepend=x[0] if x_prev is None else x_prev)) / dt
     s1 = x - c3 * rate
     s2 = x + c4 * rate
-    out = _chunked(s1, s2, r, state, _rate_kernel)
+    out = _chunked(s1, s2, r, state, rate_kernel)
     return out, out[-1].copy()
 
 

@@ -27,8 +27,8 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
-from piezoid.hysteresis._lsq import bounded_lstsq
-from piezoid.hysteresis.operators import rate_play
+from piezoid.hysteresis._lsq import LSAccumulator, bounded_lstsq_r, triangular_factor
+from piezoid.hysteresis.operators import rate_kernel, rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
 
 __all__ = ["RDPIFit", "RDPIModel", "fit_rdpi", "input_rate"]
@@ -142,29 +142,79 @@ class RDPIFit:
     evaluations: int
 
 
+#: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation).
+LS_CHUNK = 1 << 15
+
+
+@dataclass(frozen=True)
+class _Fixed:
+    """What a fit computes once: the rate |x'| and the columns x³, x that do not move."""
+
+    x: np.ndarray
+    y: np.ndarray
+    rate: np.ndarray
+    x3: np.ndarray
+
+
+def _fixed(x: np.ndarray, y: np.ndarray, dt: float) -> _Fixed:
+    return _Fixed(x, y, input_rate(x, dt), x**3)
+
+
 def _linear_fit(
-    x: np.ndarray, y: np.ndarray, dt: float, r: np.ndarray, c3: float, c4: float, sign: int
+    x: np.ndarray,
+    y: np.ndarray,
+    dt: float,
+    r: np.ndarray,
+    c3: float,
+    c4: float,
+    sign: int,
+    fixed: _Fixed | None = None,
 ) -> tuple[np.ndarray, float]:
-    f, _ = rate_play(x, r, c3, c4, dt)
-    a = np.column_stack([x**3, x, f, np.ones(x.size)])
-    n_op = r.size
-    lb = np.full(n_op + 3, -np.inf)
-    ub = np.full(n_op + 3, np.inf)
+    """Bounded LS for (c1, c2, d, c0) at fixed (c3, c4); returns theta and the RMS residual.
+
+    The system ``[x³, x, F, 1 | y]`` is never formed whole: chunks of rows are
+    factorised into a running (p+1) x (p+1) triangle (:class:`LSAccumulator`), so an
+    evaluation costs memory proportional to :data:`LS_CHUNK`, not to the log.
+    """
+    fx = _fixed(x, y, dt) if fixed is None else fixed
+    n, n_op = x.size, r.size
+    p = n_op + 3
+    s1 = x - c3 * fx.rate
+    s2 = x + c4 * fx.rate
+    acc = LSAccumulator(p)
+    state = np.zeros(n_op)
+    rows = np.empty((min(LS_CHUNK, n), p))
+    for s in range(0, n, LS_CHUNK):
+        e = min(s + LS_CHUNK, n)
+        blk = rows[: e - s]
+        blk[:, 0] = fx.x3[s:e]
+        blk[:, 1] = x[s:e]
+        f = rate_kernel(s1[s:e], s2[s:e], r, state)
+        blk[:, 2 : 2 + n_op] = f
+        blk[:, -1] = 1.0
+        state = f[-1].copy()
+        acc.add(blk, y[s:e])
+    r_ab = acc.factor
+    lb = np.full(p, -np.inf)
+    ub = np.full(p, np.inf)
     if sign > 0:
         lb[2 : 2 + n_op] = 0.0
     else:
         ub[2 : 2 + n_op] = 0.0
-    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing; a light
-    # ridge on the scaled coefficients (not c0) settles the near-collinearity of x and the
-    # r = 0 operator when c3, c4 are small
-    norms = np.maximum(np.sqrt(np.mean(a**2, axis=0)), np.finfo(float).tiny)
-    ridge = np.sqrt(RIDGE * x.size) * np.eye(a.shape[1])[:-1]
-    a_aug = np.vstack([a / norms, ridge])
-    y_aug = np.concatenate([y, np.zeros(ridge.shape[0])])
-    scaled, _ = bounded_lstsq(a_aug, y_aug, lb * norms, ub * norms)
+    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (the
+    # column norms of the factor are those of the system); a light ridge on the scaled
+    # coefficients (not c0) settles the near-collinearity of x and the r = 0 operator
+    # when c3, c4 are small
+    norms = np.maximum(np.sqrt(np.sum(r_ab[:, :p] ** 2, axis=0) / n), np.finfo(float).tiny)
+    scaled_r = r_ab.copy()
+    scaled_r[:, :p] /= norms
+    ridge = np.zeros((p - 1, p + 1))
+    ridge[:, : p - 1] = np.sqrt(RIDGE * n) * np.eye(p - 1)
+    aug = triangular_factor(np.vstack([scaled_r, ridge])[:, :p], np.vstack([scaled_r, ridge])[:, p])
+    scaled, _ = bounded_lstsq_r(aug, n + p - 1, lb * norms, ub * norms)
     theta = scaled / norms
-    resid = a @ theta - y
-    return theta, float(np.sqrt(np.mean(resid**2)))
+    resid = r_ab @ np.append(theta, -1.0)  # ||[A | y] [theta; -1]|| = ||A theta - y||
+    return theta, float(np.sqrt(resid @ resid / n))
 
 
 def fit_rdpi(
@@ -223,12 +273,15 @@ def fit_rdpi(
         c_bounds = (1e-6 * c_hi, c_hi)
     lo, hi = np.log(c_bounds[0]), np.log(c_bounds[1])
     cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
+    fixed = _fixed(x, y, dt)
 
     def evaluate(p: np.ndarray) -> float:
         q = np.clip(p, lo, hi)
         key = (float(q[0]), float(q[1]))
         if key not in cache:
-            cache[key] = _linear_fit(x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign)
+            cache[key] = _linear_fit(
+                x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign, fixed
+            )
         return cache[key][1]
 
     axis = np.linspace(lo, hi, grid)

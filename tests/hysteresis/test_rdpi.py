@@ -60,3 +60,24 @@ def test_params_round_trip_and_validation():
     bad = {**m.to_params(), "c3": -1.0}
     with pytest.raises(ParameterError, match="c3 and c4 must be >= 0"):
         RDPIModel.from_params(bad)
+
+
+def test_linear_fit_in_chunks_equals_one_shot(monkeypatch):
+    from piezoid.hysteresis import rdpi
+    from piezoid.hysteresis.pi import equal_thresholds
+
+    n, dt = 5000, 2e-4
+    t = np.arange(n) * dt
+    x = 75 + 70 * np.sin(2 * np.pi * 3 * t) * np.cos(2 * np.pi * 0.4 * t)
+    x = x + 0.05 * np.random.default_rng(0).standard_normal(n)
+    y = 0.1 * x + 2e-6 * x**3 + 0.3 * np.sin(2 * np.pi * 3 * t + 0.2)
+    r = equal_thresholds(x, 8)
+    one, rms1 = rdpi._linear_fit(x, y, dt, r, 1e-4, 3e-4, 1)
+    monkeypatch.setattr(rdpi, "LS_CHUNK", 333)
+    many, rms2 = rdpi._linear_fit(x, y, dt, r, 1e-4, 3e-4, 1)
+    # chunked triangular updates are backward stable: the same solution to rounding
+    np.testing.assert_allclose(many, one, rtol=1e-8, atol=1e-12)
+    assert rms2 == pytest.approx(rms1, rel=1e-10)
+    direct = rdpi.RDPIModel(one[-1], one[0], one[1], one[2:-1], 1e-4, 3e-4, r, np.zeros(8))
+    # the RMS read off the factor is the RMS of the model's own residual
+    assert rms1 == pytest.approx(np.sqrt(np.mean((direct.predict(x, dt) - y) ** 2)), rel=1e-9)
