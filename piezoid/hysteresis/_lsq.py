@@ -24,15 +24,19 @@ __all__ = [
 
 def bounded_lm(
     fun: Callable[[np.ndarray], np.ndarray],
-    jac: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], np.ndarray] | None,
     x0: np.ndarray,
     lb: np.ndarray,
     ub: np.ndarray,
     *,
     max_iter: int = 30,
     rtol: float = 1e-10,
+    normal: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> tuple[np.ndarray, float]:
     """Minimise ``Σ fun(x)²`` with ``lb <= x <= ub``.
+
+    ``normal(x, r)``, when given, returns ``(JᵀJ, Jᵀr)`` directly (e.g. accumulated over
+    row chunks so the n x p Jacobian is never held); ``jac`` is then not called.
 
     Returns
     -------
@@ -46,9 +50,12 @@ def bounded_lm(
     cost = float(r @ r)
     mu = 1e-3
     for _ in range(max_iter):
-        j = jac(x)
-        jtj = j.T @ j
-        g = j.T @ r
+        if normal is not None:
+            jtj, g = normal(x, r)
+        else:
+            j = jac(x)
+            jtj = j.T @ j
+            g = j.T @ r
         scale = np.maximum(np.diag(jtj), 1e-300)
         held = ((x <= lb) & (g > 0)) | ((x >= ub) & (g < 0))
         free = np.flatnonzero(~held)

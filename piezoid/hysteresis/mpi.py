@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
-from piezoid.hysteresis._lsq import bounded_lm, bounded_lstsq
+from piezoid.hysteresis._lsq import LSAccumulator, bounded_lm
 from piezoid.hysteresis.operators import dead_zone, play
 from piezoid.hysteresis.pi import (
     PIModel,
@@ -33,6 +33,9 @@ from piezoid.hysteresis.pi import (
     equal_thresholds,
     initial_state,
 )
+
+#: Rows per chunk of the least-squares accumulation and the Jacobian products.
+LS_CHUNK = 1 << 15
 
 __all__ = ["MPIFit", "MPIModel", "dead_zone_inverse", "fit_mpi"]
 
@@ -222,15 +225,23 @@ def fit_mpi(
     zmin = float(z.min())
     zt = z - zmin
     d = float(zt.max()) * np.arange(n_deadzones) / n_deadzones
-    s = dead_zone(zt, d)
-    # columns for the slopes: Σ_j ws'_j S_j = Σ_j c_j (S_j - S_{j+1})
-    ds = s - np.concatenate([s[:, 1:], np.zeros((zt.size, 1))], axis=1)
     n_p = n_operators
-    a = np.column_stack([f, np.ones(zt.size), -ds[:, 1:]])
-    rhs = ds[:, 0]
+    # the equation-error system [F, 1, -(S_j - S_j+1)_(j>=1) | S_0 - S_1] and the PI start
+    # [F, 1 | z] are accumulated chunk by chunk (memory independent of the log length)
+    eq_acc = LSAccumulator(n_p + n_deadzones)
+    pi_acc = LSAccumulator(n_p + 1)
+    for s0 in range(0, zt.size, LS_CHUNK):
+        e0 = min(s0 + LS_CHUNK, zt.size)
+        s = dead_zone(zt[s0:e0], d)
+        # columns for the slopes: Σ_j ws'_j S_j = Σ_j c_j (S_j - S_{j+1})
+        ds = s - np.concatenate([s[:, 1:], np.zeros((e0 - s0, 1))], axis=1)
+        head = np.column_stack([f[s0:e0], np.ones(e0 - s0)])
+        eq_acc.add(np.column_stack([head, -ds[:, 1:]]), ds[:, 0])
+        if refine:
+            pi_acc.add(head, zt[s0:e0])
     lb = np.concatenate([np.zeros(n_p), [-np.inf], np.full(n_deadzones - 1, MIN_SLOPE)])
     ub = np.full(lb.size, np.inf)
-    theta, eq_rms = bounded_lstsq(a, rhs, lb, ub)
+    theta, eq_rms = eq_acc.solve(lb, ub)
 
     def unpack(th: np.ndarray) -> MPIModel:
         wh, b, c_rest = th[:n_p], float(th[n_p]), th[n_p + 1 :]
@@ -243,7 +254,7 @@ def fit_mpi(
         lb_ref = lb.copy()
         lb_ref[0] = 1e-9 * max(1.0, abs(theta[0]))
         # second start: dead zones off (c = 1), play weights by output-error LS (a PI fit)
-        pi_x, _ = bounded_lstsq(a[:, : n_p + 1], zt, lb_ref[: n_p + 1], ub[: n_p + 1])
+        pi_x, _ = pi_acc.solve(lb_ref[: n_p + 1], ub[: n_p + 1])
         start_pi = np.concatenate([pi_x, np.ones(n_deadzones - 1)])
         starts = [np.clip(theta, lb_ref, ub), np.clip(start_pi, lb_ref, ub)]
 
@@ -253,30 +264,40 @@ def fit_mpi(
             ws, dd = m._s_forward()
             return _dz_apply(v, ws, dd) - zt
 
-        jbuf = np.empty((zt.size, theta.size))
+        jbuf = np.empty((min(LS_CHUNK, zt.size), theta.size))
+        width = np.diff(np.append(d, np.inf))[1:]
 
-        def jac(th: np.ndarray) -> np.ndarray:
+        def normal(th: np.ndarray, res: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            # JᵀJ and Jᵀr over row chunks: the n x p Jacobian is never held
             m = unpack(th)
-            v = f @ th[:n_p] + th[n_p]
             ws, dd = m._s_forward()
-            zhat = _dz_apply(v, ws, dd)
-            # slope of S' at zhat: c_k on [d_k, d_k+1); below 0 the first slope
-            k = np.clip(np.searchsorted(d, zhat, side="right") - 1, 0, d.size - 1)
-            g = 1.0 / m.dz_slopes[k]
-            # d zhat / d c_j = -(S_j - S_j+1)[zhat] / slope, where
-            # S_j - S_j+1 = clip(zhat - d_j, 0, d_j+1 - d_j)
-            width = np.diff(np.append(d, np.inf))[1:]
-            np.multiply(f, g[:, None], out=jbuf[:, :n_p])
-            jbuf[:, n_p] = g
-            seg = np.clip(zhat[:, None] - d[1:], 0.0, width)
-            np.multiply(seg, -g[:, None], out=jbuf[:, n_p + 1 :])
-            return jbuf
+            jtj = np.zeros((th.size, th.size))
+            g_out = np.zeros(th.size)
+            for s0 in range(0, zt.size, LS_CHUNK):
+                e0 = min(s0 + LS_CHUNK, zt.size)
+                fc = f[s0:e0]
+                zhat = _dz_apply(fc @ th[:n_p] + th[n_p], ws, dd)
+                # slope of S' at zhat: c_k on [d_k, d_k+1); below 0 the first slope
+                k = np.clip(np.searchsorted(d, zhat, side="right") - 1, 0, d.size - 1)
+                g = 1.0 / m.dz_slopes[k]
+                # d zhat / d c_j = -(S_j - S_j+1)[zhat] / slope, where
+                # S_j - S_j+1 = clip(zhat - d_j, 0, d_j+1 - d_j)
+                jb = jbuf[: e0 - s0]
+                np.multiply(fc, g[:, None], out=jb[:, :n_p])
+                jb[:, n_p] = g
+                seg = np.clip(zhat[:, None] - d[1:], 0.0, width)
+                np.multiply(seg, -g[:, None], out=jb[:, n_p + 1 :])
+                jtj += jb.T @ jb
+                g_out += jb.T @ res[s0:e0]
+            return jtj, g_out
 
         costs = [float(np.sum(resid(s0) ** 2)) for s0 in starts]
         x0 = starts[int(np.argmin(costs))]
         # stop when an accepted step gains less than 1e-6 of the cost: further gains are
         # below what the fit can tell from the data
-        best, cost = bounded_lm(resid, jac, x0, lb_ref, ub, max_iter=max_iter, rtol=1e-6)
+        best, cost = bounded_lm(
+            resid, None, x0, lb_ref, ub, max_iter=max_iter, rtol=1e-6, normal=normal
+        )
         if cost < min(costs) or costs[1] < costs[0]:
             theta = best
             refined = True
