@@ -13,6 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from piezoid._blas import single_threaded_blas
+
 __all__ = [
     "LSAccumulator",
     "bounded_lm",
@@ -45,6 +47,11 @@ def bounded_lm(
     cost : float
         ``Σ fun(x)²`` there.
     """
+    with single_threaded_blas():
+        return _lm(fun, jac, x0, lb, ub, max_iter, rtol, normal)
+
+
+def _lm(fun, jac, x0, lb, ub, max_iter, rtol, normal):
     x = np.clip(np.asarray(x0, dtype=np.float64), lb, ub)
     r = fun(x)
     cost = float(r @ r)
@@ -136,8 +143,13 @@ def triangular_factor(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     and ``|R[p, p]|`` is the norm of the unconstrained least-squares residual.
     """
     a = np.asarray(a, dtype=np.float64)
-    ab = np.column_stack([a, np.asarray(b, dtype=np.float64).ravel()])
-    return _square(np.linalg.qr(ab, mode="r"), ab.shape[1])
+    acc = LSAccumulator(a.shape[1])
+    acc.add(a, b)
+    return acc.factor
+
+
+#: Rows per QR update of :class:`LSAccumulator` (a block of about 1024 x 15 fits in cache).
+QR_ROWS = 1024
 
 
 def _square(r: np.ndarray, k: int) -> np.ndarray:
@@ -171,9 +183,24 @@ class LSAccumulator:
         a = np.asarray(a, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != self.p:
             raise ValueError(f"expected rows with {self.p} columns, got shape {a.shape}")
-        ab = np.column_stack([a, np.asarray(b, dtype=np.float64).ravel()])
-        self._r = _square(np.linalg.qr(np.vstack([self._r, ab]), mode="r"), self.p + 1)
+        b = np.asarray(b, dtype=np.float64).ravel()
+        k = self.p + 1
+        with single_threaded_blas():
+            self._r = self._update(self.factor, a, b, k)
         self.n += a.shape[0]
+
+    def _update(self, r: np.ndarray, a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
+        # blocks that stay in cache: one big QR streams the whole matrix through memory
+        # once per column, small ones do not (about 4x faster at 1e5 x 15 rows)
+        buf = np.empty((k + QR_ROWS, k))
+        for s in range(0, a.shape[0], QR_ROWS):
+            e = min(s + QR_ROWS, a.shape[0])
+            m = k + e - s
+            buf[:k] = r
+            buf[k:m, : self.p] = a[s:e]
+            buf[k:m, self.p] = b[s:e]
+            r = _square(np.linalg.qr(buf[:m], mode="r"), k)
+        return r
 
     @property
     def factor(self) -> np.ndarray:
