@@ -119,6 +119,7 @@ def test_pose_errors_are_the_kinematic_transform():
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
 
 
+@pytest.mark.slow
 def test_pipeline_on_ttp(tmp_path):
     r = run("pipeline", TTP, "-o", tmp_path)
     assert r.exit_code == 0, r.output

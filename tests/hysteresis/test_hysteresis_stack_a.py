@@ -47,6 +47,7 @@ def table():
     return out
 
 
+@pytest.mark.slow
 def test_pinned_against_golden(table):
     if update_golden():
         GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
@@ -81,6 +82,7 @@ def test_rate_warning_when_extrapolating():
     assert "warning" not in evaluate(fit, slow)
 
 
+@pytest.mark.slow
 def test_tdnn_memory_beyond_its_window():
     # a plain TDNN sees only its 25-sample (5 ms) delay line, so the nested minor loops'
     # branches, which depend on older reversals, look alike to it; play-operator

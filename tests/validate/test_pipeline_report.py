@@ -14,6 +14,9 @@ from conftest import DATASETS, REPO, update_golden
 from piezoid.artifacts import load_artifact
 from piezoid.cli.main import cli
 
+#: every test here shares the stack-a pipeline run (the longest fixture of the suite)
+pytestmark = pytest.mark.slow
+
 GOLDEN = REPO / "tests" / "regression" / "pipeline_stack_a.json"
 #: The pipeline is deterministic; BLAS builds and the (c3, c4) search can still move
 #: tracking errors by a few percent between machines.
