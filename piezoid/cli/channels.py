@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -26,10 +27,57 @@ def channel_names(log: Any, option: str | None) -> list[str | None]:
     return list(log.channels)
 
 
+def _default_jobs() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def jobs_option(f: Callable[..., Any]) -> Callable[..., Any]:
+    """``--jobs N``: channels of ``--channel all`` processed by N worker processes."""
+    return click.option(
+        "--jobs",
+        type=click.IntRange(min=1),
+        default=_default_jobs,
+        show_default="the number of cores",
+        help="Worker processes for --channel all (results identical to --jobs 1).",
+    )(f)
+
+
+#: The work function of the running :func:`run_channels`, inherited by forked workers.
+_WORK: Callable[[str | None], Any] | None = None
+
+
+def _describe(exc: Exception) -> str:
+    return str(exc) if isinstance(exc, PiezoidError) else f"{type(exc).__name__}: {exc}"
+
+
+def _call(ch: str | None) -> tuple[bool, Any]:
+    try:
+        return True, _WORK(ch)  # type: ignore[misc]
+    except Exception as exc:  # reported by the parent, channel by channel
+        return False, _describe(exc)
+
+
+def _parallel(channels: list[str | None], work: Callable[[str | None], Any], jobs: int) -> list:
+    global _WORK
+    import multiprocessing
+
+    _WORK = work
+    try:
+        # fork: the workers inherit the work function and the data it closes over
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(channels))) as pool:
+            return pool.map(_call, channels, chunksize=1)
+    finally:
+        _WORK = None
+
+
 def run_channels(
-    channels: list[str | None], work: Callable[[str | None], Any]
+    channels: list[str | None], work: Callable[[str | None], Any], jobs: int = 1
 ) -> dict[str | None, Any]:
     """Run ``work`` for every channel; a failing channel is reported and the others still run.
+
+    With ``jobs > 1`` (and fork available) the channels run in worker processes; each
+    computes exactly what the sequential run computes, so the artifacts are the same
+    bytes. Results come back in channel order either way.
 
     Raises
     ------
@@ -38,18 +86,33 @@ def run_channels(
     """
     results: dict[str | None, Any] = {}
     failed: list[str] = []
-    for ch in channels:
-        try:
-            results[ch] = work(ch)
-        except Exception as exc:  # one channel's failure must not hide the others
-            if len(channels) == 1:
-                raise
-            what = str(exc) if isinstance(exc, PiezoidError) else f"{type(exc).__name__}: {exc}"
-            failed.append(f"channel {ch}: {what}")
-            click.echo(f"piezoid: error: channel {ch}: {what}", err=True)
+    import multiprocessing
+
+    parallel = jobs > 1 and len(channels) > 1 and "fork" in multiprocessing.get_all_start_methods()
+    if parallel:
+        outcomes = _parallel(channels, work, jobs)
+    else:
+        outcomes = []
+        for ch in channels:
+            try:
+                outcomes.append((True, work(ch)))
+            except Exception as exc:  # one channel's failure must not hide the others
+                if len(channels) == 1:
+                    raise
+                outcomes.append((False, _describe(exc)))
+                click.echo(f"piezoid: error: channel {ch}: {outcomes[-1][1]}", err=True)
+    for ch, (ok, value) in zip(channels, outcomes, strict=True):
+        if ok:
+            results[ch] = value
+            continue
+        failed.append(f"channel {ch}: {value}")
+        if parallel:
+            click.echo(f"piezoid: error: channel {ch}: {value}", err=True)
     if failed:
-        ok = ", ".join(str(c) for c in results) or "none"
-        raise PiezoidError(f"{len(failed)} channel(s) failed ({'; '.join(failed)}); done: {ok}")
+        ok_names = ", ".join(str(c) for c in results) or "none"
+        raise PiezoidError(
+            f"{len(failed)} channel(s) failed ({'; '.join(failed)}); done: {ok_names}"
+        )
     return results
 
 

@@ -7,7 +7,13 @@ from typing import Any
 
 import click
 
-from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
+from piezoid.cli.channels import (
+    channel_names,
+    column_table,
+    jobs_option,
+    per_channel_path,
+    run_channels,
+)
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -85,6 +91,7 @@ def inverse_path(path: str) -> str:
 )
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
 @log_options
+@jobs_option
 @output_option()
 @json_option
 @click.pass_context
@@ -168,7 +175,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             save_artifact(path, doc)
         return {"fits": fits, "results": results, "train": train, "held": held_out}
 
-    done = run_channels(channels, work)
+    done = run_channels(channels, work, opts["jobs"])
     if opts["plot"]:
         first = next(iter(done.values()))
         _plot(opts["plot"], first["fits"], first["train"], first["held"])

@@ -6,7 +6,13 @@ from typing import Any
 
 import click
 
-from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
+from piezoid.cli.channels import (
+    channel_names,
+    column_table,
+    jobs_option,
+    per_channel_path,
+    run_channels,
+)
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -54,6 +60,7 @@ from piezoid.cli.options import (
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
 @log_options
+@jobs_option
 @output_option()
 @json_option
 @click.pass_context
@@ -139,7 +146,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             note(ctx, f"note: {w}")
         return {"doc": doc, "frf": frf, "output": out}
 
-    done = run_channels(channels, work)
+    done = run_channels(channels, work, opts["jobs"])
     if opts["as_json"]:
         entries = [_json_entry(ch, d) for ch, d in done.items()]
         echo_json(entries[0] if len(entries) == 1 else {"plants": entries})
