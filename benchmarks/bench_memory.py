@@ -58,6 +58,8 @@ def _run(args: list[str]) -> dict[str, float]:
 
 
 def main() -> None:
+    # optional: the commands to run (mpi, rdpi, compare), e.g. ``bench_memory.py mpi``
+    only = set(sys.argv[1:])
     with tempfile.TemporaryDirectory() as d:
         res: dict[str, dict[int, dict[str, float]]] = {}
         for n in SIZES:
@@ -70,7 +72,12 @@ def main() -> None:
                 "compare": ["compare-hysteresis", str(log), "--models", "pi,mpi,rdpi", "--json"],
             }
             for name, args in cmds.items():
+                if only and name not in only and name != "info":
+                    continue
                 res.setdefault(name, {})[n] = _run(args)
+                m = res[name][n]
+                print(f"  ({name} at {n} rows: {m['peak'] / GIB:.2f} GiB, {m['wall']:.1f} s)",
+                      flush=True)  # fmt: skip
         small, big = SIZES
         print(f"bench_memory: peak resident memory and wall time, {small} and {big} rows")
         base = res["info"][big]
@@ -79,6 +86,8 @@ def main() -> None:
             f"   (baseline)"
         )
         for name in ("mpi", "rdpi", "compare"):
+            if name not in res:
+                continue
             a, b = res[name][small], res[name][big]
             print(
                 f"  {name:<20}  {b['peak'] / GIB:5.2f} GiB  {b['wall']:6.1f} s   "

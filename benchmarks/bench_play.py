@@ -1,7 +1,9 @@
-"""Play-operator kernel against a per-sample numpy loop (issue 3).
+"""Play-operator kernels against a per-sample numpy loop (issues 3 and 12).
 
-100 k samples x 10 thresholds; goal >= 20x on a smooth input and >= 3x on the same
-input with sensor noise. Baseline in the same run: ``loop_clamp``, the plain loop.
+100 k samples x 10 thresholds; goals: ``play`` >= 20x on a smooth input and >= 10x on
+the same input with sensor noise; ``rate_play`` (segments where the bounds allow, the
+blocked scan elsewhere) likewise. Baseline in the same run: ``loop_clamp``, the plain
+loop, on the same bounds.
 """
 
 from __future__ import annotations
@@ -10,9 +12,11 @@ import time
 
 import numpy as np
 
-from piezoid.hysteresis.operators import loop_clamp, play
+from piezoid.hysteresis.operators import loop_clamp, play, rate_play
 
 N, M, REPEATS = 100_000, 10, 5
+#: sample period [s] and rate coefficients [s] of the rate-dependent play
+DT, C3, C4 = 1 / 5000.0, 2e-4, 2e-4
 
 
 def _best(f) -> float:
@@ -38,7 +42,16 @@ def main() -> None:
                 f"  {name:<6} {method:<8} {1e3 * dt:8.2f} ms   loop {1e3 * base:7.1f} ms   "
                 f"speed-up {base / dt:5.1f}x"
             )
-    print("  goals: auto >= 20x on smooth, >= 3x on noisy")
+        rate = np.abs(np.diff(x, prepend=x[0])) / DT
+        lo = (x - C3 * rate)[:, None] - r
+        hi = (x + C4 * rate)[:, None] + r
+        base = _best(lambda lo=lo, hi=hi: loop_clamp(lo, hi, np.zeros(M)))
+        dt = _best(lambda x=x: rate_play(x, r, C3, C4, DT))
+        print(
+            f"  {name:<6} rate_play {1e3 * dt:7.2f} ms   loop {1e3 * base:7.1f} ms   "
+            f"speed-up {base / dt:5.1f}x"
+        )
+    print("  goals: auto >= 20x on smooth, >= 10x on noisy")
 
 
 if __name__ == "__main__":
