@@ -42,6 +42,7 @@ __all__ = [
     "StageSpec",
     "StageStepper",
     "builtin_stage",
+    "check_sample_rate",
     "load_stage",
     "simulate",
     "stage_from_dict",
@@ -373,6 +374,30 @@ def _plant(w: np.ndarray, dt: float, num: Sequence[float], den: Sequence[float])
     zi = lfilter_zi(bz, az) * w[0]  # start at rest at the first level
     y, _ = lfilter(bz, az, w, zi=zi)
     return y
+
+
+def check_sample_rate(stage: StageSpec, fs_hz: float) -> None:
+    """Refuse a sample rate at which the stage's fastest mode would alias.
+
+    The rate must exceed twice the largest natural frequency |p| / 2π of the plant
+    poles of every actuator [Hz]; below it a log shows the resonance folded to another
+    frequency, which no fit can undo.
+
+    Raises
+    ------
+    ParameterError
+        Naming the rate, the mode and the least rate the stage supports.
+    """
+    if not (np.isfinite(fs_hz) and fs_hz > 0):
+        raise ParameterError(f"sample rate must be positive, got {fs_hz}")
+    for a in stage.actuators:
+        f_mode = float(np.abs(np.roots(a.den)).max(initial=0.0)) / (2 * np.pi)
+        if fs_hz <= 2.0 * f_mode:
+            raise ParameterError(
+                f"sample rate {fs_hz:g} Hz is not supported by stage {stage.name}: its "
+                f"actuator {a.name} has a mode at {f_mode:.4g} Hz, so fs must exceed "
+                f"{2 * f_mode:.4g} Hz"
+            )
 
 
 def simulate(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shlex
+from typing import Any
 
 import click
 
@@ -17,15 +18,25 @@ def _floats(text: str | None, option: str) -> tuple[float, ...] | None:
     try:
         return tuple(float(v) for v in text.split(",") if v.strip())
     except ValueError:
-        raise click.BadParameter(f"expected comma-separated numbers, got {text!r}") from None
+        raise click.BadParameter(
+            f"expected comma-separated numbers, got {text!r}", param_hint=option
+        ) from None
 
 
-def _dense(text: str) -> tuple[float, float, float]:
-    try:
-        f0, f1, step = (float(p) for p in text.split(":"))
-    except ValueError:
-        raise click.BadParameter(f"expected F0:F1:STEP in Hz, got {text!r}") from None
-    return f0, f1, step
+def _dense(text: str | None) -> tuple[tuple[float, float, float], ...]:
+    """``F0:F1:STEP`` grids, comma-separated."""
+    if not text:
+        return ()
+    grids = []
+    for part in text.split(","):
+        try:
+            f0, f1, step = (float(p) for p in part.split(":"))
+        except ValueError:
+            raise click.BadParameter(
+                f"expected F0:F1:STEP in Hz, got {part!r}", param_hint="--dense"
+            ) from None
+        grids.append((f0, f1, step))
+    return tuple(grids)
 
 
 def _band(text: str) -> tuple[float, float]:
@@ -33,8 +44,133 @@ def _band(text: str) -> tuple[float, float]:
     try:
         lo, hi = (float(p) for p in parts)
     except ValueError:
-        raise click.BadParameter(f"expected F0:F1 in Hz, got {text!r}") from None
+        raise click.BadParameter(
+            f"expected F0:F1 in Hz, got {text!r}", param_hint="--band"
+        ) from None
     return lo, hi
+
+
+#: The options that shape a signal (shared with ``piezoid excitation``).
+SIGNAL_OPTIONS = (
+    "signal",
+    "freq",
+    "freqs",
+    "grid",
+    "n_freqs",
+    "dense",
+    "duration",
+    "fs",
+    "low",
+    "high",
+    "decay",
+    "band",
+    "levels",
+    "hold",
+    "seed",
+)
+
+
+def signal_options(default_signal: str | None) -> Any:
+    """The signal options of ``simulate`` and ``excitation``, in one fixed order."""
+
+    def deco(f: Any) -> Any:
+        opts = [
+            click.option(
+                "--signal",
+                type=click.Choice(SIGNALS),
+                default=default_signal,
+                show_default=default_signal is not None,
+                help="Excitation.",
+            ),
+            click.option(
+                "--freq", type=float, default=1.0, show_default=True, help="Frequency [Hz]."
+            ),
+            click.option(
+                "--freqs",
+                help="Frequencies [Hz], comma-separated, for bursts (default 2,8,30,80) "
+                "and stepped-sine.",
+            ),
+            click.option(
+                "--grid",
+                type=click.Choice(["li2019", "log"]),
+                help="Stepped-sine grid: the 76 frequencies of Li et al. (Mech. Syst. Signal "
+                "Process. 2019), or --n log-spaced in --band.",
+            ),
+            click.option(
+                "--n", "n_freqs", type=int, default=40, show_default=True, help="Grid size (log)."
+            ),
+            click.option(
+                "--dense",
+                help="Add linear stepped-sine grids F0:F1:STEP [Hz], comma-separated "
+                "(e.g. around a resonance).",
+            ),
+            click.option(
+                "--duration",
+                type=float,
+                default=2.0,
+                show_default=True,
+                help="Duration [s] (not stepped).",
+            ),
+            click.option(
+                "--fs", type=float, default=5000.0, show_default=True, help="Sample rate [Hz]."
+            ),
+            click.option(
+                "--low", type=float, help="Lowest drive [V] (default: amplifier minimum)."
+            ),
+            click.option(
+                "--high", type=float, help="Highest drive [V] (default: amplifier maximum)."
+            ),
+            click.option(
+                "--decay", type=float, default=0.8, show_default=True, help="Minor-loop decay."
+            ),
+            click.option(
+                "--band",
+                default="0:1000",
+                show_default=True,
+                help="Noise band or log grid F0:F1 [Hz].",
+            ),
+            click.option("--levels", help="Step levels [V], comma-separated."),
+            click.option(
+                "--hold", type=float, default=0.2, show_default=True, help="Step hold time [s]."
+            ),
+            click.option("--seed", type=int, default=0, show_default=True, help="Noise seed."),
+        ]
+        for opt in reversed(opts):
+            f = opt(f)
+        return f
+
+    return deco
+
+
+def signal_spec(opts: dict[str, Any], low: float, high: float) -> Any:
+    """The :class:`~piezoid.excitation.SignalSpec` the signal options describe."""
+    from piezoid.excitation import SignalSpec, resolve_freqs
+
+    band = _band(str(opts["band"]))
+    name = str(opts["signal"])
+    freqs = resolve_freqs(
+        name,
+        _floats(opts["freqs"], "--freqs"),
+        grid=opts["grid"],
+        band_hz=band,
+        n_freqs=int(opts["n_freqs"]),
+        dense=_dense(opts["dense"]),
+    )
+    levels = _floats(opts["levels"], "--levels")
+    return SignalSpec(
+        name=name,
+        fs_hz=float(opts["fs"]),
+        low=low,
+        high=high,
+        duration_s=float(opts["duration"]),
+        freq_hz=float(opts["freq"]),
+        freqs_hz=freqs,
+        decay=float(opts["decay"]),
+        band_hz=band,
+        levels=levels,
+        hold_s=float(opts["hold"]),
+        seed=int(opts["seed"]),
+    )
 
 
 @click.command("simulate")
@@ -44,55 +180,33 @@ def _band(text: str) -> tuple[float, float]:
     show_default=True,
     help="Built-in stage (stack-a, ttp) or a stage description file (.json, .toml).",
 )
+@signal_options("sine")
 @click.option(
-    "--signal",
-    type=click.Choice(SIGNALS),
-    default="sine",
-    show_default=True,
-    help="Excitation.",
-)
-@click.option("--freq", type=float, default=1.0, show_default=True, help="Frequency [Hz].")
-@click.option(
-    "--freqs",
-    help="Frequencies [Hz], comma-separated, for bursts (default 2,8,30,80) and stepped-sine.",
+    "--drive",
+    type=click.Path(dir_okay=False),
+    help="Run this drive file (t, u or u_<channel> per actuator, e.g. from `piezoid "
+    "excitation`) instead of --signal; --fs is then only used when it has no time column.",
 )
 @click.option(
-    "--grid",
-    type=click.Choice(["li2019", "log"]),
-    help="Stepped-sine grid: seed 002's 76 frequencies, or --n log-spaced in --band.",
+    "--allow-jitter",
+    is_flag=True,
+    help="With --drive: resample a drive whose period varies by > 1 % instead of refusing it.",
 )
-@click.option("--n", "n_freqs", type=int, default=40, show_default=True, help="Grid size (log).")
-@click.option(
-    "--dense",
-    help="Add a linear stepped-sine grid F0:F1:STEP [Hz] (e.g. around a resonance).",
-)
-@click.option(
-    "--duration", type=float, default=2.0, show_default=True, help="Duration [s] (not stepped)."
-)
-@click.option("--fs", type=float, default=5000.0, show_default=True, help="Sample rate [Hz].")
-@click.option("--low", type=float, help="Lowest drive [V] (default: amplifier minimum).")
-@click.option("--high", type=float, help="Highest drive [V] (default: amplifier maximum).")
-@click.option("--decay", type=float, default=0.8, show_default=True, help="Minor-loop decay.")
-@click.option(
-    "--band", default="0:1000", show_default=True, help="Noise band or log grid F0:F1 [Hz]."
-)
-@click.option("--levels", help="Step levels [V], comma-separated.")
-@click.option("--hold", type=float, default=0.2, show_default=True, help="Step hold time [s].")
-@click.option("--seed", type=int, default=0, show_default=True, help="Noise seed.")
 @click.option("--describe", is_flag=True, help="Print the stage description (JSON) and exit.")
 @output_option(required=False)
 @json_option
 @click.pass_context
-def simulate_cmd(ctx: click.Context, **opts: object) -> None:
-    """Run an excitation through a virtual stage and write the log as CSV.
+def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
+    """Run an excitation or a drive file through a virtual stage and write the log as CSV.
 
     The stage's hysteresis is Bouc-Wen (a class piezoid does not fit), with rate
-    effects, creep, seed 000's third-order dynamics, amplifier clipping, sensor
-    noise and 7 nm quantisation. The file records the command that made it.
+    effects, creep, the third-order dynamics of Zhu et al. (Actuators 2024), amplifier
+    clipping, sensor noise and 7 nm quantisation. The file records the command that made
+    it. A drive made by `piezoid excitation` gives the same log, sample for sample, as
+    the same --signal options here.
     """
     from piezoid.data import write_log
-    from piezoid.signals import excitation, grid_li2019, linear_grid, log_grid
-    from piezoid.stage import load_stage, log_columns, simulate
+    from piezoid.stage import check_sample_rate, load_stage, log_columns, simulate
 
     stage = load_stage(str(opts["stage"]))
     if opts["describe"]:
@@ -101,38 +215,39 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
     out = opts["output"]
     if out is None:
         raise click.UsageError("missing option '-o' / '--output' (or pass --describe)")
+    given = [n for n in SIGNAL_OPTIONS if _given(ctx, n) and n not in ("fs", "seed")]
+    if opts["drive"] is not None and given:
+        flags = ", ".join(f"--{n.replace('n_freqs', 'n')}" for n in given)
+        raise click.UsageError(f"--drive takes the signal from the file; drop {flags}")
+    if opts["allow_jitter"] and opts["drive"] is None:
+        raise click.UsageError("--allow-jitter applies to --drive only")
     check_outputs(str(out), overwrite=bool(opts["overwrite"]))
 
-    band = _band(str(opts["band"]))
-    freqs = _floats(opts["freqs"], "--freqs")  # type: ignore[arg-type]
-    if opts["signal"] == "stepped-sine":
-        if opts["grid"] == "li2019":
-            freqs = tuple(grid_li2019())
-        elif opts["grid"] == "log" or freqs is None:
-            freqs = tuple(log_grid(max(band[0], 1.0), band[1], int(opts["n_freqs"])))
-        if opts["dense"]:
-            freqs = tuple(sorted(set(freqs) | set(linear_grid(*_dense(str(opts["dense"]))))))
-    low = stage.v_min if opts["low"] is None else float(opts["low"])  # type: ignore[arg-type]
-    high = stage.v_max if opts["high"] is None else float(opts["high"])  # type: ignore[arg-type]
-    exc = excitation(
-        str(opts["signal"]),
-        fs_hz=float(opts["fs"]),  # type: ignore[arg-type]
-        low=low,
-        high=high,
-        duration_s=float(opts["duration"]),  # type: ignore[arg-type]
-        freq_hz=float(opts["freq"]),  # type: ignore[arg-type]
-        freqs_hz=freqs or (2.0, 8.0, 30.0, 80.0),
-        decay=float(opts["decay"]),  # type: ignore[arg-type]
-        band_hz=band,
-        levels=_floats(opts["levels"], "--levels"),  # type: ignore[arg-type]
-        hold_s=float(opts["hold"]),  # type: ignore[arg-type]
-        seed=int(opts["seed"]),  # type: ignore[call-overload]
-    )
-    result = simulate(stage, exc.u, float(opts["fs"]), seed=int(opts["seed"]))  # type: ignore[arg-type]
-    cols, fmt = log_columns(result, exc.frequency_hz)
+    if opts["drive"] is not None:
+        from piezoid.excitation import check_drive, read_drive
+
+        drive = read_drive(
+            str(opts["drive"]),
+            fs_hz=float(opts["fs"]) if _given(ctx, "fs") else None,
+            allow_jitter=bool(opts["allow_jitter"]),
+        )
+        u_cmd = check_drive(drive, stage)
+        fs, freq = drive.fs_hz, drive.frequency_hz
+        what = f"drive {drive.source}"
+        params: dict[str, Any] = {"drive": drive.source, "columns": drive.params["columns"]}
+    else:
+        fs = float(opts["fs"])
+        check_sample_rate(stage, fs)
+        low = stage.v_min if opts["low"] is None else float(opts["low"])
+        high = stage.v_max if opts["high"] is None else float(opts["high"])
+        exc = signal_spec(opts, low, high).generate()
+        u_cmd, freq = exc.u, exc.frequency_hz
+        what, params = f"signal {opts['signal']}", exc.params
+    result = simulate(stage, u_cmd, fs, seed=int(opts["seed"]))
+    cols, fmt = log_columns(result, freq)
     comments = [
         f"piezoid simulate {_recipe(ctx)}",
-        f"stage {stage.name}; {len(result.channels)} actuator(s); fs {opts['fs']} Hz; "
+        f"stage {stage.name}; {len(result.channels)} actuator(s); fs {fs!r} Hz; "
         f"seed {opts['seed']}",
         "t_s: time [s]; u: applied (clipped) voltage [V]; y: measured displacement [um]",
     ]
@@ -143,20 +258,23 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
     summary = {
         "output": str(out),
         "stage": stage.name,
-        "signal": opts["signal"],
+        "signal": None if opts["drive"] is not None else opts["signal"],
+        "drive": opts["drive"],
         "n": int(result.t.size),
-        "fs_hz": float(opts["fs"]),  # type: ignore[arg-type]
+        "fs_hz": fs,
         "channels": list(result.channels),
         "clipped": dict(zip(result.channels, result.n_clipped, strict=True)),
-        "params": exc.params,
+        "params": params,
     }
     if opts["as_json"]:
         echo_json(summary)
     else:
-        click.echo(
-            f"wrote {out}: {summary['n']} samples at {summary['fs_hz']:g} Hz, "
-            f"stage {stage.name}, signal {opts['signal']}"
-        )
+        click.echo(f"wrote {out}: {summary['n']} samples at {fs:g} Hz, stage {stage.name}, {what}")
+
+
+def _given(ctx: click.Context, name: str) -> bool:
+    src = ctx.get_parameter_source(name)
+    return src is not None and src.name != "DEFAULT"
 
 
 def _recipe(ctx: click.Context) -> str:
