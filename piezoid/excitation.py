@@ -44,8 +44,10 @@ __all__ = [
     "dense_grid",
     "drive_columns",
     "identification_plan",
+    "load_plan",
     "max_slew",
     "plan_document",
+    "plan_logs",
     "read_drive",
     "resolve_freqs",
 ]
@@ -345,11 +347,9 @@ def _limit_slew(
         if not limit:
             raise ParameterError(f"{what}; pass --limit to ramp each step at {smax:.4g} V/s")
         out = _rate_limit(u, smax / fs * (1.0 - _SLEW_MARGIN))
-        dev = float(np.abs(out - u).max())
         longest = float(np.abs(np.diff(u)).max() / smax)
         return out, [
-            f"steps rate-limited to {smax:.4g} V/s (a step takes up to {longest * 1e3:.3g} ms; "
-            f"at most {_v(dev)} V from the ideal staircase)"
+            f"steps rate-limited to {smax:g} V/s (the largest step takes {longest * 1e3:.3g} ms)"
         ]
     anchor = _anchor(spec)
     if not limit:
@@ -376,14 +376,14 @@ def _limit_slew(
         note = (
             f"amplitude scaled to {100 * k:.3g} % about {_v(anchor)} V "
             f"(span {_v(float(np.ptp(u)))} -> {_v(float(np.ptp(out)))} V) "
-            f"to keep |du/dt| <= {smax:.4g} V/s"
+            f"to keep |du/dt| <= {smax:g} V/s"
         )
     else:
         worst = min(scaled, key=lambda p: p[1])
         note = (
             f"amplitude reduced at {len(scaled)} of {len(_segments(spec, exc))} frequencies "
-            f"(from {min(p[0] for p in scaled):g} Hz; to {100 * worst[1]:.3g} % at "
-            f"{worst[0]:g} Hz) to keep |du/dt| <= {smax:.4g} V/s"
+            f"({min(p[0] for p in scaled):.4g} Hz and above; down to {100 * worst[1]:.3g} % at "
+            f"{worst[0]:.4g} Hz) to keep |du/dt| <= {smax:g} V/s"
         )
     return out, [note]
 
@@ -569,7 +569,7 @@ def read_drive(
     from piezoid.data.columns import _parse_name, _role_of
     from piezoid.data.csvio import _time_axis
 
-    frame, source, _ = read_table(path)
+    frame, source, sha = read_table(path)
     names = list(frame.columns)
     parsed = {n: _parse_name(n) for n in names}
     times = [n for n in names if _role_of(parsed[n]) == "time"]
@@ -607,7 +607,7 @@ def read_drive(
         frequency_hz=freq,
         channels=channels,
         source=source,
-        params={"columns": inputs},
+        params={"columns": inputs, "sha256": sha},
     )
 
 
@@ -876,6 +876,7 @@ def plan_document(
                 "n": int(dr.t.size),
                 "max_slew_v_per_s": max_slew(dr.u, dr.fs_hz),
                 "range_v": [float(np.min(dr.u)), float(np.max(dr.u))],
+                "starts_v": float(dr.u.reshape(dr.t.size, -1)[0, 0]),
                 "command": cmd,
                 "adjustments": list(dr.adjustments),
             }
@@ -900,3 +901,72 @@ def plan_document(
     if refine:
         doc["refine"] = dict(refine)
     return doc
+
+
+#: Pipeline roles of a plan's files, the preferred one first.
+_IDENT_ROLES = ("identification", "identification-quasi-static")
+_PLANT_ROLES = ("plant", "plant-broadband")
+
+
+def load_plan(path: str | Path) -> dict[str, Any]:
+    """Read and check a ``plan.json`` written by :func:`plan_document`.
+
+    Raises
+    ------
+    DataError
+        Not JSON, not an excitation plan of schema 1, or files without ``log`` and ``role``.
+    """
+    import json
+
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataError(f"{p}: no such file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DataError(f"{p.name}: not a JSON plan ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("piezoid") != "excitation-plan":
+        raise DataError(f'{p.name}: not an excitation plan (no "piezoid": "excitation-plan")')
+    if doc.get("schema") != 1:
+        raise DataError(f"{p.name}: plan schema {doc.get('schema')!r} is not supported (1)")
+    files = doc.get("files")
+    if not isinstance(files, list) or not files:
+        raise DataError(f"{p.name}: 'files' must be a non-empty list")
+    for i, f in enumerate(files):
+        if not (isinstance(f, dict) and isinstance(f.get("log"), str) and "role" in f):
+            raise DataError(f"{p.name}: files[{i}] needs a 'log' file name and a 'role'")
+        if Path(f["log"]).name != f["log"]:
+            raise DataError(f"{p.name}: files[{i}]: log {f['log']!r} must be a plain file name")
+    return doc
+
+
+def plan_logs(directory: str | Path) -> tuple[Path, list[Path], Path]:
+    """The recorded logs of a plan directory, by pipeline role (file names from plan.json).
+
+    Returns the identification log (rate-dependent if recorded, else quasi-static), the
+    recorded validation logs in plan order, and the plant log (stepped sine if recorded,
+    else noise).
+
+    Raises
+    ------
+    DataError
+        When no identification or no plant log of the plan has been recorded yet.
+    """
+    d = Path(directory)
+    files = load_plan(d / "plan.json")["files"]
+
+    def first(roles: tuple[str, ...], what: str) -> Path:
+        for role in roles:
+            for f in files:
+                if f["role"] == role and (d / f["log"]).is_file():
+                    return d / f["log"]
+        wanted = [f["log"] for f in files if f["role"] in roles]
+        raise DataError(
+            f"{d}/plan.json: no {what} log recorded yet (expected one of "
+            f"{', '.join(wanted) or 'none listed'})"
+        )
+
+    ident = first(_IDENT_ROLES, "identification")
+    plant = first(_PLANT_ROLES, "plant")
+    held = [d / f["log"] for f in files if f["role"] == "validation" and (d / f["log"]).is_file()]
+    return ident, held, plant

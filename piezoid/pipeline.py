@@ -49,7 +49,11 @@ def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
     """The actuator channels of a dataset (None for a single-actuator one)."""
     from piezoid.data import read_log
 
-    log = read_log(_pick(Path(dataset_dir), "ident_multirate.csv", "ident_two_tone.csv"))
+    plan = _plan_paths(Path(dataset_dir))
+    ident = (
+        plan[0] if plan else _pick(Path(dataset_dir), "ident_multirate.csv", "ident_two_tone.csv")
+    )
+    log = read_log(ident)
     return list(log.channels) if log.n_channels > 1 else None
 
 
@@ -60,10 +64,25 @@ def _pick(directory: Path, *names: str) -> Path:
     raise DataError(f"{directory}: none of {', '.join(names)} found")
 
 
+def _plan_paths(d: Path) -> tuple[Path, list[Path], Path] | None:
+    """Identification, held-out and plant logs named by the directory's plan.json, or None.
+
+    A directory recorded from ``piezoid excitation --plan`` may name its logs freely.
+    """
+    if not (d / "plan.json").is_file():
+        return None
+    from piezoid.excitation import plan_logs
+
+    return plan_logs(d)
+
+
 def _read_dataset(d: Path) -> tuple[Any, list[Any], Any]:
     """Identification log, held-out logs and plant log of a dataset directory."""
     from piezoid.data import read_log
 
+    plan = _plan_paths(d)
+    if plan is not None:
+        return read_log(plan[0]), [read_log(p) for p in plan[1]], read_log(plan[2])
     ident = read_log(_pick(d, "ident_multirate.csv", "ident_two_tone.csv"))
     names = ("sine_*hz.csv", "minor_loops.csv", "steps.csv")
     held = [read_log(p) for pattern in names for p in sorted(d.glob(pattern))]

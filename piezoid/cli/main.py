@@ -20,6 +20,7 @@ from piezoid.errors import PiezoidError
 #: command name -> (module under piezoid.cli, function name)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "simulate_cmd"),
+    "excitation": ("excitation", "excitation_cmd"),
     "info": ("info", "info_cmd"),
     "convert": ("convert", "convert_cmd"),
     "fit-hysteresis": ("fit_hysteresis", "fit_hysteresis_cmd"),

@@ -233,7 +233,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
         )
         u_cmd = check_drive(drive, stage)
         fs, freq = drive.fs_hz, drive.frequency_hz
-        what = f"drive {drive.source}"
+        what = f"drive {drive.source} (sha256 {drive.params['sha256']})"
         params: dict[str, Any] = {"drive": drive.source, "columns": drive.params["columns"]}
     else:
         fs = float(opts["fs"])
@@ -249,6 +249,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
         f"piezoid simulate {_recipe(ctx)}",
         f"stage {stage.name}; {len(result.channels)} actuator(s); fs {fs!r} Hz; "
         f"seed {opts['seed']}",
+        *([what] if opts["drive"] is not None else []),
         "t_s: time [s]; u: applied (clipped) voltage [V]; y: measured displacement [um]",
     ]
     write_log(str(out), cols, fmt, comments=comments)
@@ -269,7 +270,8 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     if opts["as_json"]:
         echo_json(summary)
     else:
-        click.echo(f"wrote {out}: {summary['n']} samples at {fs:g} Hz, stage {stage.name}, {what}")
+        shown = f"drive {opts['drive']}" if opts["drive"] is not None else what
+        click.echo(f"wrote {out}: {summary['n']} samples at {fs:g} Hz, stage {stage.name}, {shown}")
 
 
 def _given(ctx: click.Context, name: str) -> bool:
