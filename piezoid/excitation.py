@@ -340,12 +340,12 @@ def _limit_slew(
         return u, []
     k_at = int(np.argmax(np.abs(np.diff(u)))) + 1
     what = (
-        f"{spec.name}: max |du/dt| {slew:.4g} V/s (at t = {k_at / fs:.6g} s) exceeds "
-        f"--max-slew {smax:.4g} V/s"
+        f"{spec.name}: max |du/dt| {slew:.6g} V/s (at t = {k_at / fs:.6g} s) exceeds "
+        f"--max-slew {smax:.6g} V/s"
     )
     if spec.name == "steps":
         if not limit:
-            raise ParameterError(f"{what}; pass --limit to ramp each step at {smax:.4g} V/s")
+            raise ParameterError(f"{what}; pass --limit to ramp each step at {smax:.6g} V/s")
         out = _rate_limit(u, smax / fs * (1.0 - _SLEW_MARGIN))
         longest = float(np.abs(np.diff(u)).max() / smax)
         return out, [
@@ -428,12 +428,12 @@ def _add_ramps(
             if ramp_s == 0:
                 what = (
                     f"{name}: starts at {_v(float(u[0]))} V, a jump of {_v(abs(delta))} V from "
-                    f"the rest voltage {_v(rest_v)} V, faster than --max-slew {smax:.4g} V/s"
+                    f"the rest voltage {_v(rest_v)} V, faster than --max-slew {smax:.6g} V/s"
                 )
             else:
                 what = (
                     f"{name}: a {ramp_s:g} s {where} ramp over {_v(abs(delta))} V exceeds "
-                    f"--max-slew {smax:.4g} V/s"
+                    f"--max-slew {smax:.6g} V/s"
                 )
             if not limit:
                 raise ParameterError(
