@@ -354,10 +354,12 @@ def _limit_slew(
     anchor = _anchor(spec)
     if not limit:
         k = smax / slew
-        raise ParameterError(
-            f"{what}; pass --limit to scale the amplitude (to {100 * k:.3g} % or less), "
-            "or lower the range or the frequency"
+        how = (
+            "reduce the amplitude at the frequencies that need it"
+            if spec.name in ("stepped-sine", "bursts")
+            else f"scale the amplitude (to {100 * k:.3g} % or less)"
         )
+        raise ParameterError(f"{what}; pass --limit to {how}, or lower the range or the frequency")
     dev = u - anchor
     scaled: list[tuple[float, float]] = []
     for a, b, fr in _segments(spec, exc):

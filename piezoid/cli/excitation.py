@@ -127,7 +127,7 @@ def _write_signal(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: f
     click.echo(
         f"wrote {out}: {spec.name}, {drive.t.size} samples at {drive.fs_hz:g} Hz "
         f"({drive.duration_s:.4g} s), {drive.u.min():.4g} to {drive.u.max():.4g} V, "
-        f"max |du/dt| {slew:.4g} V/s"
+        f"max |du/dt| {slew:.6g} V/s"
     )
 
 
