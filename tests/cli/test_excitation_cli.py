@@ -247,3 +247,32 @@ def test_refine_adds_dense_grid_around_the_fitted_resonance(runner, tmp_path):
     near = grid[(grid > 0.8 * f_res) & (grid < 1.2 * f_res)]
     assert near.size >= 30  # the quick grid alone has 1 or 2 points there
     assert "Refined around the resonances of plant.json" in r.output
+
+
+def test_li2019_grid_drive(runner, tmp_path):
+    out = tmp_path / "li.csv"
+    _ok(runner.invoke(cli, ["excitation", "--signal", "stepped-sine", "--grid", "li2019",
+                            "--low", "70", "--high", "80", "-o", str(out)]))  # fmt: skip
+    d = read_drive(out)
+    assert np.unique(d.frequency_hz).size == 76  # Li et al. 2019: 76 frequencies
+    assert d.u.min() >= 70 - 1e-9 and d.u.max() <= 80 + 1e-9
+
+
+@pytest.fixture(scope="module")
+def default_plan(tmp_path_factory):
+    plan = tmp_path_factory.mktemp("default") / "plan"
+    _ok(CliRunner().invoke(cli, ["excitation", "--plan", "identification", "-o", str(plan)]))
+    return plan
+
+
+@pytest.mark.parametrize("name", ["sine_5hz", "steps"])
+def test_default_plan_recorded_on_stack_a_is_the_sample_dataset(
+    runner, tmp_path, default_plan, name
+):
+    """At 0-150 V and 5 kHz a plan file through stack-a is the committed dataset log."""
+    from conftest import DATASETS
+
+    log = tmp_path / f"{name}.csv"
+    drive = default_plan / f"{name}.drive.csv"
+    _ok(runner.invoke(cli, ["simulate", "--drive", str(drive), "-o", str(log)]))
+    assert _rows(log) == _rows(DATASETS / "stack-a" / f"{name}.csv")
