@@ -133,7 +133,13 @@ def signal_options(default_signal: str | None) -> Any:
             click.option(
                 "--hold", type=float, default=0.2, show_default=True, help="Step hold time [s]."
             ),
-            click.option("--seed", type=int, default=0, show_default=True, help="Noise seed."),
+            click.option(
+                "--seed",
+                type=int,
+                default=0,
+                show_default=True,
+                help="Seed of the noise signal (in simulate also of the sensor noise).",
+            ),
         ]
         for opt in reversed(opts):
             f = opt(f)
