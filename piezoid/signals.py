@@ -267,9 +267,6 @@ def stepped_sine(
     return SteppedSine(t=np.arange(u.size) / fs_hz, u=u, frequency_hz=np.concatenate(fl))
 
 
-#: Signal names accepted by :func:`excitation` (and ``piezoid simulate --signal``).
-
-
 @dataclass(frozen=True)
 class Excitation:
     """A generated excitation.
