@@ -353,8 +353,11 @@ def pipeline(
     *,
     stage: str | None = None,
     overwrite: bool = False,
+    jobs: int = 1,
 ) -> Any:
     """Fit, design and validate a whole dataset directory (``piezoid pipeline``).
+
+    ``jobs`` worker processes handle the actuators of a multi-actuator dataset.
 
     Returns
     -------
@@ -372,4 +375,4 @@ def pipeline(
         if taken:
             raise ParameterError(f"{taken[0]} exists; pass overwrite=True to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    return run_pipeline(dataset_dir, out, stage=stage)
+    return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs)

@@ -156,9 +156,13 @@ def _identify_and_design(
 
 
 def run_pipeline(
-    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None
+    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None, jobs: int = 1
 ) -> PipelineResult:
-    """Run every stage (see the module docstring) and write the artifacts into ``out_dir``."""
+    """Run every stage (see the module docstring) and write the artifacts into ``out_dir``.
+
+    ``jobs`` worker processes identify and design the actuators of a multi-actuator
+    dataset side by side (the artifacts are the same bytes as with one).
+    """
     from piezoid.artifacts import save_artifact, write_atomic
     from piezoid.validate.run import run_report
 
@@ -168,7 +172,7 @@ def run_pipeline(
     t0 = time.perf_counter()
     ident, held, plant_log = _read_dataset(d)
     if ident.n_channels > 1:
-        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0)
+        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs)
     files = pipeline_outputs(out_dir)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
@@ -202,7 +206,12 @@ def run_pipeline(
 
 
 def _run_multi(
-    d: Path, out: Path, logs: tuple[Any, list[Any], Any], stage: str | None, t0: float
+    d: Path,
+    out: Path,
+    logs: tuple[Any, list[Any], Any],
+    stage: str | None,
+    t0: float,
+    jobs: int = 1,
 ) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
@@ -223,10 +232,21 @@ def _run_multi(
     ts = plant_log.dt
     per: list[dict] = []
     hdocs_all, pdocs, cdocs_all = [], [], []
-    for ch in channels:
-        hdocs, pdoc, cdocs = _identify_and_design(
-            ident, held, plant_log, ch, files, timings, warnings
-        )
+
+    def one(ch: str) -> tuple[Any, ...]:
+        tim: list[tuple[str, float]] = []
+        warn: list[str] = []
+        return (*_identify_and_design(ident, held, plant_log, ch, files, tim, warn), tim, warn)
+
+    from piezoid.parallel import map_outcomes
+
+    outcomes = map_outcomes(one, channels, jobs)
+    for ok, value in outcomes:
+        if not ok:
+            raise value
+        hdocs, pdoc, cdocs, tim, warn = value
+        timings += tim
+        warnings += warn
         per.append(
             {
                 "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),

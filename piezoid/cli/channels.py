@@ -38,36 +38,12 @@ def jobs_option(f: Callable[..., Any]) -> Callable[..., Any]:
         type=click.IntRange(min=1),
         default=_default_jobs,
         show_default="the number of cores",
-        help="Worker processes for --channel all (results identical to --jobs 1).",
+        help="Worker processes, one actuator each (results identical to --jobs 1).",
     )(f)
-
-
-#: The work function of the running :func:`run_channels`, inherited by forked workers.
-_WORK: Callable[[str | None], Any] | None = None
 
 
 def _describe(exc: Exception) -> str:
     return str(exc) if isinstance(exc, PiezoidError) else f"{type(exc).__name__}: {exc}"
-
-
-def _call(ch: str | None) -> tuple[bool, Any]:
-    try:
-        return True, _WORK(ch)  # type: ignore[misc]
-    except Exception as exc:  # reported by the parent, channel by channel
-        return False, _describe(exc)
-
-
-def _parallel(channels: list[str | None], work: Callable[[str | None], Any], jobs: int) -> list:
-    global _WORK
-    import multiprocessing
-
-    _WORK = work
-    try:
-        # fork: the workers inherit the work function and the data it closes over
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(channels))) as pool:
-            return pool.map(_call, channels, chunksize=1)
-    finally:
-        _WORK = None
 
 
 def run_channels(
@@ -84,13 +60,13 @@ def run_channels(
     PiezoidError
         After all channels ran, naming the failed ones.
     """
+    from piezoid.parallel import can_fork, map_outcomes
+
     results: dict[str | None, Any] = {}
     failed: list[str] = []
-    import multiprocessing
-
-    parallel = jobs > 1 and len(channels) > 1 and "fork" in multiprocessing.get_all_start_methods()
+    parallel = jobs > 1 and len(channels) > 1 and can_fork()
     if parallel:
-        outcomes = _parallel(channels, work, jobs)
+        outcomes = [(ok, v if ok else _describe(v)) for ok, v in map_outcomes(work, channels, jobs)]
     else:
         outcomes = []
         for ch in channels:

@@ -7,6 +7,7 @@ from typing import Any
 
 import click
 
+from piezoid.cli.channels import jobs_option
 from piezoid.cli.options import check_outputs, echo_json, json_option, note
 
 
@@ -25,6 +26,7 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note
     "--stage",
     help="Validate on this virtual stage (default: the dataset's own stage for datasets/stack-a).",
 )
+@jobs_option
 @json_option
 @click.pass_context
 def pipeline_cmd(
@@ -42,7 +44,7 @@ def pipeline_cmd(
     out.mkdir(parents=True, exist_ok=True)
     channels = dataset_channels(dataset_dir) if Path(dataset_dir).is_dir() else None
     check_outputs(*[str(p) for p in pipeline_outputs(out, channels).values()], overwrite=overwrite)
-    res = run_pipeline(dataset_dir, out, stage=opts["stage"])
+    res = run_pipeline(dataset_dir, out, stage=opts["stage"], jobs=opts["jobs"])
     for w in res.warnings:
         note(ctx, f"warning: {w}")
     if opts["as_json"]:

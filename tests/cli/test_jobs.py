@@ -43,3 +43,17 @@ def test_failed_channel_reported_after_the_others(capsys):
         run_channels(["A", "B", "C"], _work, jobs=3)
     assert "channel B: no loop in B" in capsys.readouterr().err
     assert run_channels(["A", "C"], _work, jobs=2) == {"A": "AA", "C": "CC"}
+
+
+@pytest.mark.slow
+def test_multi_axis_pipeline_parallel_is_byte_identical(tmp_path):
+    runs = {}
+    for jobs in (1, 3):
+        d = tmp_path / f"j{jobs}"
+        r = CliRunner().invoke(
+            cli, ["pipeline", str(DATASETS / "ttp"), "-o", str(d), "--jobs", str(jobs)]
+        )
+        assert r.exit_code == 0, r.output
+        runs[jobs] = {p.name: p.read_bytes() for p in sorted(d.iterdir())}
+    assert "report.json" in runs[1] and len(runs[1]) > 10
+    assert runs[3] == runs[1]  # every artifact, the report and its HTML
