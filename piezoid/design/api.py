@@ -41,6 +41,9 @@ def design_method(
     v_range: tuple[float, float] = (0.0, 150.0),
     hysteresis: str | None = None,
     multirate_n: int = 10,
+    sensor_hz: float | None = None,
+    max_accel: float | None = None,
+    max_velocity: float | None = None,
 ) -> Design:
     """Design one method on a plant-model artifact (dict).
 
@@ -62,10 +65,32 @@ def design_method(
         Name of the hysteresis model used as feedforward (multirate).
     multirate_n : int
         Feedforward updates per feedback sample (multirate).
+    sensor_hz : float, optional
+        Sensor low-pass cut-off [Hz] in the feedback path (pid, rc).
+    max_accel, max_velocity : float, optional
+        fhan's limits [µm/s², µm/s].
+
+    Plants with an integrator (walking stages) go to
+    :func:`piezoid.design.velocity_ff.design_type1_method`.
     """
     if method not in METHODS:
         raise ParameterError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
+    from piezoid.design.type1 import integrator_count
+
+    if integrator_count(full[1]) > 0:
+        from piezoid.design.velocity_ff import design_type1_method
+
+        return design_type1_method(
+            full,
+            method,
+            ts,
+            period_s=period_s,
+            v_range=v_range,
+            sensor_hz=sensor_hz,
+            max_accel=max_accel,
+            max_velocity=max_velocity,
+        )
     second = doc["reduced"].get("second_order", {})
     omega_m = second.get("omega_m") if "error" not in second else None
     if method == "pavpf":
@@ -107,7 +132,9 @@ def design_method(
         return design_backstepping(_reduced(doc, "second_order", method), full, ts, v_range=v_range)
     from piezoid.design.fhan import design_fhan
 
-    return design_fhan(_reduced(doc, "second_order", method), ts, v_range=v_range)
+    return design_fhan(
+        _reduced(doc, "second_order", method), ts, v_range=v_range, max_accel=max_accel
+    )
 
 
 def simulate_design(
@@ -125,6 +152,10 @@ def simulate_design(
 
     if controller["method"] == "fhan":
         return {}
+    if controller["extra"].get("plant_type") == 1:
+        from piezoid.design.velocity_ff import simulate_type1_design
+
+        return simulate_type1_design(controller, full, ts)
     plant = DiscretePlant.from_tf(*full, ts)
     v_range = tuple(controller["extra"].get("v_range", (0.0, 150.0)))
     stroke = plant.dc * (v_range[1] - v_range[0])

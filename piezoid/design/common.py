@@ -21,7 +21,8 @@ __all__ = ["Design", "analyse", "closed_loop", "discretise", "loop_gain"]
 #: Loop structures: how the blocks combine with the plant G.
 #:   unity:     u = C (r - y)                      -> y/r = GC / (1 + GC)
 #:   damping:   u = Ct (r - y) + Cd y              -> y/r = G Ct / (1 + G (Ct - Cd))
-LOOPS = ("unity", "damping")
+#:   filtered:  u = C (r - H y), H the sensor filter -> y/r = GC / (1 + GCH)
+LOOPS = ("unity", "damping", "filtered")
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,12 @@ def closed_loop(design: Design, plant: tuple[list[float], list[float]]) -> Any:
     if design.loop == "damping":
         cd, ct = _damping_blocks(design)
         return _damping_cl(g, ct, cd)
+    if design.loop == "filtered":
+        (nc, dc), (nh, dh) = design.blocks["C"], design.blocks["H"]
+        ng, dg = plant
+        fwd = np.polymul(np.polymul(ng, nc), dh)
+        char = np.polyadd(np.polymul(np.polymul(dg, dc), dh), np.polymul(np.polymul(ng, nc), nh))
+        return _tf(fwd, char)
     raise ParameterError(f"design {design.method} has no linear feedback loop")
 
 
@@ -91,6 +98,8 @@ def loop_gain(design: Design, plant: tuple[list[float], list[float]]) -> Any:
     g = _tf(*plant)
     if design.loop == "unity":
         return g * _tf(*design.blocks["C"])
+    if design.loop == "filtered":
+        return g * _tf(*design.blocks["C"]) * _tf(*design.blocks["H"])
     cd, ct = _damping_blocks(design)
     return g * (ct - cd)
 
@@ -112,6 +121,8 @@ def discrete_stable(
 
     if design.loop == "unity":
         loop = g * blk("C")
+    elif design.loop == "filtered":
+        loop = g * blk("C") * blk("H")
     else:
         cd_name, ct_name = list(design.blocks)[:2]
         loop = g * (blk(ct_name) - blk(cd_name))

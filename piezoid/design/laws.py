@@ -78,9 +78,23 @@ def controller_law(
         gains = doc["extra"]["pid_gains"] if method == "rc" else g
         pid = PIDLaw(gains, ts, v_range, 0.0)
         rc = _Repetitive(g) if method == "rc" else None
+        # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
+        # followed reference gives no error), velocity and acceleration feedforward kf ṙ + ka r̈,
+        # and the RC in
+        # series with the PID, u = C (e + G_RC e), as the RC bound assumes
+        h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
+        sensor = _Filter(**h_blk) if h_blk is not None else None
+        matched = _Filter(**h_blk) if h_blk is not None else None
+        kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
+        rc_in_series = doc.get("extra", {}).get("plant_type") == 1
 
         def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+            if sensor is not None:
+                y, r = sensor(y), matched(r)
             extra = rc(r - y) if rc is not None else 0.0
+            u_ff = u_ff + kf * rdot + ka * rddot
+            if rc_in_series:
+                return pid(r + extra, y, u_ff)
             return pid(r, y, u_ff + extra)
 
         return law_pid

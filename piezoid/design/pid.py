@@ -14,7 +14,7 @@ import numpy as np
 
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import DiscretePlant, run_loop
-from piezoid.errors import FitError
+from piezoid.errors import FitError, ParameterError
 
 __all__ = ["PIDLaw", "design_pid", "pid_block"]
 
@@ -177,3 +177,182 @@ def design_pid(
     return Design(
         "pid", g, blocks, "unity", (list(num), list(den)), notes, {"v_range": list(v_range)}
     )
+
+
+#: Margin targets of the type-1 tuning, on the sampled loop with the sensor filter.
+TYPE1_MIN_GAIN_MARGIN_DB = 10.0
+TYPE1_MIN_PHASE_MARGIN_DEG = 50.0
+#: The PI zero sits this factor below the crossover (integral action for drift and friction).
+TYPE1_INTEGRAL_CORNER = 10.0
+
+
+def sampled_margins(
+    loop_num: list[float], loop_den: list[float], ts: float, n_freq: int = 4000
+) -> tuple[float, float, float]:
+    """Gain margin [dB], phase margin [deg] and crossover [Hz] of a discrete loop L(z).
+
+    Evaluated on a log grid from 1e-4 of Nyquist to Nyquist (no python-control fallbacks,
+    so no warnings); ``inf`` where the loop has no phase or gain crossover.
+    """
+    w = np.geomspace(1e-4 * np.pi / ts, np.pi / ts, n_freq)
+    z = np.exp(1j * w * ts)
+    lv = np.polyval(loop_num, z) / np.polyval(loop_den, z)
+    mag = np.abs(lv)
+    ph = np.unwrap(np.angle(lv))
+    # phase crossover: where the phase passes -180° (mod 360) with the loop gain below 1
+    gm_db = np.inf
+    k180 = np.flatnonzero(np.diff(np.floor((ph + np.pi) / (2 * np.pi))) != 0)
+    for k in k180:
+        gm_db = min(gm_db, float(-20 * np.log10(max(mag[k], 1e-300))))
+    pm, wc = np.inf, np.inf
+    kc = np.flatnonzero((mag[:-1] >= 1) & (mag[1:] < 1))
+    if kc.size:
+        k = int(kc[0])
+        pm = float(np.degrees(np.angle(lv[k] * np.exp(1j * np.pi))))
+        wc = float(w[k] / (2 * np.pi))
+    return gm_db, pm, wc
+
+
+def _type1_loop(
+    num: list[float], den: list[float], kp: float, ki: float, ts: float, sensor_hz: float | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """L(z) = ZOH(G) · Tustin(kp + ki/s) · Tustin(H) as (num, den) in z."""
+    import control
+
+    g = control.sample_system(control.tf(num, den), ts, method="zoh")
+    c = control.sample_system(control.tf([kp, ki], [1.0, 0.0]), ts, method="tustin")
+    loop = g * c
+    if sensor_hz is not None:
+        from piezoid.design.type1 import sensor_lowpass
+
+        loop = loop * control.sample_system(control.tf(*sensor_lowpass(sensor_hz)), ts, "tustin")
+    return (
+        np.atleast_1d(np.squeeze(loop.num[0][0])).astype(float),
+        np.atleast_1d(np.squeeze(loop.den[0][0])).astype(float),
+    )
+
+
+def type1_loop_figures(
+    num: list[float],
+    den: list[float],
+    kp: float,
+    ki: float,
+    ts: float,
+    sensor_hz: float | None,
+) -> dict[str, float | bool]:
+    """Stability, margins and crossover of the sampled PI loop on a type-1 plant."""
+    ln, ld = _type1_loop(num, den, kp, ki, ts, sensor_hz)
+    stable = bool(np.all(np.abs(np.roots(np.polyadd(ld, ln))) < 1))
+    gm, pm, fc = sampled_margins(ln.tolist(), ld.tolist(), ts)
+    return {"stable": stable, "gain_margin_db": gm, "phase_margin_deg": pm, "crossover_hz": fc}
+
+
+def design_pid_type1(
+    full_plant: tuple[list[float], list[float]],
+    ts: float,
+    *,
+    v_range: tuple[float, float],
+    sensor_hz: float | None = None,
+) -> Design:
+    """PI feedback plus velocity feedforward for an integrating (walking) stage.
+
+    The hybrid controller of Li et al. (Mech. Syst. Signal Process. 2019): ``u = kf ẋd +
+    kp e + ki ∫e`` with ``e = x_d - H[x]`` (H the sensor low-pass, when given). The
+    proportional gain is the largest that keeps, on the sampled loop (plant by ZOH,
+    controller and filter by Tustin), a gain margin of at least
+    :data:`TYPE1_MIN_GAIN_MARGIN_DB` and a phase margin of at least
+    :data:`TYPE1_MIN_PHASE_MARGIN_DEG`; it therefore stays below the root-locus gain
+    limit. The PI zero is placed a decade below the crossover ``kp Kv``; ``kf = 1 / Kv``.
+
+    Parameters
+    ----------
+    full_plant : (num, den)
+        Identified plant, V -> µm, with one pole at s = 0.
+    ts : float
+        Sample period [s].
+    v_range : (float, float)
+        Drive range [V]; must include 0 (a walking drive moves both ways).
+    sensor_hz : float, optional
+        Cut-off of the first-order sensor low-pass [Hz].
+
+    Returns
+    -------
+    Design
+        Gains ``kp`` [V/µm], ``ki`` [V/(µm·s)], ``kd`` = 0, ``kb`` [1/s], ``tau_f`` [s],
+        ``kf`` [V per µm/s], ``ka`` [V per µm/s²]; loop ``filtered`` with the sensor
+        block ``H`` when given.
+    """
+    from piezoid.design.type1 import (
+        check_type1,
+        sensor_lowpass,
+        velocity_constant,
+        velocity_lag,
+    )
+
+    num, den = [float(v) for v in full_plant[0]], [float(v) for v in full_plant[1]]
+    check_type1(num, den)
+    if not v_range[0] < 0 < v_range[1]:
+        raise ParameterError(
+            f"a type-1 (walking) plant needs a drive range around 0 V to move both ways, "
+            f"got {v_range[0]:g}..{v_range[1]:g} V; pass e.g. --vmin -10 --vmax 10"
+        )
+    kv = velocity_constant(num, den)
+
+    def figures(kp: float) -> dict[str, float | bool]:
+        return type1_loop_figures(num, den, kp, kp * kp * kv / TYPE1_INTEGRAL_CORNER, ts, sensor_hz)
+
+    def ok(kp: float) -> bool:
+        f = figures(kp)
+        return bool(
+            f["stable"]
+            and f["gain_margin_db"] >= TYPE1_MIN_GAIN_MARGIN_DB
+            and f["phase_margin_deg"] >= TYPE1_MIN_PHASE_MARGIN_DEG
+        )
+
+    # bisection in log kp between a surely-small gain and the Nyquist-rate crossover
+    lo, hi = 1e-6 / (kv * ts), 1.0 / (kv * ts)
+    if not ok(lo):
+        raise FitError("PI tuning found no gain meeting the margins on the full type-1 plant")
+    for _ in range(60):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        if hi / lo < 1.001:
+            break
+    kp = lo
+    ki = kp * kp * kv / TYPE1_INTEGRAL_CORNER
+    f = figures(kp)
+    kf = 1.0 / kv
+    lag = velocity_lag(num, den)
+    g = {
+        "kp": kp,
+        "ki": ki,
+        "kd": 0.0,
+        "kb": 1.0 / max(ts, kp / ki),
+        "tau_f": ts,
+        "kf": kf,
+        "ka": kf * lag,
+    }
+    blocks = {"C": ([kp, ki], [1.0, 0.0])}
+    loop = "unity"
+    if sensor_hz is not None:
+        blocks["H"] = sensor_lowpass(sensor_hz)
+        loop = "filtered"
+    notes = [
+        f"type-1 plant (one integrator), velocity constant Kv = {kv:.5g} um/s per V",
+        f"PI + velocity feedforward: kp = {kp:.4g} V/um (largest with GM >= "
+        f"{TYPE1_MIN_GAIN_MARGIN_DB:g} dB and PM >= {TYPE1_MIN_PHASE_MARGIN_DEG:g} deg on the "
+        f"sampled loop{' with the sensor filter' if sensor_hz else ''}), ki = {ki:.4g} V/(um s) "
+        f"(zero a decade below the {f['crossover_hz']:.3g} Hz crossover), kf = 1/Kv = {kf:.4g} "
+        "V per um/s",
+        f"acceleration feedforward ka = kf x {1e3 * lag:.3g} ms (the lag of the stage's velocity "
+        f"behind its drive) = {kf * lag:.4g} V per um/s^2: without it a move overshoots by "
+        "about v_max x that lag",
+    ]
+    extra = {
+        "v_range": list(v_range),
+        "plant_type": 1,
+        "velocity_constant": kv,
+        "sensor_lowpass_hz": sensor_hz,
+        "sampled_loop": f,
+    }
+    return Design("pid", g, blocks, loop, (num, den), notes, extra)
