@@ -19,6 +19,13 @@ integrated in ``substeps`` linear sub-steps per sample. ``q`` bends the loop's
 centre line and κ makes it wider at one end than the other (an asymmetric loop, as
 measured stacks show); ρ widens it as the rate |u'| [V/s] grows. The default linear dynamics are
 seed 000's G11 (Eq. 14); the ``ttp`` stage has G11, G22 and G33 on its three actuators.
+
+A stage of ``kind = "walking"`` is a walking (inchworm) piezo drive, whose input voltage
+sets the stepping rate and so the velocity: no hysteresis or creep block, the plant has
+one pole at s = 0, the drive range is bipolar and ``reverse_gain`` scales the velocity
+of backward steps (walking drives rarely run equally fast both ways). The built-in
+``walking`` stage carries Li et al.'s Eq. 11 (Mech. Syst. Signal Process. 2019, 128,
+141-152) on a ±10 V drive.
 """
 
 from __future__ import annotations
@@ -46,6 +53,12 @@ __all__ = [
     "simulate",
     "stage_from_dict",
 ]
+
+#: Li et al. 2019, Eq. 11: the walking piezo stage, V -> µm, with its integrator.
+EQ11 = ((1.144e17, 1.559e21), (1.0, 4460.0, 5.279e7, 1.431e11, 5.181e14, 8.615e17, 0.0))
+#: Stage kinds: a stack actuator (hysteresis, creep, type-0 plant), a walking drive (type 1).
+STAGE_KINDS = ("stack", "walking")
+BUILTIN_STAGES = ("stack-a", "ttp", "walking")
 
 #: Seed 000 Eq. 14: the identified plants of the three actuators (V -> sensor units).
 G11 = ((682.2, 2.43e5, 1.785e9), (1.0, 1371.0, 1.722e6, 2.225e9))
@@ -111,6 +124,9 @@ class ActuatorSpec:
     creep : Creep
     num, den : tuple of float
         Linear dynamics G(s), descending powers of s (s in rad/s).
+    reverse_gain : float
+        Walking stages only: velocity of backward (negative-voltage) steps relative to
+        forward ones (1 = symmetric).
     """
 
     name: str = "PEA1"
@@ -118,6 +134,7 @@ class ActuatorSpec:
     creep: Creep = field(default_factory=Creep)
     num: tuple[float, ...] = G11[0]
     den: tuple[float, ...] = G11[1]
+    reverse_gain: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -138,6 +155,8 @@ class StageSpec:
         Tip-tilt-piston geometry [mm] (seed 000: 89, 77).
     substeps : int
         Hysteresis integration sub-steps per sample.
+    kind : {"stack", "walking"}
+        ``walking``: a type-1 drive without hysteresis or creep (module docstring).
     """
 
     name: str = "stack-a"
@@ -149,16 +168,43 @@ class StageSpec:
     l_mm: float = 89.0
     h_mm: float = 77.0
     substeps: int = 4
+    kind: str = "stack"
 
     def to_dict(self) -> dict[str, Any]:
         """The stage as a JSON-ready dictionary (the format :func:`stage_from_dict` reads)."""
         d = asdict(self)
         d["actuators"] = [asdict(a) for a in self.actuators]
+        if self.kind == "walking":
+            for a in d["actuators"]:
+                del a["hysteresis"], a["creep"]
+        else:
+            del d["kind"]
+            for a in d["actuators"]:
+                del a["reverse_gain"]
         return json.loads(json.dumps(d))
 
 
+def walking_stage() -> StageSpec:
+    """The built-in walking stage: Eq. 11 of Li et al. 2019 on a ±10 V drive.
+
+    The drive range, the 3 % slower backward steps and the sensor (6 nm RMS noise,
+    1 nm quantum; the paper quotes a 25 nm resolution) are assumptions of piezoid's,
+    not values from the paper.
+    """
+    act = ActuatorSpec(name="WPA", num=EQ11[0], den=EQ11[1], reverse_gain=0.97)
+    return StageSpec(
+        name="walking",
+        actuators=(act,),
+        v_min=-10.0,
+        v_max=10.0,
+        noise_rms_um=0.006,
+        quantum_um=0.001,
+        kind="walking",
+    )
+
+
 def builtin_stage(name: str) -> StageSpec:
-    """The built-in stages ``stack-a`` (one actuator) and ``ttp`` (three actuators).
+    """The built-in stages ``stack-a`` (one actuator), ``ttp`` (three) and ``walking``.
 
     ``ttp`` carries seed 000's G11, G22 and G33 on PEA1-3, with hysteresis
     parameters a few percent apart as real actuators of one batch are.
@@ -194,7 +240,11 @@ def builtin_stage(name: str) -> StageSpec:
             ),
         )
         return StageSpec(name="ttp", actuators=acts)
-    raise ParameterError(f"unknown built-in stage {name!r}; built-in stages are stack-a, ttp")
+    if name == "walking":
+        return walking_stage()
+    raise ParameterError(
+        f"unknown built-in stage {name!r}; built-in stages are {', '.join(BUILTIN_STAGES)}"
+    )
 
 
 def _take(d: Mapping[str, Any], cls: type, where: str) -> dict[str, Any]:
@@ -221,6 +271,11 @@ def stage_from_dict(d: Mapping[str, Any], *, source: str = "stage") -> StageSpec
     if not isinstance(d, Mapping):
         raise ParameterError(f"{source}: a stage description must be an object")
     top = _take(d, StageSpec, source)
+    kind = top.get("kind", "stack")
+    if kind not in STAGE_KINDS:
+        raise ParameterError(
+            f"{source}: kind must be one of {', '.join(STAGE_KINDS)}, got {kind!r}"
+        )
     acts_in = top.pop("actuators", None)
     if acts_in is None:
         acts_in = [{}]
@@ -232,6 +287,15 @@ def stage_from_dict(d: Mapping[str, Any], *, source: str = "stage") -> StageSpec
         if not isinstance(a, Mapping):
             raise ParameterError(f"{where} must be an object")
         a = _take(a, ActuatorSpec, where)
+        if kind == "walking":
+            for key in ("hysteresis", "creep"):
+                if key in a:
+                    raise ParameterError(
+                        f"{where}: a walking stage has no {key} block (its plant carries the "
+                        "integrator); remove the key"
+                    )
+        elif "reverse_gain" in a:
+            raise ParameterError(f"{where}: reverse_gain applies to walking stages only")
         hy = BoucWen(**_take(a.pop("hysteresis", {}), BoucWen, f"{where}.hysteresis"))
         cr_d = _take(a.pop("creep", {}), Creep, f"{where}.creep")
         cr = Creep(
@@ -261,7 +325,9 @@ def _check_stage(spec: StageSpec, source: str) -> None:
         where = f"{source}: actuator {a.name}"
         if len(a.den) < 1 or a.den[0] == 0 or len(a.num) > len(a.den):
             raise ParameterError(f"{where}: plant must be proper with a nonzero leading den")
-        if not np.all(np.real(np.roots(a.den)) < 0):
+        if spec.kind == "walking":
+            _check_walking(a, spec, where)
+        elif not np.all(np.real(np.roots(a.den)) < 0):
             raise ParameterError(f"{where}: plant denominator has poles with Re >= 0")
         if len(a.creep.gains) != len(a.creep.taus_s) or any(t <= 0 for t in a.creep.taus_s):
             raise ParameterError(f"{where}: creep needs one positive tau per gain")
@@ -274,14 +340,45 @@ def _check_stage(spec: StageSpec, source: str) -> None:
             raise ParameterError(f"{where}: 1 + width_slope_per_v * u must stay positive")
 
 
+def _check_walking(a: ActuatorSpec, spec: StageSpec, where: str) -> None:
+    """A walking drive: exactly one integrator, every other pole stable, a bipolar range."""
+    den = np.asarray(a.den, dtype=np.float64)
+    if den[-1] != 0:
+        raise ParameterError(
+            f"{where}: a walking stage's plant needs a pole at s = 0 (den ending in 0), "
+            f"got constant term {den[-1]:g}"
+        )
+    rest = np.trim_zeros(den, "b")
+    if rest.size != den.size - 1:
+        raise ParameterError(f"{where}: a walking stage's plant has one integrator, not more")
+    other = np.roots(rest) if rest.size > 1 else np.array([])
+    if np.any(np.real(other) >= 0):
+        p = other[np.argmax(np.real(other))]
+        raise ParameterError(
+            f"{where}: an integrator with a right-half-plane pole at {p.real:.4g}{p.imag:+.4g}j "
+            "rad/s is refused (the stage would run away)"
+        )
+    if a.num[-1] == 0:
+        raise ParameterError(f"{where}: the plant's numerator cancels its integrator")
+    if not spec.v_min < 0 < spec.v_max:
+        raise ParameterError(
+            f"{where}: a walking drive moves both ways: v_min < 0 < v_max, got "
+            f"{spec.v_min}:{spec.v_max}"
+        )
+    if not (np.isfinite(a.reverse_gain) and a.reverse_gain > 0):
+        raise ParameterError(f"{where}: reverse_gain must be positive, got {a.reverse_gain}")
+
+
 def load_stage(spec: str | Path) -> StageSpec:
     """A built-in stage by name, or a stage description file (``.json``; ``.toml`` on 3.11+)."""
     text = str(spec)
-    if text in ("stack-a", "ttp"):
+    if text in BUILTIN_STAGES:
         return builtin_stage(text)
     path = Path(text)
     if not path.is_file():
-        raise ParameterError(f"{path}: no such stage file (built-in stages are stack-a, ttp)")
+        raise ParameterError(
+            f"{path}: no such stage file (built-in stages are {', '.join(BUILTIN_STAGES)})"
+        )
     if path.suffix.lower() == ".toml":
         if sys.version_info < (3, 11):
             raise ParameterError(f"{path}: TOML stage files need Python 3.11 or newer; use JSON")
@@ -375,6 +472,19 @@ def _plant(w: np.ndarray, dt: float, num: Sequence[float], den: Sequence[float])
     return y
 
 
+def _walking_drive(u: np.ndarray | float, act: ActuatorSpec) -> np.ndarray | float:
+    """The drive as the stepping mechanism sees it: backward steps scaled by reverse_gain."""
+    return np.where(u < 0, act.reverse_gain * u, u) if act.reverse_gain != 1.0 else u
+
+
+def _walking(u: np.ndarray, dt: float, act: ActuatorSpec) -> np.ndarray:
+    """Position [µm] of a walking drive, at rest at 0 µm before the first sample."""
+    from scipy.signal import cont2discrete, lfilter
+
+    bz, az, _ = cont2discrete((np.asarray(act.num), np.asarray(act.den)), dt, method="zoh")
+    return lfilter(np.atleast_1d(np.squeeze(bz)), az, _walking_drive(u, act))
+
+
 def simulate(
     stage: StageSpec,
     u_command: np.ndarray,
@@ -414,9 +524,12 @@ def simulate(
     y_true = np.empty_like(u)
     y = np.empty_like(u)
     for k, act in enumerate(stage.actuators):
-        x = _bouc_wen(u[:, k], dt, act.hysteresis, stage.substeps)
-        w = _creep(x, dt, act.creep)
-        y_true[:, k] = _plant(w, dt, act.num, act.den)
+        if stage.kind == "walking":
+            y_true[:, k] = _walking(u[:, k], dt, act)
+        else:
+            x = _bouc_wen(u[:, k], dt, act.hysteresis, stage.substeps)
+            w = _creep(x, dt, act.creep)
+            y_true[:, k] = _plant(w, dt, act.num, act.den)
         rng = np.random.default_rng([seed, k])
         noisy = y_true[:, k] + stage.noise_rms_um * rng.standard_normal(u.shape[0])
         y[:, k] = (
@@ -459,6 +572,8 @@ def log_columns(
 class StageStepper:
     """One actuator of a stage advanced one sample at a time (noise-free), for closed loops.
 
+    A walking stage starts at rest at 0 µm whatever ``u0``.
+
     ``output()`` is the displacement now [µm] (the dynamics are strictly proper, so it
     does not depend on the input about to be applied); ``advance(u)`` applies the
     commanded voltage of this sample (clipped to the amplifier range). Same equations as
@@ -476,8 +591,12 @@ class StageStepper:
         a_c, b_c, c_c, d_c = tf2ss(np.asarray(self.act.num, float), np.asarray(self.act.den, float))
         ad, bd, cd, _, _ = cont2discrete((a_c, b_c, c_c, d_c), self.dt, method="zoh")
         self.ad, self.bd, self.cd = ad, bd[:, 0], cd[0]
-        self.lags = [np.exp(-self.dt / tau) for tau in self.act.creep.taus_s]
         self.u = stage.v_min if u0 is None else min(max(u0, stage.v_min), stage.v_max)
+        if stage.kind == "walking":
+            # at rest at 0 µm: a walking drive has no static position for a voltage
+            self.x = np.zeros(ad.shape[0])
+            return
+        self.lags = [np.exp(-self.dt / tau) for tau in self.act.creep.taus_s]
         self.h = 0.0
         xh = self._static(self.u)
         self.z = [xh] * len(self.lags)
@@ -496,6 +615,10 @@ class StageStepper:
         """Apply this sample's commanded voltage [V]."""
         p, st = self.act.hysteresis, self.stage
         u = min(max(u_cmd, st.v_min), st.v_max)
+        if st.kind == "walking":
+            self.u = u
+            self.x = self.ad @ self.x + self.bd * float(_walking_drive(u, self.act))
+            return
         du = u - self.u
         if du != 0.0:
             adk = (p.alpha * p.d_um_per_v) * (

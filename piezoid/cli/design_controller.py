@@ -57,6 +57,20 @@ def method_path(path: str, method: str) -> str:
     help="Feedforward updates per feedback sample.",
 )
 @click.option(
+    "--sensor-lowpass",
+    type=float,
+    help="Sensor low-pass cut-off [Hz] in the feedback path, part of every margin check "
+    "(pid, rc on a type-1 plant).",
+)
+@click.option(
+    "--max-accel", type=float, help="fhan acceleration limit a [um/s^2] (default: from the plant)."
+)
+@click.option(
+    "--max-velocity",
+    type=float,
+    help="fhan velocity limit [um/s] (type-1 plants; default: half the drive's).",
+)
+@click.option(
     "--allow-unstable", is_flag=True, help="Write a design that is unstable on the full plant."
 )
 @output_option()
@@ -120,6 +134,9 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
                     v_range=(opts["vmin"], opts["vmax"]),
                     hysteresis=hyst,
                     multirate_n=opts["multirate_n"],
+                    sensor_hz=opts["sensor_lowpass"],
+                    max_accel=opts["max_accel"],
+                    max_velocity=opts["max_velocity"],
                 )
             except (FitError, ParameterError) as exc:
                 if len(methods) == 1:

@@ -63,6 +63,24 @@ def json_path(html_path: str) -> str:
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
 @click.option(
+    "--ptp",
+    help="Point-to-point moves [um], comma-separated, shaped by fhan (type-1 plants; "
+    "default 1,10,100,300).",
+)
+@click.option(
+    "--settle-band",
+    type=float,
+    default=0.025,
+    show_default=True,
+    help="Settling band [um] of the point-to-point moves (default: 25 nm sensor resolution).",
+)
+@click.option(
+    "--gains",
+    help="Simulate these gains too (type-1 plants): kp [V/um], ki [V/(um s)], kf [V per um/s], "
+    "ka [V per um/s^2], a [um/s^2], v_max [um/s], sensor_hz [Hz]; e.g. "
+    "kp=0.046,ki=0.005,kf=4.95e-5,a=4e6.",
+)
+@click.option(
     "--max-rmse", type=float, help="Acceptance: headline RMSE [um] at most this (exit 3 if not)."
 )
 @click.option("--max-error", type=float, help="Acceptance: headline max error [um] at most this.")
@@ -74,6 +92,10 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
 
     Compares feedforward only, each controller alone and each with the feedforward, on
     a step, a 5 Hz triangle, sines at 1, 5, 10, 20 Hz and a multi-frequency profile.
+
+    A plant with an integrator (a walking stage) is run as identified, without
+    hysteresis: feedback, feedback + velocity feedforward and + RC, on point-to-point
+    moves shaped by fhan (--ptp, --settle-band) and on a 2.5 Hz, 50 um sine.
     """
     out_json = json_path(opts["output"])
     check_outputs(opts["output"], out_json, overwrite=opts["overwrite"])
@@ -99,6 +121,8 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         )
         _finish(ctx, opts, doc, html_text, out_json)
         return
+    if _walking(ctx, opts, criteria, out_json):
+        return
     doc, html_text = run_report(
         plant_path=opts["plant_paths"][0],
         controller_paths=list(opts["controller_paths"]),
@@ -110,6 +134,50 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         criteria=criteria,
     )
     _finish(ctx, opts, doc, html_text, out_json)
+
+
+def _walking(
+    ctx: click.Context, opts: dict[str, Any], criteria: dict[str, float], out_json: str
+) -> bool:
+    """The type-1 (walking stage) path: no hysteresis, PTP moves and the sine; True if taken."""
+    from piezoid.artifacts import load_artifact
+    from piezoid.errors import ParameterError
+    from piezoid.validate.type1 import is_type1_plant, parse_gains, run_walking_report
+
+    plant_path = opts["plant_paths"][0]
+    if not is_type1_plant(load_artifact(plant_path, "plant-model")):
+        for name in ("ptp", "gains"):
+            if opts[name]:
+                raise ParameterError(
+                    f"--{name} is for type-1 (walking-stage) plants; {plant_path} has a finite "
+                    "DC gain"
+                )
+        return False
+    if opts["hysteresis_paths"]:
+        raise ParameterError(
+            f"{plant_path} is a type-1 (walking) plant, validated without hysteresis: "
+            "drop --hysteresis"
+        )
+    moves = None
+    if opts["ptp"]:
+        try:
+            moves = tuple(float(v) for v in str(opts["ptp"]).split(",") if v.strip())
+        except ValueError:
+            raise ParameterError(f"--ptp must be numbers of um, got {opts['ptp']!r}") from None
+    doc, html_text = run_walking_report(
+        plant_path=plant_path,
+        controller_paths=list(opts["controller_paths"]),
+        gains=parse_gains(opts["gains"]) if opts["gains"] else None,
+        stage=opts["stage"],
+        reference_path=opts["reference_path"],
+        moves_um=moves,
+        band_um=opts["settle_band"],
+        noise_rms=opts["noise"],
+        seed=opts["seed"],
+        criteria=criteria,
+    )
+    _finish(ctx, opts, doc, html_text, out_json)
+    return True
 
 
 def _finish(

@@ -91,6 +91,13 @@ def design_method(
             max_accel=max_accel,
             max_velocity=max_velocity,
         )
+    if sensor_hz is not None:
+        raise ParameterError(
+            "--sensor-lowpass is supported for type-1 (integrating) plants; this plant has a "
+            "finite DC gain"
+        )
+    if max_velocity is not None:
+        raise ParameterError("--max-velocity applies to type-1 (integrating) plants only")
     second = doc["reduced"].get("second_order", {})
     omega_m = second.get("omega_m") if "error" not in second else None
     if method == "pavpf":
