@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")"
 sim() { out=$1; shift; piezoid simulate "$@" -o "$out" --overwrite >/dev/null; echo "$out"; }
-mkdir -p stack-a ttp
+mkdir -p stack-a ttp walking
 sim stack-a/ident_two_tone.csv  --stage stack-a --signal two-tone --duration 4
 sim stack-a/ident_multirate.csv --stage stack-a --signal bursts --freqs 2,8,30,80 --duration 4
 sim stack-a/sine_1hz.csv        --stage stack-a --signal sine --freq 1 --duration 2
@@ -19,3 +19,5 @@ sim ttp/ident_two_tone.csv      --stage ttp --signal two-tone --duration 4
 sim ttp/steps.csv               --stage ttp --signal steps --hold 0.2 --duration 1
 sim ttp/ident_multirate.csv     --stage ttp --signal bursts --freqs 2,8,30,80 --duration 4
 sim ttp/noise.csv               --stage ttp --signal noise --band 0:1000 --low 45 --high 105 --duration 4 --seed 1
+sim walking/stepped_sine.csv    --stage walking --signal stepped-sine --grid log --band 5:1000 --n 30 --fs 10000 --low -1 --high 1
+sim walking/steps.csv           --stage walking --signal steps --levels 0,2,-2,0 --hold 0.05 --duration 0.2 --fs 10000

@@ -27,6 +27,8 @@ def test_datasets_present_and_small():
         "ttp/steps.csv",
         "ttp/ident_multirate.csv",
         "ttp/noise.csv",
+        "walking/stepped_sine.csv",
+        "walking/steps.csv",
     } | {f"stack-a/sine_{f}hz.csv" for f in (1, 5, 10, 20, 50, 100)}
     assert expected <= names
     assert sum(p.stat().st_size for p in FILES) < 25e6
@@ -35,11 +37,12 @@ def test_datasets_present_and_small():
 @pytest.mark.parametrize("path", FILES, ids=[f"{p.parent.name}/{p.name}" for p in FILES])
 def test_dataset_reads(path):
     log = read_log(path)
-    assert log.fs == pytest.approx(5000, rel=1e-9, abs=0)
+    fs = 10000 if path.parent.name == "walking" else 5000
+    assert log.fs == pytest.approx(fs, rel=1e-9, abs=0)
     assert log.n_channels == (3 if path.parent.name == "ttp" else 1)
 
 
-@pytest.mark.parametrize("name", ["stack-a/steps.csv", "ttp/steps.csv"])
+@pytest.mark.parametrize("name", ["stack-a/steps.csv", "ttp/steps.csv", "walking/steps.csv"])
 def test_regenerating_is_byte_identical(name, tmp_path):
     path = DATASETS / name
     first = path.read_text().splitlines()[0]
