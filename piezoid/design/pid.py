@@ -213,23 +213,29 @@ def sampled_margins(
     return gm_db, pm, wc
 
 
-def _type1_loop(
-    num: list[float], den: list[float], kp: float, ki: float, ts: float, sensor_hz: float | None
+def _plant_and_filter_z(
+    num: list[float], den: list[float], ts: float, sensor_hz: float | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """L(z) = ZOH(G) · Tustin(kp + ki/s) · Tustin(H) as (num, den) in z."""
+    """ZOH(G) · Tustin(H) as (num, den) in z (H = 1 without a sensor filter)."""
     import control
 
     g = control.sample_system(control.tf(num, den), ts, method="zoh")
-    c = control.sample_system(control.tf([kp, ki], [1.0, 0.0]), ts, method="tustin")
-    loop = g * c
     if sensor_hz is not None:
         from piezoid.design.type1 import sensor_lowpass
 
-        loop = loop * control.sample_system(control.tf(*sensor_lowpass(sensor_hz)), ts, "tustin")
+        g = g * control.sample_system(control.tf(*sensor_lowpass(sensor_hz)), ts, "tustin")
     return (
-        np.atleast_1d(np.squeeze(loop.num[0][0])).astype(float),
-        np.atleast_1d(np.squeeze(loop.den[0][0])).astype(float),
+        np.atleast_1d(np.squeeze(g.num[0][0])).astype(float),
+        np.atleast_1d(np.squeeze(g.den[0][0])).astype(float),
     )
+
+
+def _type1_loop(
+    gh: tuple[np.ndarray, np.ndarray], kp: float, ki: float, ts: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """L(z) = ZOH(G) Tustin(H) · Tustin(kp + ki/s); the PI is kp + ki Ts/2 (z+1)/(z-1)."""
+    c_num = np.array([kp + 0.5 * ki * ts, -kp + 0.5 * ki * ts])
+    return np.polymul(gh[0], c_num), np.polymul(gh[1], [1.0, -1.0])
 
 
 def type1_loop_figures(
@@ -241,7 +247,13 @@ def type1_loop_figures(
     sensor_hz: float | None,
 ) -> dict[str, float | bool]:
     """Stability, margins and crossover of the sampled PI loop on a type-1 plant."""
-    ln, ld = _type1_loop(num, den, kp, ki, ts, sensor_hz)
+    return _figures_z(_plant_and_filter_z(num, den, ts, sensor_hz), kp, ki, ts)
+
+
+def _figures_z(
+    gh: tuple[np.ndarray, np.ndarray], kp: float, ki: float, ts: float
+) -> dict[str, float | bool]:
+    ln, ld = _type1_loop(gh, kp, ki, ts)
     stable = bool(np.all(np.abs(np.roots(np.polyadd(ld, ln))) < 1))
     gm, pm, fc = sampled_margins(ln.tolist(), ld.tolist(), ts)
     return {"stable": stable, "gain_margin_db": gm, "phase_margin_deg": pm, "crossover_hz": fc}
@@ -298,8 +310,10 @@ def design_pid_type1(
         )
     kv = velocity_constant(num, den)
 
+    gh = _plant_and_filter_z(num, den, ts, sensor_hz)
+
     def figures(kp: float) -> dict[str, float | bool]:
-        return type1_loop_figures(num, den, kp, kp * kp * kv / TYPE1_INTEGRAL_CORNER, ts, sensor_hz)
+        return _figures_z(gh, kp, kp * kp * kv / TYPE1_INTEGRAL_CORNER, ts)
 
     def ok(kp: float) -> bool:
         f = figures(kp)
@@ -309,14 +323,14 @@ def design_pid_type1(
             and f["phase_margin_deg"] >= TYPE1_MIN_PHASE_MARGIN_DEG
         )
 
-    # bisection in log kp between a surely-small gain and the Nyquist-rate crossover
-    lo, hi = 1e-6 / (kv * ts), 1.0 / (kv * ts)
+    # bisection in log kp: from a crossover near 1e-3 of the sample rate to the sample rate
+    lo, hi = 1e-3 / (kv * ts), 1.0 / (kv * ts)
     if not ok(lo):
         raise FitError("PI tuning found no gain meeting the margins on the full type-1 plant")
     for _ in range(60):
         mid = np.sqrt(lo * hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-        if hi / lo < 1.001:
+        if hi / lo < 1.005:
             break
     kp = lo
     ki = kp * kp * kv / TYPE1_INTEGRAL_CORNER

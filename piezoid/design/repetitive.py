@@ -16,6 +16,8 @@ maximum; the bound's maximum is reported. Seed 002: N = 4000, m1 = 50, m2 = 0,
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from piezoid.design.common import Design
@@ -25,9 +27,15 @@ __all__ = ["design_rc", "rc_bound"]
 
 
 def _discrete(num, den, ts: float, method: str):
+    # cached: the m1 sweep asks for the same two discretisations once per lead
+    return _discrete_cached(tuple(map(float, num)), tuple(map(float, den)), ts, method)
+
+
+@functools.lru_cache(maxsize=64)
+def _discrete_cached(num: tuple, den: tuple, ts: float, method: str):
     import control
 
-    d = control.sample_system(control.tf(num, den), ts, method=method)
+    d = control.sample_system(control.tf(list(num), list(den)), ts, method=method)
     return np.squeeze(d.num[0][0]).astype(float), np.squeeze(d.den[0][0]).astype(float)
 
 

@@ -187,7 +187,7 @@ def run_walking_validation(
     fhan: dict[str, float],
     moves_um: tuple[float, ...] = (1.0, 10.0, 100.0, 300.0),
     band_um: float = 0.025,
-    sine_hz: float = 2.5,
+    sine_hz: float | None = 2.5,
     sine_amp_um: float = 50.0,
     stage: Any = None,
     noise_rms: float = 0.0,
@@ -206,9 +206,11 @@ def run_walking_validation(
     fhan : dict
         ``a`` [µm/s²] and optionally ``v_max`` [µm/s] of the set-point shaping.
     moves_um : tuple of float
-        Point-to-point moves from 0 µm [µm].
+        Point-to-point moves from 0 µm [µm] (empty: none).
     band_um : float
         Settling band [µm].
+    sine_hz, sine_amp_um : float
+        The sine's frequency [Hz] (None: no sine run) and amplitude [µm].
     stage : StageSpec, optional
         A walking virtual stage to close the loops on instead of the model.
     noise_rms : float
@@ -220,7 +222,7 @@ def run_walking_validation(
     check_type1(*plant)
     if not (np.isfinite(band_um) and band_um > 0):
         raise ParameterError(f"--settle-band must be positive, got {band_um}")
-    if not moves_um or any(not np.isfinite(m) or m == 0 for m in moves_um):
+    if any(not np.isfinite(m) or m == 0 for m in moves_um):
         raise ParameterError(f"--ptp moves must be nonzero numbers of um, got {moves_um}")
     full = ([float(v) for v in plant[0]], with_exact_integrator(plant[1]))
     configs = _configs(controllers)
@@ -257,14 +259,14 @@ def run_walking_validation(
             m.update(ptp_metrics(run.t, move, run.y, band_um))
             ptp[name][float(move)] = m
             traces["ptp"][(name, float(move))] = run
-    w = 2 * np.pi * sine_hz
-    period = 1.0 / sine_hz
+    w = 2 * np.pi * (sine_hz or 1.0)
+    period = 1.0 / (sine_hz or 1.0)
     t = np.arange(round(SINE_PERIODS * period / ts)) * ts
     r = sine_amp_um * np.sin(w * t - np.pi / 2) + sine_amp_um
     rdot = sine_amp_um * w * np.cos(w * t - np.pi / 2)
     rddot = -sine_amp_um * w * w * np.sin(w * t - np.pi / 2)
     keep = t >= t[-1] + ts - SINE_SCORED_PERIODS * period - 1e-12
-    for name, c, ff, rc in configs:
+    for name, c, ff, rc in configs if sine_hz else []:
         run = run_hybrid(
             hybrid_law(c, ts, use_feedforward=ff, use_rc=rc),
             plant_stepper(),
@@ -297,9 +299,12 @@ def run_walking_validation(
         )
         + f"; settling into +-{band_um:g} um of the target (none: still outside at the end "
         "of the run, 0.4 s or four move times)",
-        f"sine x_d = {sine_amp_um:g} sin(2 pi {sine_hz:g} t - pi/2) + {sine_amp_um:g} um over "
-        f"{SINE_PERIODS} periods, scored over the last {SINE_SCORED_PERIODS}",
     ]
+    if sine_hz:
+        notes.append(
+            f"sine x_d = {sine_amp_um:g} sin(2 pi {sine_hz:g} t - pi/2) + {sine_amp_um:g} um "
+            f"over {SINE_PERIODS} periods, scored over the last {SINE_SCORED_PERIODS}"
+        )
     settings = {
         "moves_um": [float(m) for m in moves_um],
         "band_um": band_um,
@@ -353,7 +358,7 @@ def seed002_table(val: WalkingValidation) -> list[dict[str, Any]]:
     return [
         *extra,
         {
-            "title": f"Sine {s['sine_hz']:g} Hz, {s['sine_amp_um']:g} um amplitude "
+            "title": f"Sine {s['sine_hz'] or 0:g} Hz, {s['sine_amp_um']:g} um amplitude "
             f"(last {SINE_SCORED_PERIODS} periods)",
             "headers": [
                 "configuration",
