@@ -239,13 +239,13 @@ def run_walking_validation(
         return StageStepper(stage, 1.0 / ts)
 
     a, v_max = float(fhan["a"]), fhan.get("v_max")
-    has_pid = any(c["method"] == "pid" for c in controllers)
+    pid_gains = [c["gains"] for c in controllers if c["method"] == "pid"]
     ptp: dict[str, dict[float, dict[str, Any]]] = {}
     sine: dict[str, dict[str, Any]] = {}
     traces: dict[str, Any] = {"ptp": {}, "sine": {}}
     for name, c, ff, rc in configs:
-        if rc or (c["method"] == "rc" and has_pid):
-            continue  # RC learns periodic references; an rc design's PID repeats the pid's
+        if rc or (c["method"] == "rc" and c["extra"]["pid_gains"] in pid_gains):
+            continue  # RC learns periodic references; an rc design's PID may repeat a pid's
         ptp[name] = {}
         own = c.get("extra", {}).get("fhan", {"a": a, "v_max": v_max})
         ca, cv = float(own["a"]), own.get("v_max")
