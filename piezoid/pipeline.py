@@ -48,6 +48,10 @@ def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> 
 def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
     """The actuator channels of a dataset (None for a single-actuator one)."""
     from piezoid.data import read_log
+    from piezoid.walking_pipeline import is_walking_dataset
+
+    if is_walking_dataset(dataset_dir):
+        return None
 
     log = read_log(_pick(Path(dataset_dir), "ident_multirate.csv", "ident_two_tone.csv"))
     return list(log.channels) if log.n_channels > 1 else None
@@ -154,6 +158,10 @@ def run_pipeline(
     d = Path(dataset_dir)
     if not d.is_dir():
         raise DataError(f"{d}: not a dataset directory")
+    from piezoid.walking_pipeline import is_walking_dataset, run_walking_pipeline
+
+    if is_walking_dataset(d):
+        return run_walking_pipeline(d, out_dir, stage=stage)
     t0 = time.perf_counter()
     ident, held, plant_log = _read_dataset(d)
     if ident.n_channels > 1:

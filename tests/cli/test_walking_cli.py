@@ -134,3 +134,16 @@ def test_stage_file_with_rhp_integrator_refused(tmp_path):
     assert r.exit_code == 1
     assert "right-half-plane pole at 50" in r.output and "refused" in r.output
     assert not out.exists()
+
+
+def test_pipeline_on_walking_dataset(tmp_path):
+    r = run("pipeline", DATASETS / "walking", "-o", tmp_path, "--json")
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    assert {"plant", "controller_pid", "controller_rc", "controller_fhan", "report"} <= set(
+        res["outputs"]
+    )
+    assert "controller_pavpf" not in res["outputs"] and "hysteresis" not in res["outputs"]
+    items = res["summary"]["items"]
+    assert items["plant type"].startswith("1") and items["every loop bounded"] is True
+    assert items["its e_mr [%]"] <= 1.99
