@@ -108,6 +108,7 @@ def design_fhan_type1(
             f"velocity limit {max_velocity:.4g} um/s = half of Kv x {u_lim:g} V (default; "
             "set --max-velocity)"
         )
+    a_default = max_accel is None
     if max_accel is None:
         a_drive = u_lim * velocity_step_peak_accel(num, den)
         max_accel = fraction * a_drive
@@ -116,6 +117,11 @@ def design_fhan_type1(
             f"({a_drive:.4g} um/s^2) = {max_accel:.4g} um/s^2 (default; set --max-accel)"
         )
     g = {"a": float(max_accel), "v_max": float(max_velocity), "h": ts}
+    if a_default:
+        notes.append(
+            "short moves use a lower a (at most 0.5 % of the move over the feedforward's "
+            "residual c2, so the following error c2 a stays within 0.5 % of the move)"
+        )
     return Design(
         "fhan",
         g,
@@ -123,7 +129,12 @@ def design_fhan_type1(
         "none",
         (num, den),
         notes,
-        {"plant_type": 1, "velocity_constant": kv, "v_range": list(v_range)},
+        {
+            "plant_type": 1,
+            "velocity_constant": kv,
+            "v_range": list(v_range),
+            "a_default": a_default,
+        },
     )
 
 

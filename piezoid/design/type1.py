@@ -23,6 +23,7 @@ from piezoid.errors import FitError, ParameterError
 
 __all__ = [
     "check_type1",
+    "feedforward_residual",
     "integrator_count",
     "is_type1",
     "sensor_lowpass",
@@ -116,6 +117,28 @@ def velocity_lag(num: list[float] | np.ndarray, den: list[float] | np.ndarray) -
     n1 = n[-2] if n.size > 1 else 0.0
     d1 = d[-2] if d.size > 1 else 0.0
     return float(d1 / d[-1] - n1 / n[-1])
+
+
+def feedforward_residual(num: list[float] | np.ndarray, den: list[float] | np.ndarray) -> float:
+    """c2 [s²]: following error per unit reference acceleration left by ``kf (ẋd + τv ẍd)``.
+
+    With that feedforward the position error is ``(1 - P(s)(1 + τv s)) x_d`` with
+    ``P = s G(s) / Kv``, whose Taylor expansion starts at ``c2 s²``: during a move
+    accelerating at a the stage trails (or leads) by about ``|c2| a``.
+    """
+    n = np.asarray(num, dtype=np.float64)
+    d = np.trim_zeros(np.asarray(den, dtype=np.float64), "f")[:-1]
+    # Taylor coefficients of n/d at s = 0 up to s², from the constant term upwards
+    nn = np.zeros(3)
+    dd = np.zeros(3)
+    nn[: min(3, n.size)] = n[::-1][:3]
+    dd[: min(3, d.size)] = d[::-1][:3]
+    p0 = nn[0] / dd[0]
+    p1 = (nn[1] - p0 * dd[1]) / dd[0]
+    p2 = (nn[2] - p0 * dd[2] - p1 * dd[1]) / dd[0]
+    p1, p2 = p1 / p0, p2 / p0  # normalised: P = 1 + p1 s + p2 s² + ...
+    tau = -p1
+    return float(-(p2 + tau * p1))
 
 
 def velocity_feedforward_gain(num: list[float], den: list[float]) -> float:

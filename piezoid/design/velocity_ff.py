@@ -207,6 +207,10 @@ def run_hybrid(
     return HybridRun(np.arange(n) * ts, r, y, u, bounded)
 
 
+#: Default shaping keeps the predicted following error |c2| a within this share of the move.
+MOVE_ERROR_SHARE = 0.005
+
+
 def ptp_reference(
     move_um: float, ts: float, a: float, v_max: float | None, duration_s: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -217,13 +221,30 @@ def ptp_reference(
     return td_profile(np.full(n, float(move_um)), a, ts, v_max=v_max)
 
 
+def move_accel(
+    move_um: float, fhan: dict[str, Any], full: tuple[list[float], list[float]]
+) -> float:
+    """The a [µm/s²] a move is shaped with: fhan's a, capped for short moves by default.
+
+    With the default a (``fhan["cap"]`` true) the cap is ``MOVE_ERROR_SHARE |D| / |c2|``,
+    c2 the feedforward residual of the plant; a user's a is used as given.
+    """
+    from piezoid.design.type1 import feedforward_residual
+
+    a = float(fhan["a"])
+    if not fhan.get("cap"):
+        return a
+    c2 = abs(feedforward_residual(*full))
+    return min(a, MOVE_ERROR_SHARE * abs(move_um) / c2) if c2 > 0 else a
+
+
 def default_fhan_gains(
     full: tuple[list[float], list[float]], ts: float, v_range: tuple[float, float]
-) -> dict[str, float]:
-    """fhan's default ``a`` and ``v_max`` for a type-1 plant (see ``design_fhan_type1``)."""
+) -> dict[str, Any]:
+    """fhan's default ``a``, ``v_max`` (see ``design_fhan_type1``), capped per move."""
     from piezoid.design.fhan import design_fhan_type1
 
-    return design_fhan_type1(full, ts, v_range=v_range).gains
+    return {**design_fhan_type1(full, ts, v_range=v_range).gains, "cap": True}
 
 
 def simulate_type1_design(
@@ -237,7 +258,8 @@ def simulate_type1_design(
     v_range = tuple(controller["extra"].get("v_range", (-10.0, 10.0)))
     fg = default_fhan_gains(full, ts, v_range)
     out: dict[str, Any] = {}
-    x1, v1 = ptp_reference(CHECK_MOVE_UM, ts, fg["a"], fg["v_max"], 0.3)
+    a = move_accel(CHECK_MOVE_UM, fg, full)
+    x1, v1 = ptp_reference(CHECK_MOVE_UM, ts, a, fg["v_max"], 0.3)
     run = run_hybrid(hybrid_law(controller, ts), LinearStepper(*full, ts), x1, v1, ts)
     tail = run.t > 0.25
     out["step_bounded"] = run.bounded
@@ -257,7 +279,7 @@ def simulate_type1_design(
     )
     out["bounded"] = bool(out["step_bounded"] and out["sine_bounded"])
     out["references"] = (
-        f"{CHECK_MOVE_UM:g} um move shaped by fhan (a = {fg['a']:.4g} um/s^2, "
+        f"{CHECK_MOVE_UM:g} um move shaped by fhan (a = {a:.4g} um/s^2, "
         f"v_max = {fg['v_max']:.4g} um/s); {CHECK_SINE_HZ:g} Hz sine of "
         f"{CHECK_SINE_AMP_UM:g} um amplitude"
     )

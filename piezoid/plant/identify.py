@@ -126,11 +126,20 @@ def fit_plant(
             raise FitError(f"{msg}; pass --allow-unstable to keep it")
         warnings.append(msg + " (kept: --allow-unstable)")
     reduced: dict[str, dict[str, Any]] = {}
+    poles = np.roots(fit.den)
+    # a fitted integrator sits near, not at, s = 0: its "DC gain" would be meaningless
+    near_integrator = bool(len(poles) and (np.abs(poles) < 1e-6 * np.abs(poles).max()).any())
     for name, f in (
         ("third_order", third_order),
         ("second_order", second_order),
         ("first_order", first_order),
     ):
+        if near_integrator:
+            reduced[name] = {
+                "error": f"{name.replace('_', '-')} reduction needs a finite DC gain "
+                "(the plant has an integrator)"
+            }
+            continue
         try:
             reduced[name] = f(fit.num, fit.den)
         except FitError as exc:

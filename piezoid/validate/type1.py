@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.design.velocity_ff import MOVE_ERROR_SHARE
 from piezoid.errors import ParameterError
 
 __all__ = [
@@ -217,7 +218,13 @@ def run_walking_validation(
         Sensor noise seen by the controller [µm].
     """
     from piezoid.design.type1 import check_type1, with_exact_integrator
-    from piezoid.design.velocity_ff import LinearStepper, hybrid_law, ptp_reference, run_hybrid
+    from piezoid.design.velocity_ff import (
+        LinearStepper,
+        hybrid_law,
+        move_accel,
+        ptp_reference,
+        run_hybrid,
+    )
 
     check_type1(*plant)
     if not (np.isfinite(band_um) and band_um > 0):
@@ -247,9 +254,10 @@ def run_walking_validation(
         if rc or (c["method"] == "rc" and c["extra"]["pid_gains"] in pid_gains):
             continue  # RC learns periodic references; an rc design's PID may repeat a pid's
         ptp[name] = {}
-        own = c.get("extra", {}).get("fhan", {"a": a, "v_max": v_max})
-        ca, cv = float(own["a"]), own.get("v_max")
+        own = c.get("extra", {}).get("fhan", fhan)
+        cv = own.get("v_max")
         for move in moves_um:
+            ca = move_accel(move, own, full)
             t_move = 2 * np.sqrt(abs(move) / ca) + (abs(move) / cv if cv else 0.0)
             duration = max(0.4, 4 * t_move)
             x1, v1 = ptp_reference(move, ts, ca, cv, duration)
@@ -296,6 +304,12 @@ def run_walking_validation(
             f" ({c.get('label', c['method'])}: a = {c['extra']['fhan']['a']:.4g} um/s^2)"
             for c in controllers
             if "fhan" in c.get("extra", {})
+        )
+        + (
+            f" (the default a, capped for short moves at {MOVE_ERROR_SHARE:.1%} of the move "
+            "over the feedforward residual c2)"
+            if fhan.get("cap")
+            else ""
         )
         + f"; settling into +-{band_um:g} um of the target (none: still outside at the end "
         "of the run, 0.4 s or four move times)",
@@ -525,9 +539,12 @@ def run_walking_report(
         v_range = tuple(loops[0]["extra"]["v_range"])
     elif st is not None:
         v_range = (st.v_min, st.v_max)
-    fh = next((c["gains"] for c in docs if c["method"] == "fhan"), None)
+    fh = next((c for c in docs if c["method"] == "fhan"), None)
     full = (plant[0], with_exact_integrator(plant[1]))
-    fhan = dict(fh) if fh is not None else default_fhan_gains(full, ts, v_range)
+    if fh is not None:
+        fhan = {**fh["gains"], "cap": bool(fh.get("extra", {}).get("a_default"))}
+    else:
+        fhan = default_fhan_gains(full, ts, v_range)
     if gains is not None:
         g = dict(gains)
         if "sensor_hz" not in g and loops and loops[0]["extra"].get("sensor_lowpass_hz"):
@@ -572,8 +589,12 @@ def run_walking_report(
         "seed": seed,
         "ts": ts,
     }
+    from piezoid.validate.type1_plots import walking_images
+
+    images = walking_images(val)
+    body["sections"]["closed_loop"]["images"] = list(images)
     doc = make_artifact("report", body, provenance=prov)
-    return doc, render_html(doc, {})
+    return doc, render_html(doc, images)
 
 
 def _add_reference(

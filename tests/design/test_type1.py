@@ -11,6 +11,7 @@ from piezoid.design.fhan import td_profile
 from piezoid.design.pid import TYPE1_MIN_GAIN_MARGIN_DB, TYPE1_MIN_PHASE_MARGIN_DEG
 from piezoid.design.type1 import (
     check_type1,
+    feedforward_residual,
     integrator_count,
     velocity_constant,
     velocity_lag,
@@ -39,10 +40,21 @@ def test_eq11_velocity_constant_and_lag():
     )
 
 
+def test_feedforward_residual_of_two_lags():
+    # G = Kv / (s (1 + T1 s)(1 + T2 s)): tau_v = T1 + T2 and the residual c2 = T1 T2 exactly
+    t1, t2, kv = 2e-3, 5e-4, 1500.0
+    den = np.polymul(np.polymul([t1, 1.0], [t2, 1.0]), [1.0, 0.0])
+    np.testing.assert_allclose(velocity_lag([kv], den), t1 + t2, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(feedforward_residual([kv], den), t1 * t2, rtol=1e-12, atol=0)
+
+
 def test_fitted_integrator_is_recognised(plant):
     den = plant["tf"]["den"]
     # the fit puts the integrator near, not at, s = 0; it still counts as one
     assert den[-1] != 0 and integrator_count(den) == 1
+    # so the DC-gain reductions are not computed from the tiny pole's huge "DC gain"
+    for name in ("third_order", "second_order", "first_order"):
+        assert "integrator" in plant["reduced"][name]["error"]
     exact = with_exact_integrator(den)
     assert exact[-1] == 0.0 and exact[:-1] == list(den[:-1])
 

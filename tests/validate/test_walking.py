@@ -30,7 +30,8 @@ def _ctl(plant, method):
 @pytest.fixture(scope="module")
 def designs():
     plant = eq11_fitted_doc()
-    fhan = design_method(plant, "fhan", TS, v_range=V_RANGE).gains
+    # the default a, capped for short moves (what validate uses without --max-accel)
+    fhan = {**design_method(plant, "fhan", TS, v_range=V_RANGE).gains, "cap": True}
     return plant, _ctl(plant, "pid"), _ctl(plant, "rc"), fhan
 
 
@@ -42,11 +43,15 @@ def test_300um_ptp_on_true_eq11(designs):
         TS,
         controllers=[pid],
         fhan=fhan,
-        moves_um=(300.0,),
+        moves_um=(1.0, 300.0),
         band_um=BAND_UM,
         noise_rms=NOISE_UM,
         sine_hz=None,
     )
+    # a 1 um move with the full default a would overshoot by about c2 a = 0.6 um; the
+    # short-move cap keeps it within 1 % as well
+    small = val.ptp["pid: feedback + velocity ff"][1.0]
+    assert small["overshoot_pct"] <= 1.0 and small["settling_time_s"] <= 0.04
     m = val.ptp["pid: feedback + velocity ff"][300.0]
     assert m["bounded"]
     assert m["settling_time_s"] is not None and m["settling_time_s"] <= 0.15
