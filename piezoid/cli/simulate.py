@@ -42,7 +42,7 @@ def _band(text: str) -> tuple[float, float]:
     "--stage",
     default="stack-a",
     show_default=True,
-    help="Built-in stage (stack-a, ttp) or a stage description file (.json, .toml).",
+    help="Built-in stage (stack-a, ttp, walking) or a stage description file (.json, .toml).",
 )
 @click.option(
     "--signal",

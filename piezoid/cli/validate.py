@@ -50,7 +50,8 @@ def json_path(html_path: str) -> str:
     "(PI and MPI serve both).",
 )
 @click.option(
-    "--stage", help="Close the loops on a virtual stage (stack-a, ttp, FILE) instead of the models."
+    "--stage",
+    help="Close the loops on a virtual stage (stack-a, ttp, walking, FILE) instead of the models.",
 )
 @click.option(
     "--reference",
