@@ -79,9 +79,9 @@ def controller_law(
         pid = PIDLaw(gains, ts, v_range, 0.0)
         rc = _Repetitive(g) if method == "rc" else None
         # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
-        # followed reference gives no error), velocity and acceleration feedforward kf ṙ + ka r̈,
-        # and the RC in
-        # series with the PID, u = C (e + G_RC e), as the RC bound assumes
+        # followed reference gives no error), velocity and acceleration feedforward
+        # kf ṙ + ka r̈, and the RC in series with the PID, u = C (e + G_RC e), as the RC
+        # bound assumes
         h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
         sensor = _Filter(**h_blk) if h_blk is not None else None
         matched = _Filter(**h_blk) if h_blk is not None else None
