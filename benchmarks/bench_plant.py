@@ -2,7 +2,7 @@
 
 * ``fit_tf`` on the two 200-point reference cases (goals: <= 50 ms for case 1, nb=2 na=3;
   <= 200 ms for case 2, nb=1 na=6), with the iteration count where it stops. The cases
-  come from ../shared/data/frf-cases when present, else are rebuilt the same way
+  come from tests/data/frf-cases when present, else are rebuilt the same way
   (1 % complex noise, fixed seed). Baseline in the same run: scipy's
   ``least_squares(method="lm")`` from the same equation-error start.
 * Lock-in FRF of a 1 M-sample stepped-sine log (goal <= 1 s); baseline: one pass of
@@ -21,7 +21,7 @@ from piezoid.plant.frf import frf_lockin
 from piezoid.plant.invfreqs import fit_tf, freqresp
 from piezoid.signals import log_grid, stepped_sine
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "frf-cases"
+SHARED = Path(__file__).resolve().parents[1] / "tests" / "data" / "frf-cases"
 CASES = {
     "case1": ([682.2, 2.43e5, 1.785e9], [1, 1371, 1.722e6, 2.225e9], (1.0, 2000.0), (2, 3)),
     "case2": (

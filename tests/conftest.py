@@ -16,8 +16,19 @@ DATASETS = REPO / "datasets"
 SHARED = REPO.parent / "shared"
 
 
+TEST_DATA = REPO / "tests" / "data"
+
+
 def shared_path(*parts: str) -> Path:
-    """A file under ../shared, or skip the test with the reason."""
+    """A reference file: the copy in tests/data (``data/...`` parts), else ../shared, else skip.
+
+    The small reference data (frf-cases, the measured actuator) are kept in tests/data so
+    these tests run on a plain clone.
+    """
+    if parts and parts[0] == "data":
+        local = TEST_DATA.joinpath(*parts[1:])
+        if local.exists():
+            return local
     path = SHARED.joinpath(*parts)
     if not path.exists():
         pytest.skip(f"{path} not present (../shared is only on developer machines)")

@@ -1,4 +1,4 @@
-"""The measured actuator in ../shared/data/real (skipped when absent)."""
+"""The measured actuator in tests/data/real (MIT licence, see its LICENSE)."""
 
 from __future__ import annotations
 
