@@ -5,6 +5,8 @@
   come from tests/data/frf-cases when present, else are rebuilt the same way
   (1 % complex noise, fixed seed). Baseline in the same run: scipy's
   ``least_squares(method="lm")`` from the same equation-error start.
+* The dead time (issue 18): ``fit_tf(..., delay="auto")`` against ``fit_tf`` without delay
+  on the same cases in the same run (goal: the delay adds at most 2x).
 * Lock-in FRF of a 1 M-sample stepped-sine log (goal <= 1 s); baseline: one pass of
   ``np.fft.rfft`` over the same samples.
 """
@@ -37,7 +39,7 @@ def _case(name: str) -> tuple[np.ndarray, np.ndarray, str]:
     path = SHARED / f"{name}_noisy1pct.csv"
     if path.exists():
         d = np.loadtxt(path, delimiter=",", skiprows=1)
-        return d[:, 0], d[:, 1] + 1j * d[:, 2], "shared"
+        return d[:, 0], d[:, 1] + 1j * d[:, 2], "tests/data"
     num, den, (f0, f1), _ = CASES[name]
     w = 2 * np.pi * np.geomspace(f0, f1, 200)
     rng = np.random.default_rng(1)
@@ -89,6 +91,12 @@ def main() -> None:
         print(
             f"    baseline: scipy least_squares(lm) from the same equation-error start "
             f"{1e3 * lm:7.2f} ms, V = {v_lm:.8g} ({v_lm / fit.cost:.6f}x piezoid's)"
+        )
+        auto = fit_tf(w, h, nb, na, delay="auto")
+        dt_auto = _best(lambda w=w, h=h, nb=nb, na=na: fit_tf(w, h, nb, na, delay="auto"))
+        print(
+            f"    delay=auto: {1e3 * dt_auto:7.2f} ms ({dt_auto / dt:.2f}x the fit without "
+            f"delay; goal <= 2x), tau = {1e6 * auto.delay_s:.3g} us, V = {auto.cost:.8g}"
         )
     fs = 5000.0
     ss = stepped_sine(

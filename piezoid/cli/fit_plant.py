@@ -42,7 +42,16 @@ from piezoid.cli.options import (
     show_default=True,
     help="Fit weights; auto: coherence for broadband, ones otherwise.",
 )
-@click.option("--band", help="Fit only F0:F1 [Hz].")
+@click.option(
+    "--band",
+    help="Fit only F0:F1 [Hz] (the full-range fit is one more start: never worse on the band).",
+)
+@click.option(
+    "--delay",
+    default="none",
+    show_default=True,
+    help="Dead time of B(s)/A(s)·e^(-sτ): none, auto (fitted jointly) or SECONDS.",
+)
 @click.option(
     "--settle",
     type=float,
@@ -67,6 +76,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     if not all_channels:
         check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
     band = parse_range(opts["band"], "--band")
+    delay = _parse_delay(opts["delay"])
 
     from piezoid.artifacts import make_artifact, save_artifact
     from piezoid.plant.frfio import is_frf_csv, read_frf, write_frf
@@ -96,9 +106,11 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         )
 
     def work(ch: str | None) -> dict[str, Any]:
+        full = None
         if log is None:
             frf = read_frf(path)
-            frf = frf.band(*band) if band != (None, None) else frf
+            if band != (None, None):
+                full, frf = frf, frf.band(*band)
             from piezoid.data import read_table
 
             _, source, sha = read_table(path)
@@ -106,6 +118,8 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         else:
             lg = log.channel(ch) if ch else log
             frf = frf_from_log(lg, method, settle_cycles=opts["settle"], band_hz=band)
+            if band != (None, None):
+                full = frf_from_log(lg, method, settle_cycles=opts["settle"])
             prov = lg.provenance()
         weights = opts["weights"]
         if weights == "auto":
@@ -118,10 +132,14 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             max_iter=opts["max_iter"],
             tol=opts["tol"],
             allow_unstable=opts["allow_unstable"],
+            delay=delay,
+            full=full,
         )
         body = plant_body(pf)
         body["method"] = method
-        prov.update({"method": method, "weights": weights, "band_hz": list(band)})
+        prov.update(
+            {"method": method, "weights": weights, "band_hz": list(band), "delay": opts["delay"]}
+        )
         doc = make_artifact("plant-model", body, provenance=prov)
         out = path_for(opts["output"], ch)
         save_artifact(out, doc)
@@ -151,6 +169,26 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         _print(d["doc"], d["output"], d["frf"])
         return
     _print_columns(done)
+
+
+def _parse_delay(text: str) -> float | str | None:
+    """``--delay``: none, auto, or a number of seconds (finite, >= 0)."""
+    low = text.strip().lower()
+    if low in ("none", "0"):
+        return None
+    if low == "auto":
+        return "auto"
+    try:
+        tau = float(low)
+    except ValueError:
+        raise click.BadParameter(
+            f"must be none, auto or a number of seconds, got {text!r}", param_hint="--delay"
+        ) from None
+    if not (tau >= 0 and tau < float("inf")):
+        raise click.BadParameter(
+            f"must be a finite number of seconds >= 0, got {text!r}", param_hint="--delay"
+        )
+    return tau
 
 
 def _json_entry(ch: str | None, d: dict[str, Any]) -> dict[str, Any]:
@@ -209,7 +247,11 @@ def _print(doc: dict[str, Any], out: str, frf: Any) -> None:
         f"plant ({doc['method']}, {frf.freq_hz.size} points, "
         f"{frf.freq_hz[0]:.4g}-{frf.freq_hz[-1]:.4g} Hz) -> {out}"
     )
-    click.echo(f"  G(s) = ({_poly(doc['tf']['num'])}) / ({_poly(doc['tf']['den'])})")
+    tau = doc["tf"].get("delay_s", 0.0)
+    dead = f" · exp(-s·{tau:.6g})" if tau else ""
+    click.echo(f"  G(s) = ({_poly(doc['tf']['num'])}) / ({_poly(doc['tf']['den'])}){dead}")
+    if tau:
+        click.echo(f"  dead time {1e6 * tau:.4g} µs (fitted with B and A; s in rad/s)")
     click.echo(f"  {'pole':>28} {'wn [rad/s]':>12} {'zeta':>8} {'f [Hz]':>9}")
     for p in doc["poles"]:
         val = f"{p['re']:.6g}" + (f" ± j{abs(p['im']):.6g}" if p["im"] else "")

@@ -27,9 +27,11 @@ __all__ = [
     "METHODS",
     "WEIGHTS",
     "PlantFit",
+    "check_delay",
     "fit_plant",
     "frf_from_log",
     "plant_body",
+    "plant_delay",
     "to_control",
 ]
 
@@ -107,19 +109,72 @@ def fit_plant(
     max_iter: int = 50,
     tol: float = 1e-8,
     allow_unstable: bool = False,
+    delay: float | str | None = None,
+    full: FRF | None = None,
 ) -> PlantFit:
-    """Fit ``B(s)/A(s)`` to an FRF and derive the reduced models.
+    """Fit ``B(s)/A(s)·e^(-sτ)`` to an FRF and derive the reduced models.
+
+    Parameters
+    ----------
+    frf : FRF
+        The response to fit (already cut to the band of interest).
+    nb, na : int
+        Numerator and denominator degrees.
+    weights : str
+        One of :data:`WEIGHTS`.
+    max_iter, tol : optional
+        Gauss-Newton settings of :func:`~piezoid.plant.invfreqs.fit_tf`.
+    allow_unstable : bool
+        Keep right-half-plane poles instead of raising.
+    delay : None, float or "auto"
+        Dead time τ [s]: none, fixed, or fitted jointly with B and A.
+    full : FRF, optional
+        The whole measured response when ``frf`` is a band of it: the fit over ``full``
+        is one more start, so the band fit is never worse on the band than the
+        full-range fit scored there.
 
     Raises
     ------
     FitError
         When the fitted model is unstable and ``allow_unstable`` is False.
+    ParameterError
+        Bad delay: negative, not finite, or not shorter than the period of the lowest
+        fitted frequency (such a delay turns the phase by more than a full turn before
+        the first point and cannot be told from the data).
     """
     w = _weights(frf, weights)
+    check_delay(delay, frf)
+    start = None
+    if full is not None and full.freq_hz.size != frf.freq_hz.size:
+        start = fit_tf(
+            full.omega,
+            full.h,
+            nb,
+            na,
+            weights=_weights(full, weights),
+            max_iter=max_iter,
+            tol=tol,
+            stable=not allow_unstable,
+            delay=delay,
+        )
     fit = fit_tf(
-        frf.omega, frf.h, nb, na, weights=w, max_iter=max_iter, tol=tol, stable=not allow_unstable
+        frf.omega,
+        frf.h,
+        nb,
+        na,
+        weights=w,
+        max_iter=max_iter,
+        tol=tol,
+        stable=not allow_unstable,
+        delay=delay,
+        start=start,
     )
     warnings: list[str] = list(frf.notes)
+    if delay == "auto" and fit.delay_s >= 1.0 / frf.freq_hz.min():
+        warnings.append(
+            f"the fitted delay {fit.delay_s:.4g} s exceeds the period of the lowest "
+            "frequency: it is not determined by these data"
+        )
     if not fit.stable:
         msg = "the fitted model has right-half-plane poles"
         if not allow_unstable:
@@ -138,6 +193,23 @@ def fit_plant(
     return PlantFit(frf, fit, w, reduced, tuple(warnings))
 
 
+def check_delay(delay: float | str | None, frf: FRF) -> None:
+    """Raise :class:`ParameterError` unless ``delay`` is None, ``"auto"`` or a valid τ [s]."""
+    if delay is None or delay == "auto":
+        return
+    if isinstance(delay, str):
+        raise ParameterError(f"--delay must be none, auto or a number of seconds, got {delay!r}")
+    tau = float(delay)
+    if not np.isfinite(tau) or tau < 0:
+        raise ParameterError(f"--delay must be a finite number >= 0 s, got {delay}")
+    period = 1.0 / float(frf.freq_hz.min())
+    if tau >= period:
+        raise ParameterError(
+            f"--delay {tau:g} s is not shorter than the period of the lowest fitted frequency "
+            f"({period:.4g} s at {frf.freq_hz.min():.4g} Hz)"
+        )
+
+
 def _roots_json(roots: np.ndarray) -> list[dict[str, float]]:
     return [
         {
@@ -154,7 +226,8 @@ def _roots_json(roots: np.ndarray) -> list[dict[str, float]]:
 def plant_body(pf: PlantFit) -> dict[str, Any]:
     """The fields of a ``plant-model`` artifact (see the README for the fixed ones)."""
     num, den = pf.fit.num, pf.fit.den
-    model = freqresp(num, den, pf.frf.omega)
+    tau = pf.fit.delay_s
+    model = freqresp(num, den, pf.frf.omega) * np.exp(-1j * pf.frf.omega * tau)
     rel = np.abs(pf.frf.h - model) / np.abs(pf.frf.h)
     mag_err = 20 * np.log10(np.abs(model) / np.abs(pf.frf.h))
     ph_err = np.degrees(np.angle(model / pf.frf.h))
@@ -171,7 +244,13 @@ def plant_body(pf: PlantFit) -> dict[str, Any]:
     if pf.frf.coherence is not None:
         frf["coherence"] = pf.frf.coherence
     return {
-        "tf": {"num": num, "den": den, "nb": len(num) - 1, "na": len(den) - 1},
+        "tf": {
+            "num": num,
+            "den": den,
+            "nb": len(num) - 1,
+            "na": len(den) - 1,
+            "delay_s": float(tau),
+        },
         "frf": frf,
         "reduced": pf.reduced,
         "poles": _roots_json(poles),
@@ -202,8 +281,34 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
-def to_control(doc: dict[str, Any]) -> Any:
-    """The plant of a ``plant-model`` artifact as a ``control.TransferFunction`` (s in rad/s)."""
+def plant_delay(doc: dict[str, Any]) -> float:
+    """The dead time ``tf.delay_s`` [s] of a ``plant-model`` artifact (0 when absent)."""
+    try:
+        tau = float(doc.get("tf", {}).get("delay_s", 0.0) or 0.0)
+    except (TypeError, ValueError):
+        raise ParameterError("plant-model tf.delay_s is not a number") from None
+    if not np.isfinite(tau) or tau < 0:
+        raise ParameterError(f"plant-model tf.delay_s must be >= 0, got {tau}")
+    return tau
+
+
+def to_control(doc: dict[str, Any], *, pade_order: int | None = None) -> tuple[Any, float]:
+    """The plant of a ``plant-model`` artifact for python-control (s in rad/s).
+
+    Parameters
+    ----------
+    doc : dict
+        A loaded ``plant-model`` artifact.
+    pade_order : int, optional
+        Without it, the rational part ``B/A`` and the delay are returned separately.
+        With it, the delay is replaced by a Padé approximant of that order and folded
+        into the transfer function (the returned delay is then 0).
+
+    Returns
+    -------
+    (control.TransferFunction, float)
+        The transfer function and the delay [s] not included in it.
+    """
     import control
 
     try:
@@ -213,4 +318,11 @@ def to_control(doc: dict[str, Any]) -> Any:
         raise ParameterError(f"plant-model tf is malformed: {exc}") from None
     if not den or den[0] == 0:
         raise FitError("plant-model tf.den must have a nonzero leading coefficient")
-    return control.tf(num, den)
+    g = control.tf(num, den)
+    tau = plant_delay(doc)
+    if pade_order is None:
+        return g, tau
+    if tau == 0:
+        return g, 0.0
+    pn, pd = control.pade(tau, int(pade_order))
+    return g * control.tf(pn, pd), 0.0

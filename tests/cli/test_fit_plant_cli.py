@@ -35,7 +35,8 @@ def test_stepped_sine_to_artifact_and_control(tmp_path):
     assert "G(s) = " in r.stdout and "second order" in r.stdout
     doc = load_artifact(out, "plant-model")
     assert len(doc["tf"]["den"]) == 4 and doc["frf"]["method"] == "lockin"
-    g = to_control(doc)
+    g, tau = to_control(doc)
+    assert tau == 0.0 and doc["tf"]["delay_s"] == 0.0
     assert g.dcgain() == pytest.approx(doc["dc_gain"], rel=1e-9)
     assert read_frf(frf).freq_hz.size == len(doc["frf"]["freq_hz"])
     assert png.read_bytes().startswith(b"\x89PNG")
@@ -117,3 +118,35 @@ def test_correlation_method_states_its_limit(tmp_path):
     doc = load_artifact(tmp_path / "p.json")
     assert any("|phase| <= 180" in w for w in doc["warnings"])
     assert np.isfinite(doc["diagnostics"]["rel_error"])
+
+
+def _write_delayed_frf(path, tau):
+    from piezoid.plant.invfreqs import freqresp
+
+    w = 2 * np.pi * np.geomspace(1.0, 2000.0, 120)
+    rng = np.random.default_rng(7)
+    noise = (rng.standard_normal(w.size) + 1j * rng.standard_normal(w.size)) / np.sqrt(2)
+    h = freqresp([682.2, 2.43e5, 1.785e9], [1, 1371, 1.722e6, 2.225e9], w)
+    h = h * np.exp(-1j * w * tau) * (1 + 0.01 * noise)
+    rows = "\n".join(f"{a:.17g},{b.real:.17g},{b.imag:.17g}" for a, b in zip(w, h, strict=True))
+    path.write_text("w_rad_s,re,im\n" + rows + "\n")
+    return path
+
+
+def test_fit_plant_delay_auto_cli(tmp_path):
+    p = _write_delayed_frf(tmp_path / "frf.csv", 180e-6)
+    out = tmp_path / "p.json"
+    r = run("fit-plant", p, "--delay", "auto", "-o", out)
+    assert r.exit_code == 0, r.output
+    assert "dead time" in r.stdout and "exp(-s" in r.stdout
+    doc = load_artifact(out, "plant-model")
+    assert doc["tf"]["delay_s"] == pytest.approx(180e-6, rel=0.02)  # 1 % noise: τ to 2 %
+
+
+@pytest.mark.parametrize("bad", ["-1e-4", "nan", "soon", "5"])
+def test_fit_plant_bad_delay_cli(tmp_path, bad):
+    p = _write_delayed_frf(tmp_path / "frf.csv", 0.0)
+    out = tmp_path / "p.json"
+    r = run("fit-plant", p, "--delay", bad, "-o", out)
+    assert r.exit_code != 0 and "delay" in r.output and "Traceback" not in r.output
+    assert not out.exists()
