@@ -159,7 +159,9 @@ def controller_body(
 ) -> dict[str, Any]:
     """Fields of a ``controller`` artifact, with the analysis and the full-plant checks."""
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
-    ana = analyse(design, full, ts, method=discretisation)
+    from piezoid.plant.identify import plant_delay
+
+    ana = analyse(design, full, ts, method=discretisation, delay_s=plant_delay(doc))
     law_doc = {
         "method": design.method,
         "gains": design.gains,
@@ -184,7 +186,7 @@ def controller_body(
         "predicted": {"model": ana.get("predicted_model"), "full": ana.get("predicted_full")},
         "simulation": sim,
         "stable_on_full_plant": stable_full,
-        "notes": design.notes,
+        "notes": design.notes + ana.get("notes", []),
         "warnings": ana.get("warnings", []),
         "extra": design.extra,
     }

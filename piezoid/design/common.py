@@ -100,12 +100,25 @@ def _poles(sys) -> np.ndarray:
 
 
 def discrete_stable(
-    design: Design, plant: tuple[list[float], list[float]], ts: float, method: str
+    design: Design,
+    plant: tuple[list[float], list[float]],
+    ts: float,
+    method: str,
+    delay_s: float = 0.0,
 ) -> bool:
-    """Whether the sampled loop (plant by ZOH, blocks by ``method``) has all poles in |z| < 1."""
+    """Whether the sampled loop (plant by ZOH, blocks by ``method``) has all poles in |z| < 1.
+
+    A plant dead time ``delay_s`` [s] is sampled exactly: whole samples plus the
+    fractional part (:mod:`piezoid.plant.delay`).
+    """
     import control
 
-    g = control.sample_system(_tf(*plant), ts, method="zoh")
+    if delay_s:
+        from piezoid.plant.delay import sampled_delayed_tf
+
+        g = sampled_delayed_tf(*plant, ts, delay_s)
+    else:
+        g = control.sample_system(_tf(*plant), ts, method="zoh")
 
     def blk(name: str) -> Any:
         return control.sample_system(_tf(*design.blocks[name]), ts, method=method)
@@ -119,6 +132,23 @@ def discrete_stable(
     den = np.atleast_1d(np.squeeze(loop.den[0][0]))
     char = np.polyadd(den, num)
     return bool(np.all(np.abs(np.roots(char)) < 1))
+
+
+#: Padé order standing in for a plant dead time in the continuous-time figures.
+PADE_ORDER = 6
+
+
+def with_pade(plant: tuple[list[float], list[float]], delay_s: float) -> tuple[list, list]:
+    """``num/den · e^(-sτ)`` with the delay replaced by its order-:data:`PADE_ORDER` Padé form."""
+    if not delay_s:
+        return plant
+    import control
+
+    pn, pd = control.pade(delay_s, PADE_ORDER)
+    return (
+        np.polymul(plant[0], pn).tolist(),
+        np.polymul(plant[1], pd).tolist(),
+    )
 
 
 def _figures(design: Design, plant: tuple[list[float], list[float]]) -> dict[str, Any]:
@@ -171,15 +201,29 @@ def analyse(
     ts: float,
     *,
     method: str = "tustin",
+    delay_s: float = 0.0,
 ) -> dict[str, Any]:
-    """Predicted figures on the design model and on the full plant, plus the discretisation."""
+    """Predicted figures on the design model and on the full plant, plus the discretisation.
+
+    A plant dead time ``delay_s`` [s] enters the full-plant figures: by an order-6 Padé
+    approximant for the continuous poles, bandwidth and margins (approximate), exactly
+    for the sampled-loop stability.
+    """
     out: dict[str, Any] = {"discrete": {"ts": ts, "method": method, "blocks": {}}}
     if design.blocks:
         out["discrete"]["blocks"] = discretise(design.blocks, ts, method)
     if design.loop in LOOPS:
         out["predicted_model"] = _figures(design, design.model)
-        out["predicted_full"] = _figures(design, full_plant)
-        out["predicted_full"]["stable_sampled"] = discrete_stable(design, full_plant, ts, method)
+        out["predicted_full"] = _figures(design, with_pade(full_plant, delay_s))
+        out["predicted_full"]["stable_sampled"] = discrete_stable(
+            design, full_plant, ts, method, delay_s
+        )
+        if delay_s:
+            out["predicted_full"]["delay_s"] = delay_s
+            out.setdefault("notes", []).append(
+                f"full-plant figures include the {1e6 * delay_s:.4g} µs dead time (continuous: "
+                f"order-{PADE_ORDER} Padé, approximate; sampled stability: exact)"
+            )
         bw = out["predicted_full"].get("bandwidth_hz")
         if bw is not None and bw > 0.1 / ts:
             out.setdefault("warnings", []).append(

@@ -57,6 +57,7 @@ def simulate_loop(
     seed: int = 0,
     stage: object | None = None,
     channel: int = 0,
+    delay_s: float = 0.0,
 ) -> LoopResult:
     """Run one configuration (see the module docstring).
 
@@ -82,6 +83,9 @@ def simulate_loop(
     stage : StageSpec, optional
         Run the loop on this virtual stage (its own hysteresis, creep and dynamics)
         instead of the models: the closest a simulation gets to the bench.
+    delay_s : float
+        Dead time of the plant [s] (``tf.delay_s``): whole samples of delay line plus
+        the exact ZOH sampling of the fractional part (see :mod:`piezoid.plant.delay`).
     """
     from piezoid.hysteresis.stepper import stepper
 
@@ -94,6 +98,11 @@ def simulate_loop(
     else:
         h_step = None
     dp = DiscretePlant.from_tf(num, den, ts)
+    delayed = None
+    if delay_s:
+        from piezoid.plant.delay import DelayedPlant
+
+        delayed = DelayedPlant(num, den, ts, delay_s)
     u_ff = (
         np.zeros_like(r) if feedforward is None else np.clip(feedforward.predict(r, ts), *v_range)
     )
@@ -124,7 +133,7 @@ def simulate_loop(
             bench.advance(uk)
         else:
             drive = h_step(uk) if h_step is not None else uk
-            x = a @ x + b * drive
+            x = a @ x + b * drive if delayed is None else delayed.step(x, drive)
         if not np.isfinite(yk) or abs(yk) > stroke:
             bounded = False
             y[k:], u[k:] = np.nan, np.nan

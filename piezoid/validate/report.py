@@ -98,8 +98,12 @@ def run_validation(
     band_um: float = 0.05,
     seed: int = 0,
     channel: int = 0,
+    delay_s: float = 0.0,
 ) -> Validation:
-    """Run every configuration on every reference (see the module docstring)."""
+    """Run every configuration on every reference (see the module docstring).
+
+    ``delay_s`` is the plant's dead time [s], simulated in every loop.
+    """
     configs: list[tuple[str, Any, dict[str, Any] | None]] = []
     if feedforward is not None:
         configs.append(("feedforward only", feedforward, None))
@@ -146,6 +150,7 @@ def run_validation(
                 seed=seed,
                 stage=stage,
                 channel=channel,
+                delay_s=delay_s,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}

@@ -56,6 +56,8 @@ def run_report(
 
         st = load_stage(stage)
     plant = ([float(v) for v in plant_doc["tf"]["num"]], [float(v) for v in plant_doc["tf"]["den"]])
+    from piezoid.plant.identify import plant_delay
+
     dc = plant[0][-1] / plant[1][-1]
     low = 0.05 * dc * 150.0
     high = 0.45 * dc * 150.0
@@ -77,6 +79,7 @@ def run_report(
         stage=st,
         noise_rms=noise_rms,
         seed=seed,
+        delay_s=plant_delay(plant_doc),
     )
     body = report_document(
         val,
