@@ -36,6 +36,26 @@ def log_options(f: F) -> F:
             is_flag=True,
             help="Resample onto a uniform grid instead of rejecting > 1 % period jitter.",
         ),
+        click.option(
+            "--input-unit",
+            help="Unit of the input column when its name does not say (mV, V, kV are "
+            "converted to V; any other is kept as it is).",
+        ),
+        click.option(
+            "--output-unit",
+            help="Unit of the output column when its name does not say (nm, um, mm, m are "
+            "converted to um; any other is kept as it is).",
+        ),
+        click.option(
+            "--skip-rows",
+            type=click.IntRange(min=0),
+            help="File lines before the header (default: a preamble is found).",
+        ),
+        click.option(
+            "--table",
+            type=click.IntRange(min=1),
+            help="Table N of a file with several (default: the first with known columns).",
+        ),
     ]
     for opt in reversed(opts):
         f = opt(f)
@@ -59,7 +79,13 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         output_col=_split(opts.get("output_col")),
         fs=opts.get("fs"),
         allow_jitter=bool(opts.get("allow_jitter")),
+        input_unit=opts.get("input_unit"),
+        output_unit=opts.get("output_unit"),
+        skip_rows=opts.get("skip_rows"),
+        table=opts.get("table"),
     )
+    for w in log.warnings:
+        click.echo(f"warning: {w}", err=True)
     channel = opts.get("channel")
     return log.channel(channel) if channel and channel != "all" else log
 

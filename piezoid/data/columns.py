@@ -11,20 +11,25 @@ import numpy as np
 from piezoid.data.log import ROLE_NAMES, Log
 from piezoid.errors import DataError
 
-#: Unit suffixes recognised at the end of a column name, and what they mean.
-_UNIT_SUFFIXES = ("s", "ms", "us", "v", "kv", "um", "µm", "nm", "mm", "m", "hz")
+#: Units understood for each role, with the factor to piezoid's unit (s, V, µm, Hz).
+#: Keys are lower case; the micro sign (U+00B5) and the Greek mu (U+03BC) both count.
+UNITS: dict[str, dict[str, float]] = {
+    "time": {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "μs": 1e-6},
+    "input": {"mv": 1e-3, "v": 1.0, "kv": 1e3},
+    "output": {"nm": 1e-3, "um": 1.0, "µm": 1.0, "μm": 1.0, "mm": 1e3, "m": 1e6},
+    "frequency": {"hz": 1.0, "khz": 1e3},
+}
 
-
-_CANONICAL_UNITS = {u.lower(): u for u in ("s", "ms", "us", "V", "kV", "um", "nm", "mm", "m", "Hz")}
-
-
-_CANONICAL_UNITS["µm"] = "um"
-
-
-_TIME_SCALE = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
-
-
+#: piezoid's own unit of each role: what values are converted to.
 _DEFAULT_UNITS = {"time": "s", "input": "V", "output": "um", "frequency": "Hz"}
+
+#: Unit suffixes recognised after an underscore or a space (``y_nm``, ``t ms``).
+_UNIT_SUFFIXES = tuple(sorted({u for table in UNITS.values() for u in table}))
+
+_TIME_SCALE = UNITS["time"]
+
+#: Plausible spans [piezoid's unit] per role; outside them a log gets a warning.
+PLAUSIBLE_SPAN = {"output": (1e-6, 1e5), "input": (1e-6, 1e4)}
 
 
 @dataclass(frozen=True)
@@ -107,11 +112,7 @@ def detect_columns(
     parsed = [_parse_name(n) for n in names]
 
     def _check(col: str, opt: str) -> str:
-        if col not in names:
-            raise DataError(
-                f"{source}: no column {col!r} (from {opt}); columns are {', '.join(names)}"
-            )
-        return col
+        return match_column(col, names, parsed, source, opt)
 
     chosen: dict[str, str | tuple[str, ...] | None] = {}
     explicit = {
@@ -201,6 +202,101 @@ def detect_columns(
     return chosen
 
 
+def match_column(
+    col: str,
+    names: Sequence[str],
+    parsed: Sequence[_ColumnName] | None = None,
+    source: str = "<log>",
+    opt: str = "--input-col",
+) -> str:
+    """The column named ``col``, with or without its unit suffix (``V+`` matches ``V+ [V]``).
+
+    An exact name wins; then a name whose part before the unit is ``col``, then the
+    same ignoring case.
+
+    Raises
+    ------
+    DataError
+        No column, or several, match.
+    """
+    names = list(names)
+    if col in names:
+        return col
+    parsed = list(parsed) if parsed is not None else [_parse_name(n) for n in names]
+    stems = [_stem(n) for n in names]
+    for same in (lambda a, b: a == b, lambda a, b: a.lower() == b.lower()):
+        hits = [n for n, st in zip(names, stems, strict=True) if same(st, col.strip())]
+        if len(hits) == 1:
+            return hits[0]
+        if len(hits) > 1:
+            raise DataError(f"{source}: {opt} {col!r} matches {', '.join(map(repr, hits))}")
+    raise DataError(f"{source}: no column {col!r} (from {opt}); columns are {', '.join(names)}")
+
+
+def _stem(name: str) -> str:
+    """A column name without its unit suffix (``V+ [V]`` -> ``V+``, ``y_nm`` -> ``y``)."""
+    stem = name.strip()
+    m = _UNIT_RE.match(stem)
+    if m:
+        return m.group("stem").strip()
+    parts = re.split(r"[_\s]+", stem)
+    if len(parts) > 1 and parts[-1].lower() in _UNIT_SUFFIXES:
+        return stem[: -len(parts[-1])].rstrip("_ ")
+    return stem
+
+
+def unit_scale(
+    role: str, cols: str | tuple[str, ...] | None, override: str | None, source: str
+) -> tuple[float, str]:
+    """Factor to piezoid's unit and the unit after conversion, for a role's column(s).
+
+    Parameters
+    ----------
+    role : str
+        ``time``, ``input``, ``output`` or ``frequency``.
+    cols : str or tuple of str or None
+        The column(s) of that role (their suffixes give the unit).
+    override : str, optional
+        The unit from ``--input-unit``/``--output-unit``: a known unit is converted, any
+        other is kept unconverted under that name (e.g. a charge in µC).
+    source : str
+        File name for messages.
+
+    Raises
+    ------
+    DataError
+        A column's unit is not known for its role and no override says what it is,
+        or channels of one role carry different units.
+    """
+    table = UNITS[role]
+    if override is not None:
+        key = override.strip().lower()
+        if key in table:
+            return table[key], _DEFAULT_UNITS[role]
+        return 1.0, override.strip()
+    if cols is None:
+        return 1.0, _DEFAULT_UNITS[role]
+    names = (cols,) if isinstance(cols, str) else tuple(cols)
+    units = {(_parse_name(c).unit or "").strip() for c in names}
+    if len({u.lower() for u in units}) > 1:
+        raise DataError(
+            f"{source}: the {role} columns {', '.join(names)} carry different units "
+            f"({', '.join(sorted(units))})"
+        )
+    unit = units.pop()
+    if not unit:
+        return 1.0, _DEFAULT_UNITS[role]
+    key = unit.lower()
+    if key not in table:
+        opt = {"input": "--input-unit", "output": "--output-unit"}.get(role)
+        hint = f"; pass {opt} to say what it is" if opt else ""
+        raise DataError(
+            f"{source}: column {names[0]!r}: unknown {role} unit {unit!r} "
+            f"(known: {', '.join(sorted(set(table) - {'µm', 'μm', 'µs', 'μs'}))}){hint}"
+        )
+    return table[key], _DEFAULT_UNITS[role]
+
+
 def _as_tuple(cols: str | tuple[str, ...] | None) -> tuple[str, ...]:
     if cols is None:
         return ()
@@ -214,7 +310,7 @@ def _unit_for(role: str, cols: str | tuple[str, ...] | None) -> str:
     unit = _parse_name(first).unit
     if not unit:
         return _DEFAULT_UNITS[role]
-    return _CANONICAL_UNITS.get(unit.lower(), unit)
+    return _DEFAULT_UNITS[role] if unit.lower() in UNITS[role] else unit
 
 
 def canonical_columns(log: Log) -> tuple[dict[str, np.ndarray], dict[str, str]]:

@@ -12,7 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.data.columns import _TIME_SCALE, _parse_name, _role_of, _unit_for, detect_columns
+from piezoid.data.columns import (
+    PLAUSIBLE_SPAN,
+    _parse_name,
+    _role_of,
+    _unit_for,
+    detect_columns,
+    unit_scale,
+)
 from piezoid.data.log import JITTER_LIMIT, REFERENCE_NAMES, ROLE_NAMES, Log, Pose, Reference
 from piezoid.errors import DataError
 
@@ -98,16 +105,84 @@ def numeric_column(values: np.ndarray, col: str, source: str) -> np.ndarray:
     return arr
 
 
-def read_table(path: str | Path) -> tuple[Any, str, str]:
+def _fast_layout(text: str, header: str, first_data: str | None, sep: str, decimal: str) -> bool:
+    """Whether the file is one plain table from its first line (pandas reads it directly).
+
+    No: when the first content line is not followed by a numeric row of as many fields
+    (a preamble), or when the first bytes hold a second table.
+    """
+    from piezoid.data.instrument import _is_number, find_tables, split_fields
+
+    if first_data is None:
+        return True  # header only: the usual "too few samples" error follows
+    names = split_fields(header, sep)
+    row = split_fields(first_data, sep)
+    if len(row) != len(names) or not any(_is_number(f, decimal) for f in row):
+        return False
+    if not all(f == "" or _is_number(f, decimal) for f in row):
+        return False
+    lines = text.splitlines()
+    start = next(k for k, ln in enumerate(lines) if ln == header)
+    later = find_tables(lines, sep, decimal, start=start + 1, min_rows=1)
+    return not later
+
+
+def _guess_separator(lines: list[str]) -> tuple[str, str, list[Any]]:
+    """Delimiter, decimal mark and tables of an instrument file: the reading with most cells."""
+    from piezoid.data.instrument import find_tables
+
+    best: tuple[int, str, str, list[Any]] = (-1, ",", ".", [])
+    for sep, decimal in (("\t", "."), ("\t", ","), (";", "."), (";", ","), (",", ".")):
+        tables = find_tables(lines, sep, decimal)
+        cells = sum(t.rows * len(t.names) for t in tables)
+        if cells > best[0]:
+            best = (cells, sep, decimal, tables)
+    return best[1], best[2], best[3]
+
+
+def _field_count_error(source: str, msg: str, n_names: int) -> DataError:
+    """A one-line message for pandas' field-count errors (never its own text)."""
+    m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", msg)
+    if m:
+        return DataError(
+            f"{source}: line {m.group(2)}: {m.group(3)} fields where the header has "
+            f"{n_names}; a preamble or a second table? pass --skip-rows N or --table N"
+        )
+    return DataError(f"{source}: unreadable table layout (field counts differ between rows)")
+
+
+def read_table(
+    path: str | Path,
+    *,
+    skip_rows: int | None = None,
+    table: int | None = None,
+    accept: Any = None,
+) -> tuple[Any, str, str]:
     """Read a CSV table: checks encoding, header names and field counts.
 
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    skip_rows : int, optional
+        File lines before the header (a preamble); by default a preamble is found.
+    table : int, optional
+        Which table (1-based) of a file with several; by default the first whose
+        column names ``accept`` takes (a callable on the list of names), else the first.
+    accept : callable, optional
+        See ``table``.
+
     Returns the pandas DataFrame (columns named as in the header), the file name and
-    the file's SHA-256.
+    the file's SHA-256. A trailing delimiter (an empty, unnamed last column) is ignored.
     """
     import pandas as pd
 
     path = Path(path)
     source = path.name
+    if skip_rows is not None and (not isinstance(skip_rows, int) or skip_rows < 0):
+        raise DataError(f"{source}: --skip-rows must be a whole number >= 0, got {skip_rows}")
+    if table is not None and (not isinstance(table, int) or table < 1):
+        raise DataError(f"{source}: --table must be a whole number >= 1, got {table}")
     sha, head = _hash_and_head(path)
     try:
         text = _decode_head(head)
@@ -119,7 +194,13 @@ def read_table(path: str | Path) -> tuple[Any, str, str]:
     sep, decimal = _sniff(header)
     if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
         decimal = ","
+    if skip_rows is not None or table is not None:
+        return _read_instrument(path, source, sha, skip_rows, table, accept), source, sha
+    if not _fast_layout(text, header, first_data, sep, decimal):
+        return _read_instrument(path, source, sha, None, None, accept), source, sha
     header_names = [h.strip().strip('"') for h in next(csv.reader([header], delimiter=sep))]
+    while len(header_names) > 1 and header_names[-1] == "":
+        header_names.pop()  # a trailing delimiter: no column
     for k, name in enumerate(header_names):
         if not name:
             raise DataError(f"{source}: column {k + 1} of the header has no name")
@@ -135,14 +216,22 @@ def read_table(path: str | Path) -> tuple[Any, str, str]:
             skip_blank_lines=True,
             skipinitialspace=True,
             encoding="utf-8-sig",
+            index_col=False,
         )
     except pd.errors.ParserError as exc:
-        msg = str(exc).strip().splitlines()[-1]
-        raise DataError(f"{source}: malformed CSV: {msg}") from None
+        raise _field_count_error(source, str(exc), len(header_names)) from None
     except pd.errors.EmptyDataError:
         raise DataError(f"{source}: empty file (no header line)") from None
     except UnicodeDecodeError as exc:
         raise DataError(f"{source}: not UTF-8 text ({exc.reason})") from None
+    if len(frame.columns) > len(header_names):
+        extra = frame.iloc[:, len(header_names) :]
+        if extra.notna().to_numpy().any():
+            raise DataError(
+                f"{source}: header has {len(header_names)} names but rows have "
+                f"{len(frame.columns)} fields"
+            )
+        frame = frame.iloc[:, : len(header_names)]
     if len(frame.columns) != len(header_names):
         raise DataError(
             f"{source}: header has {len(header_names)} names but rows have "
@@ -150,6 +239,59 @@ def read_table(path: str | Path) -> tuple[Any, str, str]:
         )
     frame.columns = header_names
     return frame, source, sha
+
+
+def _read_instrument(
+    path: Path, source: str, sha: str, skip_rows: int | None, table: int | None, accept: Any
+) -> Any:
+    """The chosen table of an instrument export (see :mod:`piezoid.data.instrument`)."""
+    import pandas as pd
+
+
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
+    lines = text.splitlines()
+    start = skip_rows or 0
+    if start >= len(lines):
+        raise DataError(f"{source}: --skip-rows {start} skips the whole file ({len(lines)} lines)")
+    sep, decimal, tables = _guess_separator(lines[start:])
+    tables = [t for t in tables if t.header == 0] if skip_rows is not None else tables
+    if not tables:
+        where = f" at line {start + 1}" if skip_rows is not None else ""
+        raise DataError(
+            f"{source}: no table found{where} (a line of column names followed by numeric "
+            "rows with as many fields)"
+        )
+    if table is not None:
+        if table > len(tables):
+            raise DataError(f"{source}: --table {table}: the file has {len(tables)} table(s)")
+        chosen = tables[table - 1]
+    else:
+        chosen = next((t for t in tables if accept is None or accept(list(t.names))), tables[0])
+    names = list(chosen.names)
+    for k, name in enumerate(names):
+        if not name:
+            raise DataError(
+                f"{source}: line {start + chosen.header + 1}: column {k + 1} has no name"
+            )
+        if name in names[:k]:
+            raise DataError(f"{source}: duplicated column name {name!r}")
+    block = lines[start + chosen.header + 1 : start + chosen.end]
+    frame = pd.read_csv(
+        io.StringIO("\n".join(block)),
+        sep=sep,
+        decimal=decimal,
+        header=None,
+        comment="#",
+        skip_blank_lines=True,
+        skipinitialspace=True,
+        index_col=False,
+        usecols=range(len(names)),
+    )
+    frame.columns = names
+    return frame
 
 
 def read_log(
@@ -162,14 +304,21 @@ def read_log(
     fs: float | None = None,
     allow_jitter: bool = False,
     min_samples: int = 16,
+    input_unit: str | None = None,
+    output_unit: str | None = None,
+    skip_rows: int | None = None,
+    table: int | None = None,
 ) -> Log:
-    """Read and validate a CSV log.
+    """Read and validate a log: CSV (or instrument text export) or MATLAB ``.mat``.
 
     Parameters
     ----------
     path : str or Path
         CSV file; ``#`` comment lines, a UTF-8 byte-order mark and comma, semicolon or
-        tab delimiters are accepted (a semicolon file may use decimal commas).
+        tab delimiters are accepted (a semicolon file may use decimal commas), and so
+        are a preamble before the header, several tables and trailing delimiters
+        (:mod:`piezoid.data.instrument`). A ``.mat`` file is read by
+        :func:`piezoid.data.matio.read_mat_log`.
     time_col, input_col, output_col, frequency_col : optional
         Column names overriding auto-detection; a sequence selects several channels.
     fs : float, optional
@@ -180,11 +329,21 @@ def read_log(
         whose sample period varies by more than 1 %.
     min_samples : int
         Fewest samples accepted.
+    input_unit, output_unit : str, optional
+        The unit of the input or output column when its name does not say it (or says
+        it wrongly). Known units are converted (mV, V, kV -> V; nm, µm, mm, m -> µm);
+        any other is kept unconverted under that name.
+    skip_rows : int, optional
+        File lines before the header; by default a preamble is found.
+    table : int, optional
+        Table (1-based) of a file with several; by default the first whose columns are
+        recognised.
 
     Returns
     -------
     Log
-        The validated log (time in s).
+        The validated log: time in s, input in V, output in µm (unless an unknown unit
+        was named by ``input_unit``/``output_unit``).
 
     Raises
     ------
@@ -193,15 +352,51 @@ def read_log(
     """
     if fs is not None and not (np.isfinite(fs) and fs > 0):
         raise DataError(f"{Path(path).name}: sample rate must be positive, got fs={fs}")
-    frame, source, sha = read_table(path)
-    cols = detect_columns(
-        list(frame.columns),
-        source=source,
-        time_col=time_col,
-        input_col=input_col,
-        output_col=output_col,
-        frequency_col=frequency_col,
+    select = {
+        "time_col": time_col,
+        "input_col": input_col,
+        "output_col": output_col,
+        "frequency_col": frequency_col,
+    }
+    if Path(path).suffix.lower() == ".mat":
+        from piezoid.data.matio import read_mat_table
+
+        frame, source, sha, select = read_mat_table(path, **select)
+    else:
+
+        def accept(names: list[str]) -> bool:
+            try:
+                detect_columns(names, **select)
+            except DataError:
+                return False
+            return True
+
+        frame, source, sha = read_table(path, skip_rows=skip_rows, table=table, accept=accept)
+    return _log_from_frame(
+        frame,
+        source,
+        sha,
+        select,
+        fs=fs,
+        allow_jitter=allow_jitter,
+        min_samples=min_samples,
+        units={"input": input_unit, "output": output_unit},
     )
+
+
+def _log_from_frame(
+    frame: Any,
+    source: str,
+    sha: str,
+    select: dict[str, Any],
+    *,
+    fs: float | None,
+    allow_jitter: bool,
+    min_samples: int,
+    units: dict[str, str | None],
+) -> Log:
+    """Columns chosen, converted to piezoid's units and checked: the common part of readers."""
+    cols = detect_columns(list(frame.columns), source=source, **select)
     n = len(frame)
     if n < min_samples:
         raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
@@ -211,30 +406,71 @@ def read_log(
             return numeric_column(frame[c].to_numpy(), c, source)
         return np.column_stack([numeric_column(frame[x].to_numpy(), x, source) for x in c])
 
+    scales = {}
+    out_units = {}
+    for role in ROLE_NAMES:
+        scales[role], out_units[role] = unit_scale(role, cols[role], units.get(role), source)
     u = _get(cols["input"])
     y = _get(cols["output"])
+    if scales["input"] != 1.0:
+        u = u * scales["input"]
+    if scales["output"] != 1.0:
+        y = y * scales["output"]
     freq = _get(cols["frequency"]) if cols["frequency"] is not None else None
-    units = {role: _unit_for(role, cols[role]) for role in ROLE_NAMES}
-
-    units["time"] = "s"
+    if freq is not None and scales["frequency"] != 1.0:
+        freq = freq * scales["frequency"]
     t, (u, y), freq, dt, resampled = _time_axis(
-        frame, cols["time"], [u, y], freq, source=source, fs=fs, allow_jitter=allow_jitter
+        frame,
+        cols["time"],
+        [u, y],
+        freq,
+        source=source,
+        fs=fs,
+        allow_jitter=allow_jitter,
+        scale=scales["time"],
     )
     _check_input_varies(u, cols["input"], source)
-
+    warnings = _span_warnings({"input": u, "output": y}, cols, out_units, source)
     return Log(
         t=t,
         u=u,
         y=y,
         dt=dt,
         columns=cols,
-        units=units,
+        units=out_units,
         channels=_channel_names(cols["output"]),
         source=source,
         sha256=sha,
         frequency_hz=freq,
         resampled=resampled,
+        warnings=tuple(warnings),
     )
+
+
+def _span_warnings(
+    arrays: dict[str, np.ndarray],
+    cols: dict[str, Any],
+    units: dict[str, str],
+    source: str,
+) -> list[str]:
+    """Warnings for spans implausible for a piezo log in the converted unit."""
+    out = []
+    what = {"input": "drive", "output": "displacement"}
+    for role, (lo, hi) in PLAUSIBLE_SPAN.items():
+        if units[role] not in ("V", "um"):
+            continue  # a unit piezoid does not convert: no idea what is plausible
+        a2 = arrays[role].reshape(arrays[role].shape[0], -1)
+        names = (cols[role],) if isinstance(cols[role], str) else cols[role]
+        for k, name in enumerate(names):
+            span = float(np.ptp(a2[:, k]))
+            if span < lo or span > hi:
+                unit = "µm" if units[role] == "um" else units[role]
+                out.append(
+                    f"{source}: column {name!r}: {what[role]} span {span:.3g} {unit} is "
+                    f"implausible for a piezo actuator (expected {lo:g} to {hi:g} {unit}); "
+                    f"is the unit right? (--{role}-unit)"
+                )
+    return out
 
 
 def _time_axis(
@@ -246,11 +482,15 @@ def _time_axis(
     source: str,
     fs: float | None,
     allow_jitter: bool,
+    scale: float | None = None,
 ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray | None, float, bool]:
     """Time [s] from the time column (ms/us converted, checked) or from ``fs``."""
     if tcol is not None:
         t = numeric_column(frame[tcol].to_numpy(), tcol, source)
-        t = t * _TIME_SCALE.get(_unit_for("time", tcol).lower(), 1.0)
+        if scale is None:
+            scale, _ = unit_scale("time", tcol, None, source)
+        if scale != 1.0:
+            t = t * scale
         return _check_time(
             t, arrays, freq, source=source, col=tcol, fs=fs, allow_jitter=allow_jitter
         )
@@ -467,7 +707,11 @@ def read_reference(
     if n < min_samples:
         raise DataError(f"{source}: too few samples: {n} rows, need at least {min_samples}")
     r = numeric_column(frame[rcol].to_numpy(), rcol, source)
-    unit = _unit_for("output", rcol)
+    try:
+        scale, unit = unit_scale("output", rcol, None, source)
+        r = r * scale if scale != 1.0 else r
+    except DataError:  # a reference in a unit piezoid does not convert: kept as it is
+        unit = _unit_for("output", rcol)
     t, (r,), _, dt, _ = _time_axis(
         frame, tcol, [r], None, source=source, fs=fs, allow_jitter=allow_jitter
     )

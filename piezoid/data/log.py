@@ -30,9 +30,9 @@ class Log:
     t : ndarray, shape (n,)
         Time [s], uniformly spaced.
     u : ndarray, shape (n,) or (n, channels)
-        Drive voltage [V] (or the unit of the input column).
+        Drive voltage [V] (mV and kV columns are converted; see ``units``).
     y : ndarray, shape (n,) or (n, channels)
-        Displacement [µm] (or the unit of the output column).
+        Displacement [µm] (nm, mm and m columns are converted; see ``units``).
     dt : float
         Sample period [s].
     columns : dict
@@ -49,6 +49,8 @@ class Log:
         Stepped-sine frequency [Hz] of each sample (0 outside segments), when present.
     resampled : bool
         True when the log was resampled onto a uniform grid (``allow_jitter``).
+    warnings : tuple of str
+        What the reader found doubtful (e.g. a span implausible for the unit).
     """
 
     t: np.ndarray
@@ -62,6 +64,7 @@ class Log:
     sha256: str
     frequency_hz: np.ndarray | None = None
     resampled: bool = False
+    warnings: tuple[str, ...] = ()
 
     @property
     def n(self) -> int:
