@@ -79,12 +79,12 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     delay = _parse_delay(opts["delay"])
 
     from piezoid.artifacts import make_artifact, save_artifact
-    from piezoid.plant.frfio import is_frf_csv, read_frf, write_frf
+    from piezoid.plant.frfio import is_frf_file, read_frf, write_frf
     from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
 
     method = opts["method"]
     if method == "auto":
-        method = "frf" if is_frf_csv(path) else None
+        method = "frf" if is_frf_file(path) else None
     log = None
     if method == "frf":
         if all_channels:
@@ -111,10 +111,11 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             frf = read_frf(path)
             if band != (None, None):
                 full, frf = frf, frf.band(*band)
-            from piezoid.data import read_table
+            import hashlib
+            from pathlib import Path
 
-            _, source, sha = read_table(path)
-            prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
+            sha = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            prov: dict[str, Any] = {"file": Path(path).name, "sha256": sha, "kind": "frf"}
         else:
             lg = log.channel(ch) if ch else log
             frf = frf_from_log(lg, method, settle_cycles=opts["settle"], band_hz=band)

@@ -15,6 +15,12 @@ from piezoid.cli.options import (
 )
 
 
+def _is_frf(path: str) -> bool:
+    from piezoid.plant.frfio import is_frf_file
+
+    return is_frf_file(path)
+
+
 @click.command("info")
 @click.argument("path", type=click.Path(dir_okay=False))
 @log_options
@@ -22,10 +28,12 @@ from piezoid.cli.options import (
 @click.option("-o", "--output", type=click.Path(dir_okay=False), help="Also write the JSON here.")
 @click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
 def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **opts: object) -> None:
-    """Summarise a log (CSV) or an artifact (JSON) after checking it.
+    """Summarise a log (CSV, instrument export or .mat), an FRF or an artifact (JSON).
 
     For a log: samples, sample rate, duration, channels and the range of every
-    signal. For an artifact: kind, schema, version and provenance.
+    signal. For an FRF (freq_hz|w_rad_s, re, im; or a .mat with a frequency vector and
+    a response): points, band, peak magnitude and its frequency. For an artifact: kind,
+    schema, version and provenance.
     """
     check_outputs(output, overwrite=overwrite)
     if Path(path).suffix.lower() == ".json":
@@ -36,6 +44,16 @@ def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **op
             f"{path}: {summary['kind']} artifact, schema {summary['schema']}, "
             f"piezoid {summary['version']}",
             f"  fields: {', '.join(summary['fields'])}",
+        ]
+    elif _is_frf(path):
+        from piezoid.plant.frfio import frf_summary, read_frf
+
+        summary = {"file": Path(path).name, "kind": "frf", **frf_summary(read_frf(path))}
+        lines = [
+            f"{path}: frequency response, {summary['points']} points, "
+            f"{summary['f_min_hz']:.6g}-{summary['f_max_hz']:.6g} Hz",
+            f"  peak magnitude {summary['peak_magnitude']:.6g} "
+            f"({summary['peak_magnitude_db']:.4g} dB) at {summary['peak_freq_hz']:.6g} Hz",
         ]
     else:
         from piezoid.data import summarize_log

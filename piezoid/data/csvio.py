@@ -247,7 +247,6 @@ def _read_instrument(
     """The chosen table of an instrument export (see :mod:`piezoid.data.instrument`)."""
     import pandas as pd
 
-
     try:
         text = path.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -269,7 +268,17 @@ def _read_instrument(
             raise DataError(f"{source}: --table {table}: the file has {len(tables)} table(s)")
         chosen = tables[table - 1]
     else:
-        chosen = next((t for t in tables if accept is None or accept(list(t.names))), tables[0])
+        found = [t for t in tables if accept is None or accept(list(t.names))]
+        if not found and len(tables) > 1:
+            listed = "; ".join(
+                f"{k + 1} at line {start + t.header + 1}: {', '.join(t.names)}"
+                for k, t in enumerate(tables)
+            )
+            raise DataError(
+                f"{source}: no table with recognised input and output columns (tables: "
+                f"{listed}); pass --input-col/--output-col, and --table N"
+            )
+        chosen = found[0] if found else tables[0]
     names = list(chosen.names)
     for k, name in enumerate(names):
         if not name:

@@ -1,7 +1,9 @@
 """Frequency responses as CSV: ``freq_hz, re, im, mag_db, phase_deg[, coherence]``.
 
 Reading also accepts ``w_rad_s`` (or ``omega``) instead of ``freq_hz`` and files with
-only ``re`` and ``im`` (the ``frf-cases`` layout); ``coherence`` is optional.
+only ``re`` and ``im`` (the ``frf-cases`` layout); ``coherence`` is optional. A MATLAB
+``.mat`` file with a frequency vector and a complex (or re/im) response is read too
+(:func:`piezoid.data.matio.read_mat_frf`).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from piezoid.data import numeric_column, read_table, write_log
 from piezoid.errors import DataError
 from piezoid.plant.frf import FRF
 
-__all__ = ["is_frf_csv", "read_frf", "write_frf"]
+__all__ = ["frf_summary", "is_frf_csv", "is_frf_file", "read_frf", "write_frf"]
 
 
 def is_frf_csv(path: str | Path) -> bool:
@@ -30,8 +32,50 @@ def is_frf_csv(path: str | Path) -> bool:
     return False
 
 
+def is_frf_file(path: str | Path) -> bool:
+    """Whether a CSV or ``.mat`` file holds an FRF rather than a log."""
+    if Path(path).suffix.lower() == ".mat":
+        from piezoid.data.matio import is_frf_mat
+
+        return is_frf_mat(path)
+    return is_frf_csv(path)
+
+
+def _checked(f: np.ndarray, h: np.ndarray, coh: np.ndarray | None, source: str) -> FRF:
+    if f.size == 0:
+        raise DataError(f"{source}: no frequency points")
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(h))):
+        raise DataError(f"{source}: the FRF holds NaN or infinite values")
+    if (f <= 0).any():
+        k = int(np.flatnonzero(f <= 0)[0])
+        raise DataError(f"{source}: row {k + 1}: frequency must be positive, got {f[k]:g}")
+    order = np.argsort(f)
+    if np.any(np.diff(f[order]) == 0):
+        raise DataError(f"{source}: a frequency appears twice")
+    return FRF(f[order], h[order], None if coh is None else coh[order], "file")
+
+
+def frf_summary(frf: FRF) -> dict[str, float | int]:
+    """Points, band [Hz] and the magnitude peak (value and frequency [Hz]) of an FRF."""
+    mag = np.abs(frf.h)
+    k = int(np.argmax(mag))
+    return {
+        "points": int(frf.freq_hz.size),
+        "f_min_hz": float(frf.freq_hz[0]),
+        "f_max_hz": float(frf.freq_hz[-1]),
+        "peak_magnitude": float(mag[k]),
+        "peak_magnitude_db": float(20 * np.log10(mag[k])) if mag[k] > 0 else float("-inf"),
+        "peak_freq_hz": float(frf.freq_hz[k]),
+    }
+
+
 def read_frf(path: str | Path) -> FRF:
-    """Read an FRF CSV (see the module docstring); frequencies must be positive and distinct."""
+    """Read an FRF CSV or ``.mat`` (see the module docstring); frequencies positive, distinct."""
+    if Path(path).suffix.lower() == ".mat":
+        from piezoid.data.matio import read_mat_frf
+
+        f, h, source = read_mat_frf(path)
+        return _checked(f, h, None, source)
     frame, source, _ = read_table(path)
     cols = {c.lower(): c for c in frame.columns}
     if "re" not in cols or "im" not in cols:
@@ -48,16 +92,7 @@ def read_frf(path: str | Path) -> FRF:
     coh = None
     if "coherence" in cols:
         coh = numeric_column(frame[cols["coherence"]].to_numpy(), cols["coherence"], source)
-    if f.size == 0:
-        raise DataError(f"{source}: no frequency points")
-    if (f <= 0).any():
-        k = int(np.flatnonzero(f <= 0)[0])
-        raise DataError(f"{source}: row {k + 1}: frequency must be positive, got {f[k]:g}")
-    order = np.argsort(f)
-    if np.any(np.diff(f[order]) == 0):
-        raise DataError(f"{source}: a frequency appears twice")
-    h = re + 1j * im
-    return FRF(f[order], h[order], None if coh is None else coh[order], "file")
+    return _checked(f, re + 1j * im, coh, source)
 
 
 def write_frf(path: str | Path, frf: FRF, comments: list[str] | None = None) -> None:
