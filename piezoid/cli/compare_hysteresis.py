@@ -26,6 +26,12 @@ from piezoid.cli.options import (
     help="Held-out log (repeatable).",
 )
 @click.option(
+    "--score-all",
+    is_flag=True,
+    help="Score held-out logs from their first sample (default: from where the input has "
+    "visited its minimum and maximum, so the unknown initial state no longer matters).",
+)
+@click.option(
     "--models", default="pi,mpi,rdpi,tdnn", show_default=True, help="Comma-separated models."
 )
 @click.option(
@@ -66,7 +72,7 @@ def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
                 "model": m,
                 "fit_seconds": seconds,
                 "train": fit.train,
-                "validation": [evaluate(fit, v) for v in held],
+                "validation": [evaluate(fit, v, score_all=opts["score_all"]) for v in held],
             }
         )
     doc = {"train_file": log.source, "direction": opts["direction"], "models": rows}
@@ -90,3 +96,9 @@ def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
             for c in cells
         )
         click.echo(f"  {r['model']:<6} {r['fit_seconds']:8.2f}  {text}")
+    for i, v in enumerate(held):
+        starts = {r["model"]: r["validation"][i]["scored_from_s"] for r in rows}
+        text = ", ".join(f"{m} {t:.6g}" for m, t in starts.items())
+        if len(set(starts.values())) == 1:
+            text = f"{next(iter(starts.values())):.6g}"
+        click.echo(f"  {v.source}: scored from t = {text} s")

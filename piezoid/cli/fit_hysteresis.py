@@ -82,6 +82,12 @@ def inverse_path(path: str) -> str:
     type=click.Path(dir_okay=False),
     help="Held-out log (repeatable).",
 )
+@click.option(
+    "--score-all",
+    is_flag=True,
+    help="Score held-out logs from their first sample (default: from where the input has "
+    "visited its minimum and maximum, so the unknown initial state no longer matters).",
+)
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
 @log_options
 @output_option()
@@ -145,7 +151,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                 },
                 progress=_progress() if opts["model"] == "tdnn" else None,
             )
-            validation = [evaluate(fit, v) for v in held_out]
+            validation = [evaluate(fit, v, score_all=opts["score_all"]) for v in held_out]
             for v in validation:
                 if "warning" in v:
                     note(ctx, f"warning: {v['file']}: {v['warning']}")
@@ -249,6 +255,8 @@ def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
             f"  {name[:24]:<24} {m['rmse']:9.4g} {m['max_error']:9.4g} {m['rmse_pct']:7.3f} "
             f"{m['max_error_pct']:7.3f} {m['r2']:8.5f}"
         )
+    for v in res["metrics"]["validation"]:
+        click.echo(f"  {v['file']}: scored from t = {v['scored_from_s']:.6g} s")
     if fit.model_name == "tdnn":
         tr = fit.info["training"]
         click.echo(

@@ -40,6 +40,8 @@ DEFAULT_OPERATORS = {"pi": 10, "mpi": 25, "rdpi": 10, "tdnn": 0}
 DEFAULT_DEADZONES = 15
 #: A validation log whose input rates exceed the identification's by this factor gets a warning.
 RATE_WARNING_FACTOR = 3.0
+#: Models whose output depends on the input rate (the only ones that get rate warnings).
+RATE_MODELS = ("rdpi", "tdnn")
 
 
 class Predictor(Protocol):
@@ -227,20 +229,32 @@ def fit_log(
     return HysteresisFit(model, direction, predictor, params, train, info)
 
 
-def evaluate(fit: HysteresisFit, log: Log) -> dict[str, Any]:
-    """Metrics of a fitted model on another log, with a warning when rates are extrapolated."""
+def evaluate(fit: HysteresisFit, log: Log, *, score_all: bool = False) -> dict[str, Any]:
+    """Metrics of a fitted model on another log, with a warning when rates are extrapolated.
+
+    The log's initial state is unknown: scoring starts where the wiping-out property
+    makes the prediction independent of it (:mod:`piezoid.hysteresis.scoring`), stored
+    as ``scored_from_s``; ``score_all`` scores every sample.
+    """
+    from piezoid.hysteresis.scoring import score_start
+
     x, target = io_for(log, fit.direction, float(fit.info.get("smooth_sigma_samples", 0.0)))
+    params = {**fit.params, **fit.info.get("tdnn_options", {})}
+    k0, notes = score_start(fit.model_name, fit.direction, x, params, score_all=score_all)
     entry: dict[str, Any] = {
         "file": log.source,
         "sha256": log.sha256,
-        "metrics": fit_metrics(target, fit.predictor.predict(x, log.dt)),
+        "metrics": fit_metrics(target[k0:], fit.predictor.predict(x, log.dt)[k0:]),
+        "scored_from_s": float(log.t[k0]),
+        "scoring_notes": notes,
     }
     from piezoid.hysteresis.rdpi import input_rate
 
     rate = float(np.quantile(input_rate(x, log.dt), 0.999))
     entry["max_input_rate"] = rate
     ident = float(fit.info.get("max_input_rate", 0.0))
-    if ident > 0 and rate > RATE_WARNING_FACTOR * ident:
+    # PI and MPI are rate-independent: only RDPI and TDNN can extrapolate in rate
+    if fit.model_name in RATE_MODELS and ident > 0 and rate > RATE_WARNING_FACTOR * ident:
         entry["warning"] = (
             f"input rates up to {rate:.4g}/s, {rate / ident:.1f}x the identification log's "
             f"{ident:.4g}/s: the model extrapolates in rate"

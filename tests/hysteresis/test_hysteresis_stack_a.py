@@ -42,7 +42,8 @@ def table():
             fit = fit_log(logs[train], model)
             row = {"train": {k: fit.train[k] for k in ("rmse", "max_error")}}
             for name in HELD_OUT:
-                m = evaluate(fit, logs[name])["metrics"]
+                # every sample, as when the golden was made (default: the wipe-out start)
+                m = evaluate(fit, logs[name], score_all=True)["metrics"]
                 row[name] = {"rmse": m["rmse"], "max_error": m["max_error"]}
             out[f"{model}@{train}"] = row
     return out

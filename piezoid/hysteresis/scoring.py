@@ -1,0 +1,109 @@
+"""Where to start scoring a hysteresis model on a log whose initial state is unknown.
+
+A held-out log usually starts wherever the operator left the actuator: mid-loop, with
+a state the model cannot know. Play-operator models (PI, MPI, rate-dependent PI) have
+the *wiping-out* property (Mayergoyz, *Mathematical Models of Hysteresis*): once the
+input has visited both its minimum and its maximum over the log, every play operator
+with a threshold up to half that range has been driven into contact on both sides, so
+its state, and the model output, no longer depend on the initial state. Scoring from
+that sample compares the model with the data where the comparison is fair.
+
+Operators with thresholds above half the input range are never fully driven over such
+a log; their state still carries the initial condition, so a score from that sample is
+still affected by the unknown start (the note says how many of the model's thresholds
+are above half the range). A TDNN has no such state but a delay line: its first
+``delays`` samples are skipped (and, with memory operators, the wipe-out start too).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["score_start", "wipeout_start"]
+
+
+def wipeout_start(x: np.ndarray) -> int:
+    """First sample [index] at which the input has visited both its minimum and maximum."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    return int(max(np.argmin(x), np.argmax(x)))
+
+
+def _thresholds(model: str, direction: str, params: dict[str, Any]) -> np.ndarray | None:
+    try:
+        if model in ("pi", "rdpi"):
+            p = params.get("inverse", params) if direction == "inverse" else params
+            return np.abs(np.asarray(p["thresholds"], dtype=np.float64))
+        if model == "mpi" and direction == "forward":
+            return np.abs(np.asarray(params["play"]["thresholds"], dtype=np.float64))
+    except (KeyError, TypeError, ValueError):
+        return None
+    return None
+
+
+def score_start(
+    model: str,
+    direction: str,
+    x: np.ndarray,
+    params: dict[str, Any],
+    *,
+    score_all: bool = False,
+    min_scored: int = 16,
+) -> tuple[int, list[str]]:
+    """First sample to score and notes that say why.
+
+    Parameters
+    ----------
+    model : str
+        ``pi``, ``mpi``, ``rdpi`` or ``tdnn``.
+    direction : str
+        ``forward`` or ``inverse`` (which thresholds apply).
+    x : ndarray
+        The model's input over the log (V forward, µm inverse).
+    params : dict
+        The model's ``params`` (thresholds, TDNN delays).
+    score_all : bool
+        Score every sample (the caller knows the initial state, or wants it all).
+    min_scored : int
+        Fewest samples left to score; below that every sample is scored, with a note.
+
+    Returns
+    -------
+    (int, list of str)
+        Index of the first scored sample and the notes.
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    if score_all:
+        return 0, []
+    notes: list[str] = []
+    start = 0
+    uses_plays = model != "tdnn" or int(params.get("memory_operators", 0) or 0) > 0
+    if model == "tdnn":
+        start = int(params.get("delays", 0))
+        notes.append(f"the first {start} samples (the TDNN delay line) are not scored")
+    if uses_plays:
+        k = wipeout_start(x)
+        if x.size - k < min_scored:
+            notes.append(
+                "the input reaches one of its extremes only at the end of the log, so the "
+                "initial state is never wiped out: scored from the start"
+            )
+        else:
+            if k > start:
+                start = k
+            half = 0.5 * float(np.ptp(x))
+            r = _thresholds(model, direction, params)
+            above = 0 if r is None else int(np.sum(r > half))
+            note = (
+                "scored from the sample at which the input has visited both its minimum and "
+                "maximum (wiping-out: independent of the unknown initial state for thresholds "
+                f"up to half the input range, {half:.4g})"
+            )
+            if above:
+                note += (
+                    f"; {above} of the model's thresholds are larger: their state still "
+                    "depends on the start, so the score does too"
+                )
+            notes.append(note)
+    return min(start, max(x.size - 1, 0)), notes

@@ -1,0 +1,106 @@
+"""Held-out logs that start mid-loop: wipe-out scoring, --history, and rate warnings."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from conftest import shared_path
+
+from piezoid.cli.main import cli
+from piezoid.data import read_log, write_log
+from piezoid.hysteresis.fitting import evaluate, fit_log
+from piezoid.hysteresis.scoring import score_start, wipeout_start
+from piezoid.metrics import fit_metrics
+
+
+@pytest.fixture(scope="module")
+def measured():
+    log = read_log(shared_path("data", "real", "smarthys-piezo-150V-1Hz", "piezo_150V_1Hz.csv"))
+    start = int(np.argmax(log.u != 0))  # the 1 Hz sine starts at t = 3.26 s
+    return log, start
+
+
+def test_wipeout_start():
+    x = np.array([0.0, 1.0, 3.0, 2.0, -1.0, 0.5, 3.0, -1.0])
+    assert wipeout_start(x) == 4  # max at 2, min at 4: both visited by sample 4
+    k, notes = score_start("pi", "forward", x, {"thresholds": [0.0, 1.0, 2.5]}, min_scored=2)
+    assert k == 4
+    # half the range is 2: the 2.5 threshold is never fully driven, and the note says so
+    assert "1 of the model's thresholds are larger" in notes[0]
+    assert score_start("pi", "forward", x, {}, score_all=True) == (0, [])
+    k, notes = score_start("tdnn", "forward", x, {"delays": 3}, min_scored=2)
+    assert k == 3 and "delay line" in notes[0]
+
+
+@pytest.mark.parametrize("offset_s", [3.0, 3.6])
+def test_mid_loop_log_scores_as_with_history(measured, offset_s):
+    log, start = measured
+    cut = start + round(offset_s / log.dt)
+    train = log.between(log.t[start], log.t[cut])
+    held = log.between(log.t[cut], None)  # starts mid-loop, state unknown to the model
+    fit = fit_log(train, "pi")
+    carried = fit.predictor.predict(log.u[start:], log.dt)[cut - start :]
+    with_history = fit_metrics(log.y[cut:], carried)["rmse_pct"]
+    entry = evaluate(fit, held)
+    assert entry["scored_from_s"] > held.t[0]
+    # the issue's acceptance: within 5 % of the history-carried score
+    assert entry["metrics"]["rmse_pct"] == pytest.approx(with_history, rel=0.05)
+    # from the zero state over every sample the same model looks twice as bad or worse
+    assert evaluate(fit, held, score_all=True)["metrics"]["rmse_pct"] > 2 * with_history
+
+
+def _write(path, log, k0, k1):
+    cols = {"t_s": log.t[k0:k1], "u_V": log.u[k0:k1], "y_um": log.y[k0:k1]}
+    write_log(path, cols, dict.fromkeys(cols, "%.10g"))
+
+
+def test_predict_history_and_scoring_cli(measured, tmp_path):
+    log, start = measured
+    cut = start + round(3.0 / log.dt)
+    _write(tmp_path / "earlier.csv", log, start, cut)
+    _write(tmp_path / "held.csv", log, cut, log.n)
+    runner = CliRunner()
+    r = runner.invoke(
+        cli,
+        [
+            "fit-hysteresis",
+            str(tmp_path / "earlier.csv"),
+            "--model",
+            "pi",
+            "-o",
+            str(tmp_path / "pi.json"),
+            "--validate",
+            str(tmp_path / "held.csv"),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    assert "held.csv: scored from t = " in r.stdout
+    doc = json.loads((tmp_path / "pi.json").read_text())
+    assert doc["metrics"]["validation"][0]["scored_from_s"] > log.t[cut]
+
+    def predict(*extra):
+        out = tmp_path / f"pred{len(extra)}.csv"
+        args = ["predict", str(tmp_path / "pi.json"), str(tmp_path / "held.csv"), "-o", str(out)]
+        r = runner.invoke(cli, [*args, "--overwrite", "--json", *extra])
+        assert r.exit_code == 0, r.output
+        return json.loads(r.stdout), read_log(out, output_col="y_model_um")
+
+    carried, pred = predict("--history", str(tmp_path / "earlier.csv"))
+    assert carried["scored_from_s"] == pytest.approx(log.t[cut], abs=1e-9)
+    assert pred.n == log.n - cut  # LOG only, not the history
+    wiped, _ = predict()
+    zero, _ = predict("--score-all")
+    assert wiped["metrics"]["rmse_pct"] == pytest.approx(carried["metrics"]["rmse_pct"], rel=0.05)
+    assert zero["metrics"]["rmse_pct"] > 2 * carried["metrics"]["rmse_pct"]
+
+
+def test_rate_warning_only_for_rate_dependent_models(measured):
+    log, start = measured
+    slow = log.between(log.t[start], log.t[start] + 3.0)
+    # the same loop ten times faster: PI is rate-independent, so no warning
+    fast = type(slow)(**{**slow.__dict__, "t": slow.t / 10, "dt": slow.dt / 10})
+    fit = fit_log(slow, "pi")
+    assert "warning" not in evaluate(fit, fast)
