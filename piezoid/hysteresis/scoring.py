@@ -84,10 +84,11 @@ def score_start(
         notes.append(f"the first {start} samples (the TDNN delay line) are not scored")
     if uses_plays:
         k = wipeout_start(x)
-        if x.size - k < min_scored:
+        if x.size - k < min_scored or np.ptp(x[k:]) < 0.5 * np.ptp(x):
             notes.append(
-                "the input reaches one of its extremes only at the end of the log, so the "
-                "initial state is never wiped out: scored from the start"
+                "the input does not sweep its range after visiting both extremes (a step, "
+                "a ramp, or an extreme at the end), so the initial state is never wiped "
+                "out: scored from the start, and the score depends on it"
             )
         else:
             if k > start:

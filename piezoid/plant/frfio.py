@@ -27,7 +27,7 @@ def is_frf_csv(path: str | Path) -> bool:
                 if line.strip() and not line.lstrip().startswith("#"):
                     names = {c.strip().lower() for c in line.replace(";", ",").split(",")}
                     return {"re", "im"} <= names and bool(names & {"freq_hz", "w_rad_s", "omega"})
-    except OSError:
+    except (OSError, UnicodeDecodeError):  # the log reader names the problem
         return False
     return False
 

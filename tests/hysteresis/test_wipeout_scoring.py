@@ -31,6 +31,10 @@ def test_wipeout_start():
     # half the range is 2: the 2.5 threshold is never fully driven, and the note says so
     assert "1 of the model's thresholds are larger" in notes[0]
     assert score_start("pi", "forward", x, {}, score_all=True) == (0, [])
+    # a step: after both extremes the input holds still, nothing is wiped out
+    step = np.concatenate([np.zeros(5), np.ones(30)])
+    k, notes = score_start("pi", "forward", step, {})
+    assert k == 0 and "scored from the start" in notes[0]
     k, notes = score_start("tdnn", "forward", x, {"delays": 3}, min_scored=2)
     assert k == 3 and "delay line" in notes[0]
 
