@@ -138,6 +138,7 @@ def fit_plant(
     max_iter: int = 50,
     tol: float = 1e-8,
     allow_unstable: bool = False,
+    delay: float | str = "none",
 ) -> PlantFit:
     """Estimate the frequency response and fit ``B(s)/A(s)`` (``piezoid fit-plant``).
 
@@ -157,6 +158,8 @@ def fit_plant(
         Fit only this band [Hz].
     settle_cycles, max_iter, tol, allow_unstable
         As the ``fit-plant`` options.
+    delay : {"none", "auto"} or float
+        Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
 
     Returns
     -------
@@ -168,35 +171,60 @@ def fit_plant(
     from piezoid.results import plant_artifact
 
     band = tuple(band_hz)
+    delay_text = str(delay)
+    low = delay_text.strip().lower()
+    tau: float | str | None = None if low in ("none", "0") else "auto" if low == "auto" else None
+    if low not in ("none", "0", "auto"):
+        try:
+            tau = float(low)
+        except ValueError:
+            raise ParameterError(f"delay must be none, auto or seconds, got {delay!r}") from None
+        if not (0 <= tau < float("inf")):
+            raise ParameterError(f"delay must be a finite number of seconds >= 0, got {delay!r}")
     src = log_or_frf
+    full = None
     if isinstance(src, (str, Path)):
-        from piezoid.plant.frfio import is_frf_csv, read_frf
+        from piezoid.plant.frfio import is_frf_file, read_frf
 
-        if method in ("auto", "frf") and is_frf_csv(src):
-            from piezoid.data import read_table
+        if method in ("auto", "frf") and is_frf_file(src):
+            import hashlib
 
             frf = read_frf(src)
-            _, source, sha = read_table(src)
+            sha = hashlib.sha256(Path(src).read_bytes()).hexdigest()
+            prov: dict[str, Any] = {"file": Path(src).name, "sha256": sha, "kind": "frf"}
             src = None
-            prov: dict[str, Any] = {"file": source, "sha256": sha, "kind": "frf"}
             method = "frf"
         else:
             src = read_log(src)
     if isinstance(src, FRF):
         frf, prov, method = src, {"kind": "frf"}, "frf"
     if method == "frf":
-        frf = frf.band(*band) if band != (None, None) else frf
+        if band != (None, None):
+            full, frf = frf, frf.band(*band)
     else:
         if method == "auto":
             method = "stepped-sine" if src.frequency_hz is not None else "broadband"
         frf = frf_from_log(src, method, settle_cycles=settle_cycles, band_hz=band)
+        if band != (None, None):
+            full = frf_from_log(src, method, settle_cycles=settle_cycles)
         prov = src.provenance()
     if weights == "auto":
         weights = "coherence" if frf.coherence is not None else "ones"
     pf = _fit(
-        frf, nb, na, weights=weights, max_iter=max_iter, tol=tol, allow_unstable=allow_unstable
+        frf,
+        nb,
+        na,
+        weights=weights,
+        max_iter=max_iter,
+        tol=tol,
+        allow_unstable=allow_unstable,
+        delay=tau,
+        full=full,
     )
-    return PlantFit(plant_artifact(pf, method, prov, weights=weights, band_hz=band), fit=pf)
+    doc = plant_artifact(
+        pf, method, prov, weights=weights, band_hz=band, extra={"delay": delay_text}
+    )
+    return PlantFit(doc, fit=pf)
 
 
 def _plant(plant: Any) -> PlantFit:

@@ -89,6 +89,7 @@ def plant_artifact(
     *,
     weights: str,
     band_hz: tuple[float | None, float | None] = (None, None),
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``plant-model`` artifact of a plant fit.
 
@@ -103,6 +104,8 @@ def plant_artifact(
         Fit weights used.
     band_hz : (float or None, float or None)
         Frequency band fitted [Hz].
+    extra : dict, optional
+        More fit options to record in the provenance (e.g. ``delay``).
     """
     from piezoid.artifacts import make_artifact
     from piezoid.plant.identify import plant_body
@@ -110,6 +113,7 @@ def plant_artifact(
     body = plant_body(pf)
     body["method"] = method
     prov = {**provenance, "method": method, "weights": weights, "band_hz": list(band_hz)}
+    prov.update(extra or {})
     return make_artifact("plant-model", body, provenance=prov)
 
 

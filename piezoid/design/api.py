@@ -69,6 +69,9 @@ def design_method(
     v_range: tuple[float, float] = (0.0, 150.0),
     hysteresis: str | None = None,
     multirate_n: int = 10,
+    sensor_hz: float | None = None,
+    max_accel: float | None = None,
+    max_velocity: float | None = None,
 ) -> Design:
     """Design one method on a plant.
 
@@ -90,16 +93,48 @@ def design_method(
         Name of the hysteresis model used as feedforward (multirate).
     multirate_n : int
         Feedforward updates per feedback sample (multirate).
+    sensor_hz : float, optional
+        Sensor low-pass cut-off [Hz] in the feedback path (pid, rc).
+    max_accel, max_velocity : float, optional
+        fhan's limits [µm/s², µm/s].
+
+    Plants with an integrator (walking stages) go to
+    :func:`piezoid.design.velocity_ff.design_type1_method`.
     """
     spec = design_method_spec(method)
+    doc = plant_document(doc)
+    full = _full(doc)
+    from piezoid.design.type1 import integrator_count
+
+    if integrator_count(full[1]) > 0:
+        from piezoid.design.velocity_ff import design_type1_method
+
+        return design_type1_method(
+            full,
+            method,
+            ts,
+            period_s=period_s,
+            v_range=v_range,
+            sensor_hz=sensor_hz,
+            max_accel=max_accel,
+            max_velocity=max_velocity,
+        )
+    if sensor_hz is not None:
+        raise ParameterError(
+            "--sensor-lowpass is supported for type-1 (integrating) plants; this plant has a "
+            "finite DC gain"
+        )
+    if max_velocity is not None:
+        raise ParameterError("--max-velocity applies to type-1 (integrating) plants only")
     opts = {
         "omega_b": omega_b,
         "period_s": period_s,
         "v_range": tuple(v_range),
         "hysteresis": hysteresis,
         "multirate_n": multirate_n,
+        "max_accel": max_accel,
     }
-    return spec.get("designer")(plant_document(doc), float(ts), opts)
+    return spec.get("designer")(doc, float(ts), opts)
 
 
 def _full(doc: dict[str, Any]) -> tuple[list[float], list[float]]:
@@ -172,7 +207,9 @@ def _backstepping(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
 def _fhan(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
     from piezoid.design.fhan import design_fhan
 
-    return design_fhan(_reduced(doc, "second_order", "fhan"), ts, v_range=o["v_range"])
+    return design_fhan(
+        _reduced(doc, "second_order", "fhan"), ts, v_range=o["v_range"], max_accel=o["max_accel"]
+    )
 
 
 def simulate_design(
@@ -190,6 +227,10 @@ def simulate_design(
 
     if not design_method_spec(controller["method"]).feedback:
         return {}
+    if controller["extra"].get("plant_type") == 1:
+        from piezoid.design.velocity_ff import simulate_type1_design
+
+        return simulate_type1_design(controller, full, ts)
     plant = DiscretePlant.from_tf(*full, ts)
     v_range = tuple(controller["extra"].get("v_range", (0.0, 150.0)))
     stroke = plant.dc * (v_range[1] - v_range[0])
@@ -223,7 +264,9 @@ def controller_body(design: Design, doc: Any, ts: float, discretisation: str) ->
     """Fields of a ``controller`` artifact, with the analysis and the full-plant checks."""
     doc = plant_document(doc)
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
-    ana = analyse(design, full, ts, method=discretisation)
+    from piezoid.plant.identify import plant_delay
+
+    ana = analyse(design, full, ts, method=discretisation, delay_s=plant_delay(doc))
     law_doc = {
         "method": design.method,
         "gains": design.gains,
@@ -248,7 +291,7 @@ def controller_body(design: Design, doc: Any, ts: float, discretisation: str) ->
         "predicted": {"model": ana.get("predicted_model"), "full": ana.get("predicted_full")},
         "simulation": sim,
         "stable_on_full_plant": stable_full,
-        "notes": design.notes,
+        "notes": design.notes + ana.get("notes", []),
         "warnings": ana.get("warnings", []),
         "extra": design.extra,
     }
