@@ -319,11 +319,25 @@ class PlantFit(_Result):
             str(f.get("method", "file")),
         )
 
-    def to_control(self) -> Any:
-        """The plant as a ``control.TransferFunction`` (s in rad/s)."""
+    @property
+    def delay_s(self) -> float:
+        """Dead time τ of ``B(s)/A(s)·e^(-sτ)`` [s] (0 when none was fitted)."""
+        return float(self.doc["tf"].get("delay_s", 0.0) or 0.0)
+
+    def to_control(self, pade_order: int | None = None) -> Any:
+        """The plant as a ``control.TransferFunction`` (s in rad/s).
+
+        A plant with a dead time needs ``pade_order``: the delay is then replaced by a
+        Padé approximant of that order and folded into the transfer function.
+        """
         from piezoid.plant.identify import to_control
 
-        return to_control(self.doc)
+        if self.delay_s > 0 and pade_order is None:
+            raise ParameterError(
+                f"the plant has a {self.delay_s:g} s dead time: pass pade_order= to fold it in"
+            )
+        tf, _ = to_control(self.doc, pade_order=pade_order)
+        return tf
 
     def plot(self, title: str = "") -> Any:
         """Bode plot of the measured FRF and the fitted model; returns the figure."""
