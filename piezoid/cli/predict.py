@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import click
-import numpy as np
 
 from piezoid.cli.options import (
     check_outputs,
@@ -57,6 +56,8 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
     visited its minimum and maximum (see --score-all), or from the start with --history.
     """
     check_outputs(opts["output"], overwrite=opts["overwrite"])
+    import numpy as np
+
     from piezoid.artifacts import load_artifact
     from piezoid.data import write_log
     from piezoid.errors import ParameterError
