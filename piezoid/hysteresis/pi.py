@@ -10,6 +10,11 @@ first loading).
 Weights come from bounded least squares with ``w_i >= 0``, which keeps the model
 monotone and its inverse well defined. The inverse is again a PI model
 (Krejci-Kuhnen), computed in closed form by :meth:`PIModel.inverse`.
+
+With a creep bank (:mod:`piezoid.hysteresis.creep`) the model adds ``Σ c_j z_j[x]``,
+first-order lags of the input with ``c_j >= 0`` identified in the same bounded least
+squares; the inverse is then no longer a PI operator but is still exact, solved sample by
+sample (:meth:`PIModel.inverse_predict`).
 """
 
 from __future__ import annotations
@@ -20,10 +25,21 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import FitError, ParameterError
-from piezoid.hysteresis._lsq import bounded_lstsq
+from piezoid.hysteresis.creep import CreepBank, creep_lags, lag_poles
 from piezoid.hysteresis.operators import count_runs, play
+from piezoid.hysteresis.reduced_lsq import reduce_lstsq, solve_reduced
 
-__all__ = ["PIModel", "equal_thresholds", "fit_pi", "initial_state", "pi_inverse_params"]
+__all__ = [
+    "PIModel",
+    "equal_thresholds",
+    "fit_pi",
+    "initial_state",
+    "pi_bounds",
+    "pi_creep_inverse",
+    "pi_design",
+    "pi_inverse_params",
+    "pi_unpack",
+]
 
 
 #: Lower bound of w0 relative to the mean slope span(y)/span(x): keeps the inverse defined.
@@ -97,6 +113,70 @@ def pi_inverse_params(
     return w_inv, r_inv, y0_inv
 
 
+def pi_creep_inverse(
+    weights: np.ndarray,
+    thresholds: np.ndarray,
+    initial_state: np.ndarray,
+    input_offset: float,
+    output_offset: float,
+    creep: CreepBank,
+    y: np.ndarray,
+    dt: float,
+) -> np.ndarray:
+    """Exact inverse of ``y = Σ w_i F_{r_i}[x - x_off] + b + Σ c_j z_j[x]``, per sample.
+
+    At sample k the creep states ``z_j(k)`` follow from the inputs already found, so
+    ``x(k)`` is the analytic PI inverse (Krejci-Kuhnen) of ``y(k) - b - c·z(k)``. At the
+    first sample the lags are at rest at ``x(0)`` itself, so there the linear weight is
+    ``w_0 + Σ c_j``.
+
+    Parameters
+    ----------
+    weights, thresholds, initial_state : ndarray, shape (n,)
+        The PI part (see :class:`piezoid.hysteresis.pi.PIModel`).
+    input_offset, output_offset : float
+        x_off and b.
+    creep : CreepBank
+        Non-negative weights.
+    y : ndarray, shape (N,)
+        Desired output.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    ndarray, shape (N,)
+        The input x.
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    r = np.asarray(thresholds, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64).ravel()
+    x = np.empty_like(y)
+    if y.size == 0:
+        return x
+    c = np.asarray(creep.weights, dtype=np.float64)
+    a = lag_poles(creep.time_constants, dt)
+    # first sample: creep at rest at x(0), so x(0) solves a PI with w0 + Σc
+    w_first = w.copy()
+    w_first[0] += float(c.sum())
+    wi, ri, si = pi_inverse_params(w_first, r, initial_state)
+    v0 = y[0] - output_offset - float(c.sum()) * input_offset
+    s = np.minimum(np.maximum(si, v0 - ri), v0 + ri)
+    x[0] = float(s @ wi) + input_offset
+    # forward play states after sample 0, then the inverse of the PI part alone
+    p0 = np.minimum(np.maximum(initial_state, x[0] - input_offset - r), x[0] - input_offset + r)
+    wi, ri, s = pi_inverse_params(w, r, p0)
+    z = np.full(a.size, x[0])
+    one_minus_a = 1.0 - a
+    yc = y - output_offset
+    for k in range(1, y.size):
+        z = a * z + one_minus_a * x[k - 1]
+        v = yc[k] - float(c @ z)
+        s = np.minimum(np.maximum(s, v - ri), v + ri)
+        x[k] = float(s @ wi) + input_offset
+    return x
+
+
 @dataclass(frozen=True)
 class PIModel:
     """A PI operator ``y = Σ w_i F_{r_i}[x - input_offset] + output_offset``.
@@ -111,6 +191,8 @@ class PIModel:
         Play states before the first sample (unit of x).
     input_offset, output_offset : float
         Shifts of the input and the output.
+    creep : CreepBank, optional
+        Creep lags of the input added to the output (None: no creep).
     """
 
     thresholds: np.ndarray
@@ -118,21 +200,48 @@ class PIModel:
     initial_state: np.ndarray
     input_offset: float = 0.0
     output_offset: float = 0.0
+    creep: CreepBank | None = None
 
     def __call__(
         self, x: np.ndarray, y0: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Output for input ``x`` and the final play states (to continue a long log)."""
+        """Output of the PI part for input ``x`` and the final play states (no creep)."""
         state = self.initial_state if y0 is None else y0
         f, final = play(np.asarray(x, dtype=np.float64) - self.input_offset, self.thresholds, state)
         return f @ self.weights + self.output_offset, final
 
+    def _need_dt(self, dt: float | None) -> float:
+        if dt is None:
+            raise ParameterError("a PI model with creep needs the sample period dt")
+        return float(dt)
+
     def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
-        """Output for input ``x`` (``dt`` is unused; PI is rate-independent)."""
-        return self(x)[0]
+        """Output for input ``x`` sampled at ``dt`` [s] (needed only with creep)."""
+        out = self(x)[0]
+        if self.creep is not None:
+            out = out + self.creep.predict(x, self._need_dt(dt))
+        return out
+
+    def inverse_predict(self, y: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """The input that gives output ``y``: exact, with or without creep."""
+        if self.creep is None:
+            return self.inverse().predict(y)
+        return pi_creep_inverse(
+            self.weights,
+            self.thresholds,
+            self.initial_state,
+            self.input_offset,
+            self.output_offset,
+            self.creep,
+            y,
+            self._need_dt(dt),
+        )
 
     def inverse(self) -> PIModel:
-        """The analytic inverse: ``inverse()(self(x)) == x``."""
+        """The analytic inverse of the PI part: ``inverse()(self(x)) == x`` without creep.
+
+        With creep use :meth:`inverse_predict` (the inverse is then not a PI operator).
+        """
         w_inv, r_inv, y0_inv = pi_inverse_params(self.weights, self.thresholds, self.initial_state)
         return PIModel(
             thresholds=r_inv,
@@ -144,13 +253,16 @@ class PIModel:
 
     def to_params(self) -> dict[str, Any]:
         """JSON-ready parameters (the ``params`` of a hysteresis-model artifact)."""
-        return {
+        out: dict[str, Any] = {
             "thresholds": self.thresholds.tolist(),
             "weights": self.weights.tolist(),
             "initial_state": self.initial_state.tolist(),
             "input_offset": self.input_offset,
             "output_offset": self.output_offset,
         }
+        if self.creep is not None:
+            out["creep"] = self.creep.to_params()
+        return out
 
     @classmethod
     def from_params(cls, p: dict[str, Any]) -> PIModel:
@@ -159,7 +271,8 @@ class PIModel:
             r = np.asarray(p["thresholds"], dtype=np.float64)
             w = np.asarray(p["weights"], dtype=np.float64)
             y0 = np.asarray(p["initial_state"], dtype=np.float64)
-            m = cls(r, w, y0, float(p["input_offset"]), float(p["output_offset"]))
+            creep = CreepBank.from_params(p["creep"]) if p.get("creep") is not None else None
+            m = cls(r, w, y0, float(p["input_offset"]), float(p["output_offset"]), creep)
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"PI parameters are incomplete or malformed: {exc}") from None
         if not (r.ndim == w.ndim == y0.ndim == 1 and r.size == w.size == y0.size > 0):
@@ -168,6 +281,8 @@ class PIModel:
             )
         if (r < 0).any():
             raise ParameterError("PI thresholds must be >= 0")
+        if creep is not None and (creep.weights < 0).any():
+            raise ParameterError("PI creep weights must be >= 0")
         return m
 
 
@@ -200,12 +315,62 @@ class PIFit:
     residual_rms: float
 
 
+def pi_design(
+    x: np.ndarray,
+    thresholds: np.ndarray,
+    y0: np.ndarray,
+    creep_time_constants: np.ndarray | None = None,
+    dt: float | None = None,
+) -> np.ndarray:
+    """Regressors of the PI least squares: play outputs, creep lags, then a ones column.
+
+    Returns
+    -------
+    ndarray, shape (n, n_operators + n_creep + 1)
+    """
+    f, _ = play(x, thresholds, y0)
+    cols = [f]
+    if creep_time_constants is not None and len(creep_time_constants):
+        if dt is None:
+            raise ParameterError("creep lags need the sample period dt")
+        cols.append(creep_lags(x, creep_time_constants, dt))
+    cols.append(np.ones((x.size, 1)))
+    return np.hstack(cols)
+
+
+def pi_bounds(x: np.ndarray, y: np.ndarray, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of :func:`pi_design`'s coefficients: weights >= 0 (w0 above a floor), free offset."""
+    lb = np.zeros(n_columns)
+    lb[-1] = -np.inf
+    # the linear term keeps a small positive weight so the inverse exists
+    lb[0] = W0_FLOOR * float(np.ptp(y)) / max(float(np.ptp(x)), np.finfo(float).tiny)
+    return lb, np.full(n_columns, np.inf)
+
+
+def pi_unpack(
+    theta: np.ndarray, thresholds: np.ndarray, y0: np.ndarray, creep_time_constants: np.ndarray
+) -> PIModel:
+    """The model of a coefficient vector laid out as :func:`pi_design`'s columns."""
+    n = thresholds.size
+    m = len(creep_time_constants)
+    creep = CreepBank(np.asarray(creep_time_constants, float), theta[n : n + m]) if m else None
+    return PIModel(
+        thresholds=thresholds,
+        weights=theta[:n],
+        initial_state=y0,
+        output_offset=float(theta[-1]),
+        creep=creep,
+    )
+
+
 def fit_pi(
     x: np.ndarray,
     y: np.ndarray,
     *,
     n_operators: int = 10,
     initial: str | np.ndarray = "zero",
+    creep_time_constants: np.ndarray | None = None,
+    dt: float | None = None,
 ) -> PIFit:
     """Fit a classical PI model by least squares with non-negative weights.
 
@@ -219,6 +384,11 @@ def fit_pi(
         Number of play operators including the linear one (r = 0).
     initial : {"zero", "periodic"} or ndarray
         Initial play states.
+    creep_time_constants : ndarray, optional
+        τ_j [s] of a creep bank identified jointly (non-negative weights); None or
+        empty for none.
+    dt : float, optional
+        Sample period [s]; required with creep.
 
     Returns
     -------
@@ -229,12 +399,9 @@ def fit_pi(
     check_identifiable(x, n_operators)
     r = equal_thresholds(x, n_operators)
     y0 = initial_state(x, r, initial)
-    f, _ = play(x, r, y0)
-    a = np.column_stack([f, np.ones(x.size)])
-    lb = np.concatenate([np.zeros(n_operators), [-np.inf]])
-    # the linear term keeps a small positive weight so the inverse exists
-    lb[0] = W0_FLOOR * float(np.ptp(y)) / max(float(np.ptp(x)), np.finfo(float).tiny)
-    theta, rms = bounded_lstsq(a, y, lb, np.full(n_operators + 1, np.inf))
-    w, b = theta[:-1], float(theta[-1])
-    model = PIModel(thresholds=r, weights=w, initial_state=y0, output_offset=b)
-    return PIFit(model=model, residual_rms=rms)
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    a = pi_design(x, r, y0, taus, dt)
+    lb, ub = pi_bounds(x, y, a.shape[1])
+    theta = solve_reduced(reduce_lstsq(a, y), lb, ub)
+    rms = float(np.sqrt(np.mean((a @ theta - y) ** 2)))
+    return PIFit(model=pi_unpack(theta, r, y0, taus), residual_rms=rms)

@@ -1,0 +1,289 @@
+"""Linear creep: a bank of first-order lags of the input with non-negative weights.
+
+After a voltage step a piezo stack jumps most of the way at once and then keeps
+drifting for seconds. piezoid models the drift as
+
+    y_creep(k) = Σ_j c_j z_j(k),   τ_j z_j' + z_j = x   (ZOH-exact, one sample delay)
+    z_j(k) = a_j z_j(k-1) + (1 - a_j) x(k-1),   a_j = exp(-T / τ_j)
+
+added to the rate-independent hysteresis output, with time constants τ_j log-spaced
+from about 10 ms to 10 s and weights ``c_j >= 0``. The lags start at rest at the first
+input sample (``z_j(0) = x(0)``).
+
+Why first-order lags of the input rather than Kuhnen's creep operator (a superposition
+of creep elements driven by the hysteresis output): the lag columns depend only on the
+drive, so they enter the same bounded linear least squares as the play operators (one
+solve, no outer loop); non-negative weights keep the combined model monotone and its
+inverse exact; and a log-spaced bank of lags approximates the logarithmic creep law
+``1 + γ log10(t / τ0)`` of a piezo stack over the decades the bank spans, which a single
+operator cannot. The lags see the input, not the hysteresis output: for a stack whose
+creep grows with the hysteretic displacement the difference is second order (creep of a
+few per cent of a loop a few per cent wide).
+
+Because ``z_j(k)`` depends only on inputs before sample k, the inverse is solved exactly
+sample by sample: the creep states are known from the drive already computed, so the
+instantaneous part is the ordinary analytic PI inverse
+(:func:`piezoid.hysteresis.pi.pi_creep_inverse`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+
+__all__ = [
+    "CREEP_PER_DECADE",
+    "CREEP_TAU_MAX_S",
+    "CREEP_TAU_MIN_S",
+    "CreepBank",
+    "CreepChoice",
+    "auto_time_constants",
+    "choose_creep",
+    "creep_lags",
+    "lag_poles",
+    "slow_content",
+    "spaced_time_constants",
+]
+
+#: Shortest creep time constant [s]: faster drift belongs to the plant dynamics.
+CREEP_TAU_MIN_S = 0.01
+#: Longest creep time constant [s].
+CREEP_TAU_MAX_S = 10.0
+#: Time constants per decade of ``--creep auto``: neighbours 2.15x apart, so a single
+#: lag between two of them is shared by both and still located by their weights.
+CREEP_PER_DECADE = 3
+#: A time constant needs the log to last this many times longer to be identified.
+CREEP_LENGTH_FACTOR = 3.0
+#: Shortest time constant in sample periods (the lag must be resolved by the sampling).
+CREEP_MIN_SAMPLES = 5.0
+#: :func:`slow_content` under which a lag is taken as not identifiable (the input never
+#: holds or moves slowly on that time scale).
+SLOW_CONTENT_MIN = 0.2
+#: The time scale on which an identification log must have slow content for creep to be
+#: identifiable at all [s]: seconds-long drift is not seen on a log that only moves faster.
+CREEP_CHECK_TAU_S = 0.1
+
+
+def lag_poles(time_constants_s: np.ndarray, dt: float) -> np.ndarray:
+    """Discrete lag poles ``a_j = exp(-T / τ_j)``."""
+    if not (np.isfinite(dt) and dt > 0):
+        raise ParameterError(f"sample period must be positive for the creep lags, got {dt}")
+    return np.exp(-dt / np.asarray(time_constants_s, dtype=np.float64))
+
+
+def creep_lags(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.ndarray:
+    """Lag states ``z_j(k)`` of input ``x`` for each time constant, at rest at ``x(0)``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Input (V for a forward model).
+    time_constants_s : ndarray, shape (m,)
+        τ_j [s].
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+        ``z_j(k)`` in the unit of x.
+    """
+    from scipy.signal import lfilter
+
+    x = np.asarray(x, dtype=np.float64).ravel()
+    a = lag_poles(time_constants_s, dt)
+    out = np.empty((x.size, a.size))
+    if x.size == 0:
+        return out
+    for j, aj in enumerate(a):
+        # direct form II transposed with b = [0, 1 - a]: the state zi = x(0) gives z(0) = x(0)
+        out[:, j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
+    return out
+
+
+def auto_time_constants(duration_s: float, dt: float) -> np.ndarray:
+    """Time constants of ``--creep auto`` for a log of this length and sample period.
+
+    Log-spaced at :data:`CREEP_PER_DECADE` per decade from ``max(10 ms, 5 T)`` to
+    ``min(10 s, duration / 3)``; empty when that range is empty (log too short).
+    """
+    lo = max(CREEP_TAU_MIN_S, CREEP_MIN_SAMPLES * dt)
+    hi = min(CREEP_TAU_MAX_S, duration_s / CREEP_LENGTH_FACTOR)
+    if not hi > lo:
+        return np.zeros(0)
+    n = int(np.ceil(np.log10(hi / lo) * CREEP_PER_DECADE)) + 1
+    return np.geomspace(lo, hi, max(n, 2))
+
+
+def spaced_time_constants(n: int, duration_s: float, dt: float) -> np.ndarray:
+    """``n`` log-spaced time constants over the range :func:`auto_time_constants` uses."""
+    if n < 1:
+        raise ParameterError(f"--creep must be none, auto or a count >= 1, got {n}")
+    lo = max(CREEP_TAU_MIN_S, CREEP_MIN_SAMPLES * dt)
+    hi = max(min(CREEP_TAU_MAX_S, duration_s / CREEP_LENGTH_FACTOR), lo)
+    return np.geomspace(lo, hi, n) if n > 1 else np.array([np.sqrt(lo * hi)])
+
+
+def slow_content(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.ndarray:
+    """Variance of the lag of ``x`` relative to the variance of ``x``, per time constant.
+
+    ``Σ_f P(f) / (1 + (2π f τ)²) / Σ_f P(f)`` over the input's power spectrum (DC
+    excluded): near 1 when the input moves slowly against τ, near 0 when it only moves
+    fast (the lag is then a constant). A lag with time constant τ only differs from a
+    constant, and so only shows drift, where the input changes on time scales of τ or
+    longer.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        Fractions in [0, 1].
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    spec = np.abs(np.fft.rfft(x - x.mean()))[1:] ** 2
+    freq = np.fft.rfftfreq(x.size, dt)[1:]
+    total = float(spec.sum())
+    tau = np.asarray(time_constants_s, dtype=np.float64)
+    if total <= 0 or tau.size == 0:
+        return np.zeros(tau.size)
+    gain = 1.0 / (1.0 + (2 * np.pi * np.outer(tau, freq)) ** 2)
+    return np.clip(gain @ spec / total, 0.0, 1.0)
+
+
+@dataclass(frozen=True)
+class CreepChoice:
+    """Creep time constants chosen for a log, with the reason when creep is left out.
+
+    Attributes
+    ----------
+    time_constants : ndarray, shape (m,)
+        τ_j [s] to identify (empty: no creep).
+    slow_content : float
+        :func:`slow_content` of the input at :data:`CREEP_CHECK_TAU_S`.
+    warning : str or None
+        Why creep is not identifiable on this log, and what to fit it on.
+    """
+
+    time_constants: np.ndarray
+    slow_content: float
+    warning: str | None = None
+
+
+def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
+    """Time constants for ``--creep none|auto|N`` on an identification input.
+
+    ``auto`` takes :func:`auto_time_constants` for the log's length and sample period and
+    keeps those with enough slow content (:data:`SLOW_CONTENT_MIN`); ``N`` takes N
+    log-spaced ones over the same range. Either way, when the input has almost no
+    variance on time scales of :data:`CREEP_CHECK_TAU_S` and longer (fast bursts, a
+    fast sine) the drift cannot be told from rate effects: ``auto`` then fits no creep and
+    both return a warning.
+
+    Parameters
+    ----------
+    spec : "none", "auto" or int
+    x : ndarray, shape (n,)
+        Identification input.
+    dt : float
+        Sample period [s].
+    """
+    x = np.asarray(x, dtype=np.float64).ravel()
+    if spec == "none" or spec == 0:
+        return CreepChoice(np.zeros(0), 0.0)
+    duration = x.size * dt
+    check = float(slow_content(x, np.array([CREEP_CHECK_TAU_S]), dt)[0])
+    if spec == "auto":
+        taus = auto_time_constants(duration, dt)
+        if taus.size == 0:
+            return CreepChoice(
+                taus,
+                check,
+                f"creep not fitted: the log lasts {duration:.3g} s, too short for time "
+                f"constants of {CREEP_TAU_MIN_S * 1e3:.0f} ms and more; use a log of several "
+                "seconds",
+            )
+        taus = taus[slow_content(x, taus, dt) >= SLOW_CONTENT_MIN]
+    else:
+        try:
+            n = int(spec)
+        except (TypeError, ValueError):
+            raise ParameterError(f"--creep must be none, auto or a count, got {spec!r}") from None
+        taus = spaced_time_constants(n, duration, dt)
+    warning = None
+    if check < SLOW_CONTENT_MIN or taus.size == 0:
+        warning = (
+            f"creep is not identifiable from this log: only {100 * check:.0f} % of the "
+            f"input's variance is slower than {CREEP_CHECK_TAU_S:g} s time scales "
+            f"(fast bursts or sines); "
+            + ("creep not fitted. " if spec == "auto" else "the creep weights are not creep. ")
+            + "Fit creep on a slow log that holds or reverses over seconds (two-tone, steps)"
+        )
+        if spec == "auto":
+            taus = np.zeros(0)
+    return CreepChoice(taus, check, warning)
+
+
+@dataclass(frozen=True)
+class CreepBank:
+    """Creep lags ``Σ c_j z_j`` added to a hysteresis model's output.
+
+    Attributes
+    ----------
+    time_constants : ndarray, shape (m,)
+        τ_j [s], increasing.
+    weights : ndarray, shape (m,)
+        c_j (unit of y per unit of x); non-negative in a forward model (an identified
+        RDPI inverse has non-positive ones).
+    """
+
+    time_constants: np.ndarray
+    weights: np.ndarray
+
+    def lags(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Lag states, shape (n, m); see :func:`creep_lags`."""
+        return creep_lags(x, self.time_constants, dt)
+
+    def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Creep output ``Σ c_j z_j(k)`` for input ``x`` sampled at ``dt`` [s]."""
+        return self.lags(x, dt) @ self.weights
+
+    def dominant_time_constant(self) -> float:
+        """The time constant carrying most weight [s], 0 when all weights are 0.
+
+        Located between the bank's points: the weight-weighted geometric mean over the
+        largest weight and its two neighbours (a single true lag between two bank
+        points is shared by both).
+        """
+        w = np.abs(self.weights)
+        if w.size == 0 or not w.any():
+            return 0.0
+        k = int(np.argmax(w))
+        sl = slice(max(k - 1, 0), k + 2)
+        ww, tt = w[sl], self.time_constants[sl]
+        return float(np.exp(np.sum(ww * np.log(tt)) / np.sum(ww)))
+
+    def to_params(self) -> dict[str, Any]:
+        """JSON-ready parameters (``params.creep`` of a hysteresis-model artifact)."""
+        return {
+            "time_constants_s": self.time_constants.tolist(),
+            "weights": self.weights.tolist(),
+            "dominant_time_constant_s": self.dominant_time_constant(),
+            "initial_state": "rest at the first input sample",
+        }
+
+    @classmethod
+    def from_params(cls, p: dict[str, Any]) -> CreepBank:
+        """Rebuild from :meth:`to_params` output, checking shapes and signs."""
+        try:
+            tau = np.asarray(p["time_constants_s"], dtype=np.float64)
+            w = np.asarray(p["weights"], dtype=np.float64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"creep parameters are incomplete or malformed: {exc}") from None
+        if tau.ndim != 1 or tau.shape != w.shape:
+            raise ParameterError("creep time_constants_s and weights must be equal-length lists")
+        if (tau <= 0).any() or not np.isfinite(tau).all() or not np.isfinite(w).all():
+            raise ParameterError("creep time constants must be positive and finite")
+        return cls(tau, w)

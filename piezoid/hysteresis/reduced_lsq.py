@@ -1,0 +1,100 @@
+"""Bounded least squares on a factorisation computed once, and reused.
+
+A hysteresis fit here is a tall problem: n = 20 000 samples, p = 10-30 coefficients.
+:func:`reduce_lstsq` compresses it to p x p once — ``||A x - b||² = ||R z - c||² + ρ²``
+with the columns of A scaled to unit norm (``x = z / s``) — and :func:`solve_reduced`
+solves the bounds on that small system with :func:`piezoid.hysteresis._lsq.bounded_lstsq`.
+A bootstrap replicate ``b* = A x̂ + e*`` only changes ``c`` by ``R⁻ᵀ Sᵀ Aᵀ e*``, so B
+replicates cost one n x p x B product and B small solves (:func:`replicate_rhs`).
+
+R comes from the Cholesky factor of the scaled Gram matrix (one BLAS product, far faster
+than a Householder QR of the n x p matrix); when the Gram matrix is too ill-conditioned
+for Cholesky the thin QR of ``[A b]`` is used instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from piezoid.hysteresis._lsq import bounded_lstsq
+
+__all__ = ["ReducedLSQ", "reduce_lstsq", "replicate_rhs", "solve_reduced"]
+
+
+@dataclass(frozen=True)
+class ReducedLSQ:
+    """The p x p form of ``min ||A x - b||`` (see the module docstring).
+
+    Attributes
+    ----------
+    r : ndarray, shape (p, p)
+        Upper-triangular factor of the column-scaled A.
+    c : ndarray, shape (p,)
+        ``Qᵀ b`` in the scaled coordinates.
+    scale : ndarray, shape (p,)
+        Column norms s of A (``x = z / s``).
+    """
+
+    r: np.ndarray
+    c: np.ndarray
+    scale: np.ndarray
+
+
+def reduce_lstsq(a: np.ndarray, b: np.ndarray, extra_gram: np.ndarray | None = None) -> ReducedLSQ:
+    """Factorise ``min ||A x - b||² (+ xᵀ D x)`` once.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, p)
+    b : ndarray, shape (n,)
+    extra_gram : ndarray, shape (p, p), optional
+        A positive semi-definite penalty D in the unscaled coordinates (a ridge).
+    """
+    scale = np.sqrt(np.einsum("ij,ij->j", a, a))
+    scale = np.where(scale > 0, scale, 1.0)
+    gram = (a.T @ a) / np.outer(scale, scale)
+    if extra_gram is not None:
+        gram = gram + extra_gram / np.outer(scale, scale)
+    atb = (a.T @ b) / scale
+    try:
+        lower = np.linalg.cholesky(gram)
+        if np.min(np.abs(np.diag(lower))) < 1e-7 * np.max(np.abs(np.diag(lower))):
+            raise np.linalg.LinAlgError("ill-conditioned Gram matrix")
+        r = lower.T
+        c = np.linalg.solve(lower, atb)
+    except np.linalg.LinAlgError:
+        aug = a / scale
+        if extra_gram is not None:
+            # a square root of the penalty as extra rows
+            w, v = np.linalg.eigh(extra_gram / np.outer(scale, scale))
+            aug = np.vstack([aug, (v * np.sqrt(np.maximum(w, 0.0))).T])
+            b = np.concatenate([b, np.zeros(a.shape[1])])
+        raug = np.linalg.qr(np.column_stack([aug, b]), mode="r")
+        p = a.shape[1]
+        r, c = raug[:p, :p], raug[:p, p]
+    return ReducedLSQ(r=r, c=c, scale=scale)
+
+
+def solve_reduced(
+    red: ReducedLSQ, lb: np.ndarray, ub: np.ndarray, c: np.ndarray | None = None
+) -> np.ndarray:
+    """``argmin ||A x - b||`` with ``lb <= x <= ub`` on the reduced system (or with ``c``)."""
+    lb = np.asarray(lb, dtype=np.float64)
+    ub = np.asarray(ub, dtype=np.float64)
+    z, _ = bounded_lstsq(red.r, red.c if c is None else c, lb * red.scale, ub * red.scale)
+    return z / red.scale
+
+
+def replicate_rhs(red: ReducedLSQ, a: np.ndarray, x_hat: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Reduced right-hand sides of ``b* = A x̂ + e*`` for columns of ``e`` (n x B).
+
+    Returns
+    -------
+    ndarray, shape (p, B)
+        ``R ẑ + R⁻ᵀ (Aᵀ e* / s)`` for each replicate.
+    """
+    ate = (a.T @ e) / red.scale[:, None]
+    delta = np.linalg.solve(red.r.T, ate)
+    return (red.r @ (x_hat * red.scale))[:, None] + delta
