@@ -20,6 +20,33 @@ from piezoid.cli.options import (
 )
 
 
+class CreepSpec(click.ParamType):
+    """``none``, ``auto`` or a positive count of creep time constants."""
+
+    name = "none|auto|N"
+
+    def convert(self, value: Any, param: Any, ctx: Any) -> str | int:
+        if isinstance(value, int) or value in ("none", "auto"):
+            return value
+        try:
+            n = int(value)
+        except (TypeError, ValueError):
+            self.fail(f"must be none, auto or a count >= 1, got {value!r}", param, ctx)
+        if n < 0:
+            self.fail(f"must be none, auto or a count >= 1, got {n}", param, ctx)
+        return "none" if n == 0 else n
+
+
+#: ``--creep`` help, shared with compare-hysteresis.
+CREEP_HELP = (
+    "Creep lags identified with the weights (pi, mpi, rdpi): none, auto (time constants "
+    "log-spaced 3 per decade from max(10 ms, 5 T) to min(10 s, log length / 3), those the "
+    "log has slow content for), or N log-spaced over that range. The creep operator is a "
+    "bank of first-order lags of the input with weights >= 0: linear in the weights, so it "
+    "is fitted in the same bounded least squares, and the inverse stays exact."
+)
+
+
 def inverse_path(path: str) -> str:
     """Where ``--direction both`` writes the inverse model: ``NAME.inverse.json``."""
     p = Path(path)
@@ -81,6 +108,24 @@ def inverse_path(path: str) -> str:
     multiple=True,
     type=click.Path(dir_okay=False),
     help="Held-out log (repeatable).",
+)
+@click.option("--creep", type=CreepSpec(), default="none", show_default=True, help=CREEP_HELP)
+@click.option(
+    "--bootstrap",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Bootstrap replicates for parameter intervals (residual moving-block bootstrap: "
+    "the input and so every operator state are kept, the residuals are resampled in blocks "
+    "that keep their correlation); tdnn: an ensemble of N seeds giving a prediction band. "
+    "Uses --seed.",
+)
+@click.option(
+    "--level",
+    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
+    default=0.9,
+    show_default=True,
+    help="Coverage of the bootstrap intervals.",
 )
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
 @log_options
@@ -144,7 +189,11 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                     "memory_operators": opts["memory_operators"],
                 },
                 progress=_progress() if opts["model"] == "tdnn" else None,
+                creep=opts["creep"],
             )
+            creep_warning = fit.info.get("creep", {}).get("warning")
+            if creep_warning and direction == directions[0]:
+                note(ctx, f"warning: {train.source}: {creep_warning}")
             validation = [evaluate(fit, v) for v in held_out]
             for v in validation:
                 if "warning" in v:
@@ -166,6 +215,25 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                     "output": log.units["output" if direction == "forward" else "input"],
                 },
             }
+            if opts["bootstrap"]:
+                from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
+
+                body["uncertainty"] = bootstrap_hysteresis(
+                    fit,
+                    train,
+                    opts["bootstrap"],
+                    level=opts["level"],
+                    seed=opts["seed"],
+                    n_deadzones=opts["deadzones"],
+                    refine=opts["refine"],
+                    tdnn={
+                        "delays": opts["delays"],
+                        "hidden": opts["hidden"],
+                        "epochs": opts["epochs"],
+                        "division": opts["division"],
+                        "memory_operators": opts["memory_operators"],
+                    },
+                )
             docs.append(
                 (outputs[direction], make_artifact("hysteresis-model", body, provenance=prov))
             )
@@ -177,6 +245,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                     "channel": ch,
                     "metrics": body["metrics"],
                     "fit": fit.info,
+                    "uncertainty": body.get("uncertainty"),
                 }
             )
         for path, doc in docs:
@@ -262,6 +331,45 @@ def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
             f"c4 {p['c4']:.4g} s  c0 {p['c0']:.4g}"
         )
         click.echo("  d " + " ".join(f"{d:.4g}" for d in p["d"]))
+    creep = _creep_params(fit.params)
+    if creep is not None:
+        taus = ", ".join(f"{t:.3g}" for t in creep["time_constants_s"])
+        click.echo(
+            f"  creep: {len(creep['weights'])} lags (tau {taus} s), dominant tau "
+            f"{creep['dominant_time_constant_s']:.3g} s (approximate: located between bank points)"
+        )
+    elif "creep" in fit.info:
+        click.echo("  creep: none fitted")
+    if res.get("uncertainty"):
+        _intervals(res["uncertainty"])
+
+
+def _creep_params(params: dict[str, Any]) -> dict[str, Any] | None:
+    return params.get("creep") or params.get("play", {}).get("creep")
+
+
+def _intervals(unc: dict[str, Any]) -> None:
+    """One line per bootstrap interval (vectors element by element, compactly)."""
+    pct = 100 * unc["level"]
+    if unc["method"] == "seed-ensemble":
+        band = unc["prediction_band"]
+        click.echo(
+            f"  {pct:.0f} % band of {unc['n']} networks on {band['file']}: mean width "
+            f"{band['mean_width']:.4g}, max {band['max_width']:.4g}; "
+            f"{100 * band['share_of_target_inside']:.0f} % of the target inside"
+        )
+        return
+    click.echo(
+        f"  {pct:.0f} % bootstrap intervals ({unc['n']} replicates, residual blocks of "
+        f"{unc['block_length_samples']} samples):"
+    )
+    for name, iv in unc["params"].items():
+        lo, hi = iv["low"], iv["high"]
+        if isinstance(lo, list):
+            cells = " ".join(f"[{a:.3g}, {b:.3g}]" for a, b in zip(lo, hi, strict=True))
+        else:
+            cells = f"[{lo:.4g}, {hi:.4g}]"
+        click.echo(f"    {name}: {cells}")
 
 
 def _plot(path: str, fits: list[Any], train: Any, held_out: list[Any]) -> None:

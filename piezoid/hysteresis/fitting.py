@@ -8,6 +8,10 @@ runs the fit, and converts between model objects and the ``params`` of a
 Directions: ``forward`` maps voltage to displacement, ``inverse`` maps displacement to
 voltage. PI and modified PI inverses are analytic (the forward fit, inverted); the
 rate-dependent PI inverse is identified on swapped data (seed 000).
+
+Creep (``creep="auto"`` or a count): a bank of first-order lags of the model input is
+identified jointly with the operator weights (:mod:`piezoid.hysteresis.creep`); the
+PI and modified PI inverses then include it exactly.
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ class _Inverted:
 
     def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
         if hasattr(self.model, "inverse_predict"):
-            return self.model.inverse_predict(x)
+            return self.model.inverse_predict(x, dt)
         return self.model.inverse().predict(x)
 
 
@@ -125,6 +129,7 @@ def fit_log(
     refine: bool = True,
     tdnn: dict[str, Any] | None = None,
     progress: Any = None,
+    creep: str | int = "none",
 ) -> HysteresisFit:
     """Fit one hysteresis model to a (single-channel) log in one direction.
 
@@ -151,6 +156,10 @@ def fit_log(
         operators appended to the delay line; default 0).
     progress : callable, optional
         TDNN progress callback ``(epoch, mse, mu)``.
+    creep : "none", "auto" or int
+        Creep lags identified with the PI, MPI and RDPI weights
+        (:func:`piezoid.hysteresis.creep.choose_creep`); ``info["creep"]`` records the
+        time constants and, when the log cannot identify creep, a warning.
 
     Returns
     -------
@@ -171,6 +180,7 @@ def fit_log(
     if sigma < 0:
         raise ParameterError(f"--smooth must be >= 0 samples, got {sigma}")
     info: dict[str, Any] = {"smooth_sigma_samples": sigma, "initial_state": initial}
+    taus = _creep_time_constants(log, model, direction, sigma, creep, info)
     if model == "tdnn":
         from piezoid.hysteresis.tdnn import fit_tdnn
 
@@ -186,7 +196,9 @@ def fit_log(
         from piezoid.hysteresis.rdpi import fit_rdpi
 
         x, target = io_for(log, direction, sigma)
-        fit = fit_rdpi(x, target, log.dt, n_operators=n_op, direction=direction)
+        fit = fit_rdpi(
+            x, target, log.dt, n_operators=n_op, direction=direction, creep_time_constants=taus
+        )
         predictor = fit.model
         params = fit.model.to_params()
         info["max_input_rate"] = fit.max_rate
@@ -197,14 +209,25 @@ def fit_log(
         if model == "pi":
             from piezoid.hysteresis.pi import fit_pi
 
-            fwd = fit_pi(u, y, n_operators=n_op, initial=initial).model
+            fwd = fit_pi(
+                u, y, n_operators=n_op, initial=initial, creep_time_constants=taus, dt=log.dt
+            ).model
             params = fwd.to_params()
-            params["inverse"] = fwd.inverse().to_params()
+            if fwd.creep is None:
+                # with creep the inverse is no PI operator (it is solved per sample)
+                params["inverse"] = fwd.inverse().to_params()
         else:
             from piezoid.hysteresis.mpi import fit_mpi
 
             mfit = fit_mpi(
-                u, y, n_operators=n_op, n_deadzones=n_deadzones, initial=initial, refine=refine
+                u,
+                y,
+                n_operators=n_op,
+                n_deadzones=n_deadzones,
+                initial=initial,
+                refine=refine,
+                creep_time_constants=taus,
+                dt=log.dt,
             )
             fwd = mfit.model
             params = fwd.to_params()
@@ -225,6 +248,29 @@ def fit_log(
             raise FitError(f"the fitted {model} model overflows on its own data: {exc}") from None
     train = fit_metrics(target, out)
     return HysteresisFit(model, direction, predictor, params, train, info)
+
+
+def _creep_time_constants(
+    log: Log, model: str, direction: str, sigma: float, creep: str | int, info: dict[str, Any]
+) -> np.ndarray:
+    """Creep time constants for ``fit_log`` (empty for none), noted in ``info["creep"]``."""
+    from piezoid.hysteresis.creep import choose_creep
+
+    if creep in ("none", 0):
+        return np.zeros(0)
+    if model == "tdnn":
+        raise ParameterError("--creep applies to pi, mpi and rdpi, not tdnn")
+    # PI and MPI identify the forward model (inverted analytically); RDPI its direction
+    x, _ = io_for(log, direction if model == "rdpi" else "forward", sigma)
+    choice = choose_creep(creep, x, log.dt)
+    info["creep"] = {
+        "spec": str(creep),
+        "time_constants_s": choice.time_constants.tolist(),
+        "slow_content": choice.slow_content,
+    }
+    if choice.warning:
+        info["creep"]["warning"] = choice.warning
+    return choice.time_constants
 
 
 def evaluate(fit: HysteresisFit, log: Log) -> dict[str, Any]:

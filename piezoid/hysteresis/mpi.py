@@ -26,6 +26,7 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 from piezoid.hysteresis._lsq import bounded_lm, bounded_lstsq
+from piezoid.hysteresis.creep import CreepBank, creep_lags
 from piezoid.hysteresis.operators import dead_zone, play
 from piezoid.hysteresis.pi import (
     PIModel,
@@ -97,19 +98,19 @@ class MPIModel:
     def _s_forward(self) -> tuple[np.ndarray, np.ndarray]:
         return dead_zone_inverse(_slopes_to_weights(self.dz_slopes), self.dz_thresholds)
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Output ``z = z_min + S'^{-1}[H[x] + b]``."""
-        v = self.hysteresis.predict(x)
+    def __call__(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
+        """Output ``z = z_min + S'^{-1}[H[x] + b]`` (H with its creep lags, if any)."""
+        v = self.hysteresis.predict(x, dt)
         ws, d = self._s_forward()
         return self.output_min + _dz_apply(v, ws, d)
 
     def predict(self, x: np.ndarray, dt: float | None = None) -> np.ndarray:
-        """Forward output for input ``x`` (``dt`` unused)."""
-        return self(x)
+        """Forward output for input ``x`` sampled at ``dt`` [s] (needed only with creep)."""
+        return self(x, dt)
 
     def inverse_predict(self, z: np.ndarray, dt: float | None = None) -> np.ndarray:
-        """Input that produces output ``z``: ``H^{-1}[S'[z - z_min] - b]``."""
-        return self.hysteresis.inverse().predict(self.s_prime(z))
+        """Input that produces output ``z``: ``H^{-1}[S'[z - z_min] - b]``, exact with creep."""
+        return self.hysteresis.inverse_predict(self.s_prime(z), dt)
 
     def to_params(self) -> dict[str, Any]:
         """JSON-ready parameters, with the forward dead-zone weights for reference."""
@@ -189,6 +190,8 @@ def fit_mpi(
     initial: str | np.ndarray = "zero",
     refine: bool = True,
     max_iter: int = 20,
+    creep_time_constants: np.ndarray | None = None,
+    dt: float | None = None,
 ) -> MPIFit:
     """Fit a modified PI model (seed 003 defaults: 25 play operators, 15 dead zones).
 
@@ -206,6 +209,11 @@ def fit_mpi(
         Run the output-error refinement after the equation-error solution.
     max_iter : int
         Iteration limit of the refinement.
+    creep_time_constants : ndarray, optional
+        τ_j [s] of creep lags of the input added to H (non-negative weights), identified
+        jointly; None or empty for none.
+    dt : float, optional
+        Sample period [s]; required with creep.
 
     Returns
     -------
@@ -218,14 +226,20 @@ def fit_mpi(
         raise ParameterError(f"number of dead zones must be >= 1, got {n_deadzones}")
     r = equal_thresholds(x, n_operators)
     y0 = initial_state(x, r, initial)
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
     f, _ = play(x, r, y0)
+    if taus.size:
+        if dt is None:
+            raise ParameterError("creep lags need the sample period dt")
+        # creep lags enter H like extra operators: same non-negative bound, same place
+        f = np.hstack([f, creep_lags(x, taus, dt)])
     zmin = float(z.min())
     zt = z - zmin
     d = float(zt.max()) * np.arange(n_deadzones) / n_deadzones
     s = dead_zone(zt, d)
     # columns for the slopes: Σ_j ws'_j S_j = Σ_j c_j (S_j - S_{j+1})
     ds = s - np.concatenate([s[:, 1:], np.zeros((zt.size, 1))], axis=1)
-    n_p = n_operators
+    n_p = n_operators + taus.size
     a = np.column_stack([f, np.ones(zt.size), -ds[:, 1:]])
     rhs = ds[:, 0]
     lb = np.concatenate([np.zeros(n_p), [-np.inf], np.full(n_deadzones - 1, MIN_SLOPE)])
@@ -233,8 +247,9 @@ def fit_mpi(
     theta, eq_rms = bounded_lstsq(a, rhs, lb, ub)
 
     def unpack(th: np.ndarray) -> MPIModel:
-        wh, b, c_rest = th[:n_p], float(th[n_p]), th[n_p + 1 :]
-        h = PIModel(thresholds=r, weights=wh, initial_state=y0, output_offset=b)
+        wh, b, c_rest = th[:n_operators], float(th[n_p]), th[n_p + 1 :]
+        creep = CreepBank(taus, th[n_operators:n_p]) if taus.size else None
+        h = PIModel(thresholds=r, weights=wh, initial_state=y0, output_offset=b, creep=creep)
         return MPIModel(h, d, np.concatenate([[1.0], c_rest]), zmin)
 
     refined = False
@@ -281,5 +296,5 @@ def fit_mpi(
             theta = best
             refined = True
     model = unpack(theta)
-    oe = float(np.sqrt(np.mean((model(x) - z) ** 2)))
+    oe = float(np.sqrt(np.mean((model(x, dt) - z) ** 2)))
     return MPIFit(model=model, equation_error_rms=eq_rms, output_error_rms=oe, refined=refined)

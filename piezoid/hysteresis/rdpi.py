@@ -17,6 +17,11 @@ grid, then a Nelder-Mead polish in log coordinates.
 
 A rate-dependent model only learns the rates its identification data contains: on a
 slow log the rate terms come out near zero and say nothing about fast inputs.
+
+Creep (:mod:`piezoid.hysteresis.creep`): optional first-order lags of the input
+``Σ c_j z_j[x]`` added to y, identified in the same linear least squares as (c1, c2, d),
+with the sign of d (``c_j >= 0`` forward, ``<= 0`` in the identified inverse, where
+they take the drift back out of the drive).
 """
 
 from __future__ import annotations
@@ -27,9 +32,10 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
-from piezoid.hysteresis._lsq import bounded_lstsq
+from piezoid.hysteresis.creep import CreepBank, creep_lags
 from piezoid.hysteresis.operators import rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
+from piezoid.hysteresis.reduced_lsq import reduce_lstsq, solve_reduced
 
 __all__ = ["RDPIFit", "RDPIModel", "fit_rdpi", "input_rate"]
 
@@ -62,6 +68,8 @@ class RDPIModel:
         Operator states before the first sample.
     direction : {"forward", "inverse"}
         Which way the model was identified (sets the sign of d).
+    creep : CreepBank, optional
+        Creep lags of the input added to the output (None: no creep).
     """
 
     c0: float
@@ -73,16 +81,20 @@ class RDPIModel:
     thresholds: np.ndarray
     initial_state: np.ndarray
     direction: str = "forward"
+    creep: CreepBank | None = None
 
     def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Model output for input ``x`` sampled at period ``dt`` [s]."""
         x = np.asarray(x, dtype=np.float64).ravel()
         f, _ = rate_play(x, self.thresholds, self.c3, self.c4, dt, self.initial_state)
-        return self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
+        out = self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
+        if self.creep is not None:
+            out = out + self.creep.predict(x, dt)
+        return out
 
     def to_params(self) -> dict[str, Any]:
         """JSON-ready parameters, named as seed 000 Table 1 (c1, c2, d1..dN, c3, c4) plus c0."""
-        return {
+        out: dict[str, Any] = {
             "c0": self.c0,
             "c1": self.c1,
             "c2": self.c2,
@@ -92,6 +104,9 @@ class RDPIModel:
             "thresholds": self.thresholds.tolist(),
             "initial_state": self.initial_state.tolist(),
         }
+        if self.creep is not None:
+            out["creep"] = self.creep.to_params()
+        return out
 
     @classmethod
     def from_params(cls, p: dict[str, Any], direction: str = "forward") -> RDPIModel:
@@ -100,6 +115,7 @@ class RDPIModel:
             d = np.asarray(p["d"], dtype=np.float64)
             r = np.asarray(p["thresholds"], dtype=np.float64)
             y0 = np.asarray(p["initial_state"], dtype=np.float64)
+            creep = CreepBank.from_params(p["creep"]) if p.get("creep") is not None else None
             m = cls(
                 float(p["c0"]),
                 float(p["c1"]),
@@ -110,6 +126,7 @@ class RDPIModel:
                 r,
                 y0,
                 direction,
+                creep,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"RDPI parameters are incomplete or malformed: {exc}") from None
@@ -117,6 +134,12 @@ class RDPIModel:
             raise ParameterError("RDPI d, thresholds and initial_state must be equal-length lists")
         if m.c3 < 0 or m.c4 < 0:
             raise ParameterError(f"RDPI c3 and c4 must be >= 0, got {m.c3}, {m.c4}")
+        if creep is not None:
+            sign = 1.0 if direction == "forward" else -1.0
+            if (sign * creep.weights < 0).any():
+                raise ParameterError(
+                    f"RDPI {direction} creep weights must be {'>=' if sign > 0 else '<='} 0"
+                )
         return m
 
 
@@ -143,25 +166,34 @@ class RDPIFit:
 
 
 def _linear_fit(
-    x: np.ndarray, y: np.ndarray, dt: float, r: np.ndarray, c3: float, c4: float, sign: int
+    x: np.ndarray,
+    y: np.ndarray,
+    dt: float,
+    r: np.ndarray,
+    c3: float,
+    c4: float,
+    sign: int,
+    lags: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
+    """(c1, c2, d, creep weights, c0) for fixed (c3, c4), and the RMS residual."""
     f, _ = rate_play(x, r, c3, c4, dt)
-    a = np.column_stack([x**3, x, f, np.ones(x.size)])
-    n_op = r.size
-    lb = np.full(n_op + 3, -np.inf)
-    ub = np.full(n_op + 3, np.inf)
+    lags = np.zeros((x.size, 0)) if lags is None else lags
+    a = np.column_stack([x**3, x, f, lags, np.ones(x.size)])
+    n_sign = r.size + lags.shape[1]
+    lb = np.full(a.shape[1], -np.inf)
+    ub = np.full(a.shape[1], np.inf)
+    # operator and creep weights share the sign of the direction
     if sign > 0:
-        lb[2 : 2 + n_op] = 0.0
+        lb[2 : 2 + n_sign] = 0.0
     else:
-        ub[2 : 2 + n_op] = 0.0
+        ub[2 : 2 + n_sign] = 0.0
     # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing; a light
     # ridge on the scaled coefficients (not c0) settles the near-collinearity of x and the
     # r = 0 operator when c3, c4 are small
     norms = np.maximum(np.sqrt(np.mean(a**2, axis=0)), np.finfo(float).tiny)
-    ridge = np.sqrt(RIDGE * x.size) * np.eye(a.shape[1])[:-1]
-    a_aug = np.vstack([a / norms, ridge])
-    y_aug = np.concatenate([y, np.zeros(ridge.shape[0])])
-    scaled, _ = bounded_lstsq(a_aug, y_aug, lb * norms, ub * norms)
+    penalty = RIDGE * x.size * np.eye(a.shape[1])
+    penalty[-1, -1] = 0.0
+    scaled = solve_reduced(reduce_lstsq(a / norms, y, penalty), lb * norms, ub * norms)
     theta = scaled / norms
     resid = a @ theta - y
     return theta, float(np.sqrt(np.mean(resid**2)))
@@ -177,6 +209,8 @@ def fit_rdpi(
     c_bounds: tuple[float, float] | None = None,
     grid: int = 6,
     polish_iter: int = 40,
+    creep_time_constants: np.ndarray | None = None,
+    start: tuple[float, float] | None = None,
 ) -> RDPIFit:
     """Fit seed 000's rate-dependent PI model.
 
@@ -199,6 +233,11 @@ def fit_rdpi(
         Points per axis of the log-spaced starting grid.
     polish_iter : int
         Nelder-Mead iterations after the grid.
+    creep_time_constants : ndarray, optional
+        τ_j [s] of creep lags of the input identified jointly; None or empty for none.
+    start : (float, float), optional
+        (c3, c4) [s] to start the polish from instead of the grid (a bootstrap refit
+        starts from the estimate).
 
     Returns
     -------
@@ -222,18 +261,27 @@ def fit_rdpi(
         c_hi = 0.5 * half / max(max_rate, np.finfo(float).tiny)
         c_bounds = (1e-6 * c_hi, c_hi)
     lo, hi = np.log(c_bounds[0]), np.log(c_bounds[1])
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    # the lags do not depend on (c3, c4): computed once for the whole search
+    lags = creep_lags(x, taus, dt) if taus.size else None
     cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
 
     def evaluate(p: np.ndarray) -> float:
         q = np.clip(p, lo, hi)
         key = (float(q[0]), float(q[1]))
         if key not in cache:
-            cache[key] = _linear_fit(x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign)
+            cache[key] = _linear_fit(
+                x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign, lags
+            )
         return cache[key][1]
 
-    axis = np.linspace(lo, hi, grid)
-    best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
-    step = (hi - lo) / (grid - 1)
+    if start is None:
+        axis = np.linspace(lo, hi, grid)
+        best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
+        step = (hi - lo) / (grid - 1)
+    else:
+        best = tuple(np.clip(np.log(np.maximum(start, c_bounds[0])), lo, hi))
+        step = 0.5  # a factor 1.65 in c3 and c4 around the estimate
     simplex = np.array([best, (best[0] + step, best[1]), (best[0], best[1] + step)])
     res = minimize(
         evaluate,
@@ -262,5 +310,6 @@ def fit_rdpi(
         thresholds=r,
         initial_state=np.zeros(n_op),
         direction=direction,
+        creep=CreepBank(taus, theta[2 + n_op : 2 + n_op + taus.size]) if taus.size else None,
     )
     return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))

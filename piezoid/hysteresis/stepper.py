@@ -13,19 +13,40 @@ from collections.abc import Callable
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.hysteresis.creep import lag_poles
 
 __all__ = ["stepper"]
 
 
-def _pi_step(m) -> Callable[[float], float]:
+def _creep_step(bank, dt: float) -> Callable[[float], float]:
+    """Creep output ``Σ c_j z_j(k)``, lags at rest at the first input, one sample delay."""
+    a = lag_poles(bank.time_constants, dt)
+    c = np.asarray(bank.weights, dtype=float)
+    z: list[np.ndarray] = []
+    prev: list[float] = []
+
+    def step(x: float) -> float:
+        if not z:
+            z.append(np.full(a.size, x))
+        else:
+            z[0] = a * z[0] + (1.0 - a) * prev[0]
+        prev[:] = [x]
+        return float(c @ z[0])
+
+    return step
+
+
+def _pi_step(m, dt: float) -> Callable[[float], float]:
     state = np.array(m.initial_state, dtype=float)
     r, w = m.thresholds, m.weights
+    creep = None if m.creep is None else _creep_step(m.creep, dt)
 
     def step(x: float) -> float:
         nonlocal state
         xi = x - m.input_offset
         state = np.minimum(np.maximum(state, xi - r), xi + r)
-        return float(state @ w + m.output_offset)
+        out = float(state @ w + m.output_offset)
+        return out if creep is None else out + creep(x)
 
     return step
 
@@ -38,9 +59,9 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
     from piezoid.hysteresis.tdnn import TDNNModel, _from_unit, _to_unit
 
     if isinstance(model, PIModel):
-        return _pi_step(model)
+        return _pi_step(model, dt)
     if isinstance(model, MPIModel):
-        h = _pi_step(model.hysteresis)
+        h = _pi_step(model.hysteresis, dt)
         ws, d = model._s_forward()
 
         def step_mpi(x: float) -> float:
@@ -52,6 +73,7 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
         state = np.array(model.initial_state, dtype=float)
         prev: list[float] = []
         r = model.thresholds
+        creep = None if model.creep is None else _creep_step(model.creep, dt)
 
         def step_rdpi(x: float) -> float:
             nonlocal state
@@ -60,7 +82,8 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
             lo = x - model.c3 * rate - r
             hi = x + model.c4 * rate + r
             state = np.minimum(np.maximum(state, lo), hi)
-            return float(model.c1 * x**3 + model.c2 * x + state @ model.d + model.c0)
+            out = float(model.c1 * x**3 + model.c2 * x + state @ model.d + model.c0)
+            return out if creep is None else out + creep(x)
 
         return step_rdpi
     if isinstance(model, TDNNModel):
