@@ -60,9 +60,12 @@ CREEP_PER_DECADE = 3
 CREEP_LENGTH_FACTOR = 3.0
 #: Shortest time constant in sample periods (the lag must be resolved by the sampling).
 CREEP_MIN_SAMPLES = 5.0
-#: :func:`slow_content` under which a lag is taken as not identifiable (the input never
-#: holds or moves slowly on that time scale).
-SLOW_CONTENT_MIN = 0.2
+#: :func:`slow_content` under which ``--creep auto`` leaves a lag out (the input never
+#: holds or moves slowly on that time scale; the lag is then nearly a constant).
+SLOW_CONTENT_MIN = 0.1
+#: :func:`slow_content` at :data:`CREEP_CHECK_TAU_S` under which creep is reported as not
+#: identifiable from the log.
+CHECK_CONTENT_MIN = 0.2
 #: The time scale on which an identification log must have slow content for creep to be
 #: identifiable at all [s]: seconds-long drift is not seen on a log that only moves faster.
 CREEP_CHECK_TAU_S = 0.1
@@ -177,9 +180,9 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
 
     ``auto`` takes :func:`auto_time_constants` for the log's length and sample period and
     keeps those with enough slow content (:data:`SLOW_CONTENT_MIN`); ``N`` takes N
-    log-spaced ones over the same range. Either way, when the input has almost no
-    variance on time scales of :data:`CREEP_CHECK_TAU_S` and longer (fast bursts, a
-    fast sine) the drift cannot be told from rate effects: ``auto`` then fits no creep and
+    log-spaced ones over the same range. Either way, when the input has less than
+    :data:`CHECK_CONTENT_MIN` of its variance on time scales of :data:`CREEP_CHECK_TAU_S`
+    and longer (fast bursts, a fast sine) the drift cannot be told from rate effects: ``auto`` then fits no creep and
     both return a warning.
 
     Parameters
@@ -213,7 +216,7 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
             raise ParameterError(f"--creep must be none, auto or a count, got {spec!r}") from None
         taus = spaced_time_constants(n, duration, dt)
     warning = None
-    if check < SLOW_CONTENT_MIN or taus.size == 0:
+    if check < CHECK_CONTENT_MIN or taus.size == 0:
         warning = (
             f"creep is not identifiable from this log: only {100 * check:.0f} % of the "
             f"input's variance is slower than {CREEP_CHECK_TAU_S:g} s time scales "
