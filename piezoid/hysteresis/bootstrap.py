@@ -122,14 +122,19 @@ def block_length(resid: np.ndarray) -> int:
 def block_residuals(
     resid: np.ndarray, n_boot: int, block: int, rng: np.random.Generator
 ) -> np.ndarray:
-    """``n_boot`` moving-block resamples of the centred residuals, shape (n, n_boot)."""
+    """``n_boot`` moving-block resamples of the centred residuals, shape (n_boot, n)."""
+    return _block_rows(resid, n_boot, block, rng)[:, : np.size(resid)]
+
+
+def _block_rows(resid: np.ndarray, n_boot: int, block: int, rng: np.random.Generator) -> np.ndarray:
+    """Resamples of ``ceil(n / block)`` whole blocks each, shape (n_boot, blocks * block)."""
     e = np.asarray(resid, dtype=np.float64).ravel()
     e = e - e.mean()
     n = e.size
     n_blocks = -(-n // block)
+    windows = np.lib.stride_tricks.sliding_window_view(e, block)
     starts = rng.integers(0, n - block + 1, size=(n_boot, n_blocks))
-    idx = (starts[:, :, None] + np.arange(block)).reshape(n_boot, -1)[:, :n]
-    return e[idx].T
+    return windows[starts].reshape(n_boot, n_blocks * block)
 
 
 def percentile_intervals(samples: dict[str, np.ndarray], level: float) -> dict[str, dict[str, Any]]:
@@ -172,7 +177,12 @@ def bootstrap_pi(
         Resampling seed.
     """
     from piezoid.hysteresis.pi import pi_bounds, pi_design
-    from piezoid.hysteresis.reduced_lsq import reduce_lstsq, replicate_rhs, solve_reduced
+    from piezoid.hysteresis.reduced_lsq import (
+        reduce_lstsq,
+        replicate_rhs,
+        solve_reduced,
+        solve_reduced_many,
+    )
 
     check_bootstrap(n_boot, level)
     x = np.asarray(x, dtype=np.float64).ravel()
@@ -182,15 +192,21 @@ def bootstrap_pi(
     lb, ub = pi_bounds(x, y, a.shape[1])
     red = reduce_lstsq(a, y)
     theta = solve_reduced(red, lb, ub)
-    resid = y - a @ theta
+    fitted = a @ theta
+    resid = y - fitted
     block = block_length(resid)
     rng = np.random.default_rng(seed)
     reps = np.empty((n_boot, theta.size))
+    # A^T b* = A^T A x̂ + A^T e*; A padded with zero rows to whole blocks of e*
+    at_fitted = a.T @ fitted
+    n_pad = -(-y.size // block) * block
+    a_pad = np.zeros((n_pad, a.shape[1]))
+    a_pad[: y.size] = a
     for start in range(0, n_boot, BATCH):
         b = min(BATCH, n_boot - start)
-        rhs = replicate_rhs(red, a, theta, block_residuals(resid, b, block, rng))
-        for k in range(b):
-            reps[start + k] = solve_reduced(red, lb, ub, rhs[:, k])
+        ate = _block_rows(resid, b, block, rng) @ a_pad
+        rhs = replicate_rhs(red, at_fitted[:, None] + ate.T)
+        reps[start : start + b] = solve_reduced_many(red, lb, ub, rhs)
     n_op, m = model.thresholds.size, taus.size
     samples = {"weights": reps[:, :n_op], "output_offset": reps[:, -1]}
     if m:
@@ -257,9 +273,9 @@ def bootstrap_refit(
     failed = 0
     for start in range(0, n_boot, BATCH):
         e = block_residuals(resid, min(BATCH, n_boot - start), block, rng)
-        for k in range(e.shape[1]):
+        for k in range(e.shape[0]):
             try:
-                flat = _flatten(refit(y_hat + e[:, k]))
+                flat = _flatten(refit(y_hat + e[k]))
             except (FitError, ParameterError, FloatingPointError, np.linalg.LinAlgError):
                 failed += 1
                 continue

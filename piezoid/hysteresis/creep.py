@@ -182,8 +182,8 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
     keeps those with enough slow content (:data:`SLOW_CONTENT_MIN`); ``N`` takes N
     log-spaced ones over the same range. Either way, when the input has less than
     :data:`CHECK_CONTENT_MIN` of its variance on time scales of :data:`CREEP_CHECK_TAU_S`
-    and longer (fast bursts, a fast sine) the drift cannot be told from rate effects: ``auto`` then fits no creep and
-    both return a warning.
+    and longer (fast bursts, a fast sine) the drift cannot be told from rate effects:
+    ``auto`` then fits no creep and both return a warning.
 
     Parameters
     ----------

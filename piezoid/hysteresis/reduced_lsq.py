@@ -4,8 +4,9 @@ A hysteresis fit here is a tall problem: n = 20 000 samples, p = 10-30 coefficie
 :func:`reduce_lstsq` compresses it to p x p once — ``||A x - b||² = ||R z - c||² + ρ²``
 with the columns of A scaled to unit norm (``x = z / s``) — and :func:`solve_reduced`
 solves the bounds on that small system with :func:`piezoid.hysteresis._lsq.bounded_lstsq`.
-A bootstrap replicate ``b* = A x̂ + e*`` only changes ``c`` by ``R⁻ᵀ Sᵀ Aᵀ e*``, so B
-replicates cost one n x p x B product and B small solves (:func:`replicate_rhs`).
+A bootstrap replicate ``b* = A x̂ + e*`` only changes ``c``, to ``R⁻ᵀ S⁻¹ Aᵀ b*``, so B
+replicates cost one n x p x B product and B small solves (:func:`replicate_rhs`,
+:func:`solve_reduced_many`).
 
 R comes from the Cholesky factor of the scaled Gram matrix (one BLAS product, far faster
 than a Householder QR of the n x p matrix); when the Gram matrix is too ill-conditioned
@@ -20,7 +21,7 @@ import numpy as np
 
 from piezoid.hysteresis._lsq import bounded_lstsq
 
-__all__ = ["ReducedLSQ", "reduce_lstsq", "replicate_rhs", "solve_reduced"]
+__all__ = ["ReducedLSQ", "reduce_lstsq", "replicate_rhs", "solve_reduced", "solve_reduced_many"]
 
 
 @dataclass(frozen=True)
@@ -87,14 +88,63 @@ def solve_reduced(
     return z / red.scale
 
 
-def replicate_rhs(red: ReducedLSQ, a: np.ndarray, x_hat: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Reduced right-hand sides of ``b* = A x̂ + e*`` for columns of ``e`` (n x B).
+def replicate_rhs(red: ReducedLSQ, atb: np.ndarray) -> np.ndarray:
+    """Reduced right-hand sides ``c* = R⁻ᵀ S⁻¹ Aᵀ b*`` from ``Aᵀ b*`` (p x B).
+
+    For a replicate ``b* = A x̂ + e*``, ``Aᵀ b* = Aᵀ A x̂ + Aᵀ e*``: the caller forms it
+    with one n x p x B product, and this maps it to the reduced system.
+    """
+    return np.linalg.solve(red.r.T, atb / red.scale[:, None])
+
+
+def solve_reduced_many(
+    red: ReducedLSQ, lb: np.ndarray, ub: np.ndarray, c: np.ndarray
+) -> np.ndarray:
+    """Bounded solves of the reduced system for many right-hand sides ``c`` (p x B).
+
+    The variables without bounds are projected out once (their least-squares values
+    follow from the bounded ones), the bounded ones are shifted and mirrored to
+    ``w >= 0``, and each replicate is then one call of scipy's compiled NNLS on the
+    same small matrix: exact, and a few tens of microseconds each.
+
+    Parameters
+    ----------
+    red : ReducedLSQ
+    lb, ub : ndarray, shape (p,)
+        Bounds in the unscaled coordinates (one side per variable at most).
+    c : ndarray, shape (p, B)
+        Reduced right-hand sides (from :func:`replicate_rhs`).
 
     Returns
     -------
-    ndarray, shape (p, B)
-        ``R ẑ + R⁻ᵀ (Aᵀ e* / s)`` for each replicate.
+    ndarray, shape (B, p)
     """
-    ate = (a.T @ e) / red.scale[:, None]
-    delta = np.linalg.solve(red.r.T, ate)
-    return (red.r @ (x_hat * red.scale))[:, None] + delta
+    from scipy.optimize import nnls
+
+    lb_s = np.asarray(lb, dtype=np.float64) * red.scale
+    ub_s = np.asarray(ub, dtype=np.float64) * red.scale
+    has_lo, has_hi = np.isfinite(lb_s), np.isfinite(ub_s)
+    if np.any(has_lo & has_hi):
+        raise ValueError("solve_reduced_many takes one bound per variable at most")
+    r = red.r
+    bnd = has_lo | has_hi
+    free = ~bnd
+    sign = np.where(has_hi, -1.0, 1.0)
+    shift = np.where(has_lo, lb_s, np.where(has_hi, ub_s, 0.0))
+    c0 = c - (r @ shift)[:, None]
+    rb = r[:, bnd] * sign[bnd]
+    if free.any():
+        q, _ = np.linalg.qr(r[:, free])
+        rb_p = rb - q @ (q.T @ rb)
+        c_p = c0 - q @ (q.T @ c0)
+        pinv_free = np.linalg.pinv(r[:, free])
+    else:
+        rb_p, c_p = rb, c0
+    w = np.empty((int(bnd.sum()), c.shape[1]))
+    for k in range(c.shape[1]):
+        w[:, k] = nnls(rb_p, c_p[:, k], maxiter=50 * r.shape[1])[0]
+    z = np.tile(shift[:, None], (1, c.shape[1]))
+    z[bnd] += sign[bnd][:, None] * w
+    if free.any():
+        z[free] = pinv_free @ (c0 - rb @ w)
+    return (z / red.scale[:, None]).T

@@ -1,0 +1,54 @@
+"""Creep and bootstrap cost against a plain fit, in the same run (issue 14).
+
+Goals: ``--creep auto`` at most 1.5x the fit time without it (PI, modified PI, RDPI), and
+``--bootstrap 200`` on a 20 k-sample PI fit at most 20x one fit (the factorisation is
+computed once and reused by every replicate). The log is the sample stage's 20 000-sample
+two-tone identification log. Times are library calls (no start-up, no CSV), best of a few
+repeats, so the ratios compare the numerical work only.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+REPEATS = 3
+LOG = Path(__file__).resolve().parents[1] / "datasets" / "stack-a" / "ident_two_tone.csv"
+
+
+def _best(fn, repeats: int = REPEATS) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    from piezoid.data import read_log
+    from piezoid.hysteresis.bootstrap import bootstrap_pi
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.hysteresis.pi import fit_pi
+
+    log = read_log(LOG)
+    fit_log(log, "pi", creep="auto")  # imports and caches out of the timings
+    print(f"bench_creep_bootstrap: {log.source}, {log.n} samples (best of {REPEATS})")
+    for model in ("pi", "mpi", "rdpi"):
+        plain = _best(lambda m=model: fit_log(log, m, creep="none"))
+        crept = _best(lambda m=model: fit_log(log, m, creep="auto"))
+        print(
+            f"  {model:<5} fit {plain * 1e3:8.1f} ms, --creep auto {crept * 1e3:8.1f} ms: "
+            f"{crept / plain:4.2f}x (goal <= 1.5x)"
+        )
+    one = _best(lambda: fit_pi(log.u, log.y), 5)
+    model = fit_pi(log.u, log.y).model
+    boot = _best(lambda: bootstrap_pi(log.u, log.y, model, log.dt, 200, seed=0))
+    print(
+        f"  pi    one fit {one * 1e3:8.1f} ms, --bootstrap 200 {boot * 1e3:8.1f} ms: "
+        f"{boot / one:5.1f}x (goal <= 20x)"
+    )
+
+
+if __name__ == "__main__":
+    main()
