@@ -7,11 +7,13 @@ from typing import Any
 
 import click
 
+from piezoid.cli.fit_hysteresis import CreepSpec
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
     json_option,
     log_options,
+    note,
     read_log_from_options,
 )
 
@@ -34,13 +36,26 @@ from piezoid.cli.options import (
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
 @click.option("--seed", type=int, default=0, show_default=True, help="TDNN seed.")
 @click.option(
+    "--creep",
+    type=CreepSpec(),
+    default="none",
+    show_default=True,
+    help="Also fit pi, mpi and rdpi with these creep lags (auto or N) and show both rows "
+    "(model and model+creep), so the effect of creep on held-out logs is visible.",
+)
+@click.option(
     "-o", "--output", type=click.Path(dir_okay=False), help="Also write the table as JSON."
 )
 @click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
 @log_options
 @json_option
-def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
-    """Fit each model on LOG and compare train and held-out errors and fit time."""
+@click.pass_context
+def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
+    """Fit each model on LOG and compare train and held-out errors and fit time.
+
+    With --creep auto (or N) each of pi, mpi and rdpi is fitted twice, without and with
+    creep lags, one row each (``pi`` and ``pi+creep``).
+    """
     models = [m.strip() for m in opts["models"].split(",") if m.strip()]
     from piezoid.hysteresis.fitting import MODELS
 
@@ -55,20 +70,39 @@ def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
     log = read_log_from_options(log_path, opts)
     held = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
     rows = []
-    for m in models:
+    variants = [(m, "none") for m in models]
+    if opts["creep"] != "none":
+        variants = [
+            v
+            for m in models
+            for v in ([(m, "none")] + ([(m, opts["creep"])] if m != "tdnn" else []))
+        ]
+    if opts["creep"] != "none":
+        import scipy.signal  # noqa: F401  (the creep lags' filter: imported outside the timing)
+    for m, creep in variants:
         t0 = time.perf_counter()
         fit = fit_log(
-            log, m, opts["direction"], tdnn={"epochs": opts["epochs"], "seed": opts["seed"]}
+            log,
+            m,
+            opts["direction"],
+            tdnn={"epochs": opts["epochs"], "seed": opts["seed"]},
+            creep=creep,
         )
         seconds = time.perf_counter() - t0
-        rows.append(
-            {
-                "model": m,
-                "fit_seconds": seconds,
-                "train": fit.train,
-                "validation": [evaluate(fit, v) for v in held],
-            }
-        )
+        row = {
+            "model": m if creep == "none" else f"{m}+creep",
+            "creep": str(creep),
+            "fit_seconds": seconds,
+            "train": fit.train,
+            "validation": [evaluate(fit, v) for v in held],
+        }
+        info = fit.info.get("creep")
+        if info:
+            row["creep_time_constants_s"] = info["time_constants_s"]
+            if "warning" in info:
+                row["creep_warning"] = info["warning"]
+                note(ctx, f"warning: {m}: {log.source}: {info['warning']}")
+        rows.append(row)
     doc = {"train_file": log.source, "direction": opts["direction"], "models": rows}
     if opts["output"]:
         import json
@@ -82,11 +116,11 @@ def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
     unit = "um" if opts["direction"] == "forward" else "V"
     names = ["train"] + [v.source for v in held]
     click.echo(f"RMSE [{unit}] / max [{unit}] / RMSE % of span; fitted on {log.source}")
-    click.echo(f"  {'model':<6} {'fit [s]':>8}  " + "  ".join(f"{n[:22]:>24}" for n in names))
+    click.echo(f"  {'model':<10} {'fit [s]':>8}  " + "  ".join(f"{n[:22]:>24}" for n in names))
     for r in rows:
         cells = [r["train"]] + [v["metrics"] for v in r["validation"]]
         text = "  ".join(
             f"{c['rmse']:7.3g} /{c['max_error']:6.3g} /{c['rmse_pct']:6.2f}%".rjust(24)
             for c in cells
         )
-        click.echo(f"  {r['model']:<6} {r['fit_seconds']:8.2f}  {text}")
+        click.echo(f"  {r['model']:<10} {r['fit_seconds']:8.2f}  {text}")

@@ -53,6 +53,22 @@ from piezoid.cli.options import (
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
+@click.option(
+    "--bootstrap",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Bootstrap replicates: residual bootstrap on the FRF (relative residuals; blocks of "
+    "neighbouring bins for broadband H1), intervals in the artifact's uncertainty.",
+)
+@click.option(
+    "--level",
+    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
+    default=0.9,
+    show_default=True,
+    help="Coverage of the bootstrap intervals.",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
 @log_options
 @output_option()
 @json_option
@@ -121,6 +137,21 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         )
         body = plant_body(pf)
         body["method"] = method
+        if opts["bootstrap"]:
+            from piezoid.plant.bootstrap import bootstrap_plant
+
+            body["uncertainty"] = bootstrap_plant(
+                pf,
+                opts["bootstrap"],
+                nb=opts["nb"],
+                na=opts["na"],
+                weights=weights,
+                max_iter=opts["max_iter"],
+                tol=opts["tol"],
+                allow_unstable=opts["allow_unstable"],
+                level=opts["level"],
+                seed=opts["seed"],
+            )
         prov.update({"method": method, "weights": weights, "band_hz": list(band)})
         doc = make_artifact("plant-model", body, provenance=prov)
         out = path_for(opts["output"], ch)
@@ -234,3 +265,16 @@ def _print(doc: dict[str, Any], out: str, frf: Any) -> None:
         )
     if "error" not in r1:
         click.echo(f"  first order: K {r1['K']:.4g}, T {1e3 * r1['T']:.4g} ms")
+    unc = doc.get("uncertainty")
+    if unc:
+        click.echo(
+            f"  {100 * unc['level']:.0f} % bootstrap intervals ({unc['n']} replicates, "
+            f"{unc['n_failed']} failed):"
+        )
+        for name in ("resonances.freq_hz", "resonances.zeta", "dc_gain", "poles.re"):
+            iv = unc["params"].get(name)
+            if iv is None:
+                continue
+            lo, hi = (v if isinstance(v, list) else [v] for v in (iv["low"], iv["high"]))
+            cells = " ".join(f"[{a:.4g}, {b:.4g}]" for a, b in zip(lo, hi, strict=True))
+            click.echo(f"    {name}: {cells}")
