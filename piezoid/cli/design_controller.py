@@ -59,6 +59,12 @@ def method_path(path: str, method: str) -> str:
 @click.option(
     "--allow-unstable", is_flag=True, help="Write a design that is unstable on the full plant."
 )
+@click.option(
+    "--bootstrap-plant",
+    is_flag=True,
+    help="Also design on each bootstrap replicate of the plant (fit-plant --bootstrap N) and "
+    "report the spread of the gains, bandwidth and margins (artifact: uncertainty).",
+)
 @output_option()
 @json_option
 @click.pass_context
@@ -128,6 +134,22 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
                 rows.append({"method": m, "error": str(exc)})
                 continue
             body = controller_body(design, doc, float(ts), opts["discretise"])
+            if opts["bootstrap_plant"]:
+                from piezoid.design.bootstrap import bootstrap_designs
+
+                body["uncertainty"] = bootstrap_designs(
+                    doc,
+                    m,
+                    float(ts),
+                    opts["discretise"],
+                    design_options={
+                        "omega_b": opts["wb"],
+                        "period_s": opts["period"],
+                        "v_range": (opts["vmin"], opts["vmax"]),
+                        "hysteresis": hyst,
+                        "multirate_n": opts["multirate_n"],
+                    },
+                )
             for w in body["warnings"]:
                 note(ctx, f"warning: {m}: {w}")
             if body["stable_on_full_plant"] is False and not opts["allow_unstable"]:
@@ -193,6 +215,7 @@ def _row(body: dict[str, Any], path: str) -> dict[str, Any]:
         "phase_margin_deg": full.get("phase_margin_deg"),
         "stable_on_full_plant": body["stable_on_full_plant"],
         "simulation": body["simulation"],
+        "uncertainty": body.get("uncertainty"),
     }
 
 
@@ -219,3 +242,11 @@ def _table(rows: list[dict[str, Any]], ts: float) -> None:
             f"{_fmt(r['gain_margin_db'], '8.3g')} "
             f"{_fmt(r['phase_margin_deg'], '9.3g')} {stable:>7}  {gains}"
         )
+        unc = r.get("uncertainty")
+        if unc:
+            click.echo(
+                f"    {100 * unc['level']:.0f} % over {unc['n']} bootstrap plants "
+                f"({unc['n_failed']} failed, {unc['n_unstable']} unstable on their plant):"
+            )
+            for name, iv in unc["params"].items():
+                click.echo(f"      {name:<22} [{iv['low']:.4g}, {iv['high']:.4g}]")
