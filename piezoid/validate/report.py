@@ -352,7 +352,7 @@ def report_document(
         [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
         for c in controllers
     ]
-    return {
+    out = {
         "summary": {
             "items": items,
             "pass": bool(passed),
@@ -431,3 +431,45 @@ def report_document(
         },
         "runs": val.runs,
     }
+    _add_interval_tables(out["sections"], plant_doc, controllers, hysteresis_docs)
+    return out
+
+
+def _interval_rows(unc: dict[str, Any], label: str) -> list[list[Any]]:
+    rows = []
+    for name, iv in unc.get("params", {}).items():
+        lo, hi = iv["low"], iv["high"]
+        if isinstance(lo, list):
+            pairs = enumerate(zip(lo, hi, strict=True))
+            rows += [[label, f"{name}[{i}]", a, b] for i, (a, b) in pairs]
+        else:
+            rows.append([label, name, lo, hi])
+    return rows
+
+
+def _add_interval_tables(
+    sections: dict[str, Any],
+    plant_doc: dict[str, Any],
+    controllers: list[dict[str, Any]],
+    hysteresis_docs: list[dict[str, Any]],
+) -> None:
+    """A bootstrap-interval table in each section whose artifacts carry ``uncertainty``."""
+    for key, docs in (
+        ("hysteresis", [(f"{d['model']} {d['direction']}", d) for d in hysteresis_docs]),
+        ("plant", [("plant", plant_doc)]),
+        ("controllers", [(c["method"], c) for c in controllers]),
+    ):
+        rows, levels = [], set()
+        for label, d in docs:
+            unc = d.get("uncertainty")
+            if unc and unc.get("params"):
+                rows += _interval_rows(unc, label)
+                levels.add(f"{100 * unc['level']:.0f} % ({unc['method']}, n = {unc['n']})")
+        if rows:
+            sections[key]["tables"].append(
+                {
+                    "title": "bootstrap intervals " + "; ".join(sorted(levels)),
+                    "headers": ["artifact", "parameter", "low", "high"],
+                    "rows": rows,
+                }
+            )

@@ -115,3 +115,16 @@ def test_bad_bootstrap_options_are_refused() -> None:
         bootstrap_pi(u, truth.predict(u), fit.model, DT, 10, level=1.5)
     with pytest.raises(ValueError, match="--bootstrap"):
         bootstrap_pi(u, truth.predict(u), fit.model, DT, -1)
+
+
+def test_tdnn_ensemble_gives_a_prediction_band() -> None:
+    truth, u = _truth_and_input()
+    y = truth.predict(u) + 0.05 * np.random.default_rng(5).standard_normal(u.size)
+    log = _log(u[:800], y[:800])
+    opts = {"delays": 3, "hidden": 3, "epochs": 5}
+    fit = fit_log(log, "tdnn", tdnn=opts)
+    a = bootstrap_hysteresis(fit, log, 3, seed=1, tdnn=opts)
+    assert a["method"] == "seed-ensemble" and a["n"] == 3 and a["params"] == {}
+    band = a["prediction_band"]
+    assert 0 < band["mean_width"] <= band["max_width"]
+    assert a == bootstrap_hysteresis(fit, log, 3, seed=1, tdnn=opts)
