@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-REPEATS = 3
+REPEATS = 5
 LOG = Path(__file__).resolve().parents[1] / "datasets" / "stack-a" / "ident_two_tone.csv"
 
 
