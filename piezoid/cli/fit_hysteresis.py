@@ -170,6 +170,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         held_out = [v.channel(ch) if ch and v.n_channels > 1 else v for v in held_all]
         outputs = outputs_for(ch)
         docs, fits, results = [], [], []
+        boot: dict[str, Any] = {}
         for direction in directions:
             fit = fit_log(
                 train,
@@ -215,7 +216,10 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                     "output": log.units["output" if direction == "forward" else "input"],
                 },
             }
-            if opts["bootstrap"]:
+            if opts["bootstrap"] and "uncertainty" in boot:
+                # pi and mpi store the forward parameters in both directions: same intervals
+                body["uncertainty"] = boot["uncertainty"]
+            elif opts["bootstrap"]:
                 from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
 
                 body["uncertainty"] = bootstrap_hysteresis(
@@ -234,6 +238,8 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                         "memory_operators": opts["memory_operators"],
                     },
                 )
+                if opts["model"] in ("pi", "mpi"):
+                    boot["uncertainty"] = body["uncertainty"]
             docs.append(
                 (outputs[direction], make_artifact("hysteresis-model", body, provenance=prov))
             )

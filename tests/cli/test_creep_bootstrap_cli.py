@@ -64,6 +64,7 @@ def test_creep_and_bootstrap_in_the_artifact(logs, tmp_path):
     assert "90 % bootstrap intervals" in r.output and "creep:" in r.output
     # the inverse artifact serves the exact inverse with creep
     inv = load_artifact(tmp_path / "pi.inverse.json", "hysteresis-model")
+    assert inv["uncertainty"] == unc  # the same forward parameters in both artifacts
     fwd = model_from_artifact(doc, "forward")
     u = two_tone(time_vector(2.0, 1 / DT), 50.0, 15.0)
     back = model_from_artifact(inv, "inverse").predict(fwd.predict(u, DT), DT)
