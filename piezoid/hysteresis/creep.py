@@ -214,6 +214,12 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
             n = int(spec)
         except (TypeError, ValueError):
             raise ParameterError(f"--creep must be none, auto or a count, got {spec!r}") from None
+        if auto_time_constants(duration, dt).size == 0:
+            raise ParameterError(
+                f"--creep {n}: the log lasts {duration:.3g} s, too short for creep time "
+                f"constants of {max(CREEP_TAU_MIN_S, CREEP_MIN_SAMPLES * dt):.3g} s and more "
+                f"(they need {CREEP_LENGTH_FACTOR:g}x that length)"
+            )
         taus = spaced_time_constants(n, duration, dt)
     warning = None
     if check < CHECK_CONTENT_MIN or taus.size == 0:

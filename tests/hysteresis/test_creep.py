@@ -80,6 +80,10 @@ def test_auto_range_follows_length_and_sample_period() -> None:
     assert taus[0] == pytest.approx(0.01) and taus[-1] == pytest.approx(2.0)
     assert auto_time_constants(6.0, 1e-2)[0] == pytest.approx(0.05)  # 5 samples
     assert auto_time_constants(0.02, 1e-3).size == 0  # too short for any creep
+    short = np.sin(np.linspace(0, 6, 20))
+    assert choose_creep("auto", short, 1e-3).time_constants.size == 0
+    with pytest.raises(ValueError, match="too short"):
+        choose_creep(3, short, 1e-3)
 
 
 def test_creep_auto_halves_minor_loop_error_and_finds_the_time_constant() -> None:
