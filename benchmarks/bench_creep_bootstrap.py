@@ -3,8 +3,8 @@
 Goals: ``--creep auto`` at most 1.5x the fit time without it (PI, modified PI, RDPI), and
 ``--bootstrap 200`` on a 20 k-sample PI fit at most 20x one fit (the factorisation is
 computed once and reused by every replicate). The log is the sample stage's 20 000-sample
-two-tone identification log. Times are library calls (no start-up, no CSV), best of a few
-repeats, so the ratios compare the numerical work only.
+two-tone identification log. Times are library calls (no start-up, no CSV), best of several
+repeats run alternately, so the ratios compare the numerical work only.
 """
 
 from __future__ import annotations
@@ -25,6 +25,15 @@ def _best(fn, repeats: int = REPEATS) -> float:
     return best
 
 
+def _pair(fa, fb, repeats: int) -> tuple[float, float]:
+    """Best times of two functions run alternately (a shared machine's load hits both)."""
+    a = b = float("inf")
+    for _ in range(repeats):
+        a = min(a, _best(fa, 1))
+        b = min(b, _best(fb, 1))
+    return a, b
+
+
 def main() -> None:
     from piezoid.data import read_log
     from piezoid.hysteresis.bootstrap import bootstrap_pi
@@ -33,17 +42,23 @@ def main() -> None:
 
     log = read_log(LOG)
     fit_log(log, "pi", creep="auto")  # imports and caches out of the timings
-    print(f"bench_creep_bootstrap: {log.source}, {log.n} samples (best of {REPEATS})")
-    for model in ("pi", "mpi", "rdpi"):
-        plain = _best(lambda m=model: fit_log(log, m, creep="none"))
-        crept = _best(lambda m=model: fit_log(log, m, creep="auto"))
+    print(f"bench_creep_bootstrap: {log.source}, {log.n} samples (best of alternate repeats)")
+    for model, repeats in (("pi", 20), ("mpi", REPEATS), ("rdpi", REPEATS)):
+        plain, crept = _pair(
+            lambda m=model: fit_log(log, m, creep="none"),
+            lambda m=model: fit_log(log, m, creep="auto"),
+            repeats,
+        )
         print(
             f"  {model:<5} fit {plain * 1e3:8.1f} ms, --creep auto {crept * 1e3:8.1f} ms: "
             f"{crept / plain:4.2f}x (goal <= 1.5x)"
         )
-    one = _best(lambda: fit_pi(log.u, log.y), 5)
     model = fit_pi(log.u, log.y).model
-    boot = _best(lambda: bootstrap_pi(log.u, log.y, model, log.dt, 200, seed=0))
+    one, boot = _pair(
+        lambda: fit_pi(log.u, log.y),
+        lambda: bootstrap_pi(log.u, log.y, model, log.dt, 200, seed=0),
+        10,
+    )
     print(
         f"  pi    one fit {one * 1e3:8.1f} ms, --bootstrap 200 {boot * 1e3:8.1f} ms: "
         f"{boot / one:5.1f}x (goal <= 20x)"

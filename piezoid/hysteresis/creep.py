@@ -99,13 +99,14 @@ def creep_lags(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.nda
 
     x = np.asarray(x, dtype=np.float64).ravel()
     a = lag_poles(time_constants_s, dt)
-    out = np.empty((x.size, a.size))
+    # one contiguous row per lag; the (n, m) result is its transpose (no copy)
+    rows = np.empty((a.size, x.size))
     if x.size == 0:
-        return out
+        return rows.T
     for j, aj in enumerate(a):
         # direct form II transposed with b = [0, 1 - a]: the state zi = x(0) gives z(0) = x(0)
-        out[:, j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
-    return out
+        rows[j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
+    return rows.T
 
 
 def auto_time_constants(duration_s: float, dt: float) -> np.ndarray:
@@ -197,9 +198,11 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
     if spec == "none" or spec == 0:
         return CreepChoice(np.zeros(0), 0.0)
     duration = x.size * dt
-    check = float(slow_content(x, np.array([CREEP_CHECK_TAU_S]), dt)[0])
+    auto = auto_time_constants(duration, dt)
+    content = slow_content(x, np.concatenate([[CREEP_CHECK_TAU_S], auto]), dt)
+    check = float(content[0])
     if spec == "auto":
-        taus = auto_time_constants(duration, dt)
+        taus = auto
         if taus.size == 0:
             return CreepChoice(
                 taus,
@@ -208,13 +211,13 @@ def choose_creep(spec: str | int, x: np.ndarray, dt: float) -> CreepChoice:
                 f"constants of {CREEP_TAU_MIN_S * 1e3:.0f} ms and more; use a log of several "
                 "seconds",
             )
-        taus = taus[slow_content(x, taus, dt) >= SLOW_CONTENT_MIN]
+        taus = taus[content[1:] >= SLOW_CONTENT_MIN]
     else:
         try:
             n = int(spec)
         except (TypeError, ValueError):
             raise ParameterError(f"--creep must be none, auto or a count, got {spec!r}") from None
-        if auto_time_constants(duration, dt).size == 0:
+        if auto.size == 0:
             raise ParameterError(
                 f"--creep {n}: the log lasts {duration:.3g} s, too short for creep time "
                 f"constants of {max(CREEP_TAU_MIN_S, CREEP_MIN_SAMPLES * dt):.3g} s and more "
@@ -257,7 +260,7 @@ class CreepBank:
 
     def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Creep output ``Σ c_j z_j(k)`` for input ``x`` sampled at ``dt`` [s]."""
-        return self.lags(x, dt) @ self.weights
+        return self.weights @ self.lags(x, dt).T
 
     def dominant_time_constant(self) -> float:
         """The time constant carrying most weight [s], 0 when all weights are 0.

@@ -329,13 +329,16 @@ def pi_design(
     ndarray, shape (n, n_operators + n_creep + 1)
     """
     f, _ = play(x, thresholds, y0)
-    cols = [f]
-    if creep_time_constants is not None and len(creep_time_constants):
-        if dt is None:
-            raise ParameterError("creep lags need the sample period dt")
-        cols.append(creep_lags(x, creep_time_constants, dt))
-    cols.append(np.ones((x.size, 1)))
-    return np.hstack(cols)
+    m = 0 if creep_time_constants is None else len(creep_time_constants)
+    if m and dt is None:
+        raise ParameterError("creep lags need the sample period dt")
+    n_op = f.shape[1]
+    a = np.empty((x.size, n_op + m + 1))
+    a[:, :n_op] = f
+    if m:
+        a[:, n_op : n_op + m] = creep_lags(x, np.asarray(creep_time_constants, float), dt)
+    a[:, -1] = 1.0
+    return a
 
 
 def pi_bounds(x: np.ndarray, y: np.ndarray, n_columns: int) -> tuple[np.ndarray, np.ndarray]:
