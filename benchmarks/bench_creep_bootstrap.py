@@ -3,11 +3,18 @@
 Goals: ``--creep auto`` at most 1.5x the fit time without it (PI, modified PI, RDPI), and
 ``--bootstrap 200`` on a 20 k-sample PI fit at most 20x one fit (the factorisation is
 computed once and reused by every replicate). The log is the sample stage's 20 000-sample
-two-tone identification log. Times are library calls (no start-up, no CSV), best of several
-repeats run alternately, so the ratios compare the numerical work only.
+two-tone identification log. Times are library calls (no start-up, no CSV), CPU time of
+this process, best of several repeats run alternately, so the ratios compare the
+numerical work only. BLAS runs on one thread here (set before numpy is imported) so its
+threads do not fight a shared machine's other jobs.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import time
 from pathlib import Path
@@ -16,12 +23,17 @@ REPEATS = 5
 LOG = Path(__file__).resolve().parents[1] / "datasets" / "stack-a" / "ident_two_tone.csv"
 
 
+#: The clock: CPU time of this process (``process_time``), which the other jobs on a shared
+#: machine disturb far less than wall time; run with one BLAS thread for the same reason.
+CLOCK = time.process_time
+
+
 def _best(fn, repeats: int = REPEATS) -> float:
     best = float("inf")
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, CLOCK() - t0)
     return best
 
 
@@ -42,7 +54,10 @@ def main() -> None:
 
     log = read_log(LOG)
     fit_log(log, "pi", creep="auto")  # imports and caches out of the timings
-    print(f"bench_creep_bootstrap: {log.source}, {log.n} samples (best of alternate repeats)")
+    print(
+        f"bench_creep_bootstrap: {log.source}, {log.n} samples "
+        "(CPU time, best of alternate repeats)"
+    )
     for model, repeats in (("pi", 20), ("mpi", REPEATS), ("rdpi", REPEATS)):
         plain, crept = _pair(
             lambda m=model: fit_log(log, m, creep="none"),

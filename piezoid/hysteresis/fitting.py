@@ -181,6 +181,7 @@ def fit_log(
         raise ParameterError(f"--smooth must be >= 0 samples, got {sigma}")
     info: dict[str, Any] = {"smooth_sigma_samples": sigma, "initial_state": initial}
     taus = _creep_time_constants(log, model, direction, sigma, creep, info)
+    fitted: np.ndarray | None = None
     if model == "tdnn":
         from piezoid.hysteresis.tdnn import fit_tdnn
 
@@ -209,9 +210,12 @@ def fit_log(
         if model == "pi":
             from piezoid.hysteresis.pi import fit_pi
 
-            fwd = fit_pi(
+            pfit = fit_pi(
                 u, y, n_operators=n_op, initial=initial, creep_time_constants=taus, dt=log.dt
-            ).model
+            )
+            fwd = pfit.model
+            if direction == "forward":
+                fitted = pfit.fitted  # the training output, already computed by the fit
             params = fwd.to_params()
             if fwd.creep is None:
                 # with creep the inverse is no PI operator (it is solved per sample)
@@ -243,7 +247,7 @@ def fit_log(
     info["output_range"] = [float(np.min(target)), float(np.max(target))]
     with np.errstate(all="raise"):
         try:
-            out = predictor.predict(x, log.dt)
+            out = fitted if fitted is not None else predictor.predict(x, log.dt)
         except FloatingPointError as exc:
             raise FitError(f"the fitted {model} model overflows on its own data: {exc}") from None
     train = fit_metrics(target, out)

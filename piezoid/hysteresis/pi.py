@@ -309,10 +309,13 @@ class PIFit:
     model : PIModel
     residual_rms : float
         RMS of the training residual (unit of y).
+    fitted : ndarray, shape (n,), optional
+        The model's output on the training input (unit of y).
     """
 
     model: PIModel
     residual_rms: float
+    fitted: np.ndarray | None = None
 
 
 def pi_design(
@@ -406,5 +409,6 @@ def fit_pi(
     a = pi_design(x, r, y0, taus, dt)
     lb, ub = pi_bounds(x, y, a.shape[1])
     theta = solve_reduced(reduce_lstsq(a, y), lb, ub)
-    rms = float(np.sqrt(np.mean((a @ theta - y) ** 2)))
-    return PIFit(model=pi_unpack(theta, r, y0, taus), residual_rms=rms)
+    fitted = a @ theta
+    rms = float(np.sqrt(np.mean((fitted - y) ** 2)))
+    return PIFit(model=pi_unpack(theta, r, y0, taus), residual_rms=rms, fitted=fitted)
