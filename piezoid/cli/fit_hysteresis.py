@@ -66,7 +66,13 @@ def inverse_path(path: str) -> str:
 @click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
 @click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
-@click.option("--seed", type=int, default=0, show_default=True, help="TDNN initialisation seed.")
+@click.option(
+    "--seed",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Seed of the TDNN initialisation and of the bootstrap resampling.",
+)
 @click.option(
     "--division",
     type=click.Choice(["contiguous", "random"]),
