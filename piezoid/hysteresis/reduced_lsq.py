@@ -53,9 +53,11 @@ def reduce_lstsq(a: np.ndarray, b: np.ndarray, extra_gram: np.ndarray | None = N
     extra_gram : ndarray, shape (p, p), optional
         A positive semi-definite penalty D in the unscaled coordinates (a ridge).
     """
-    scale = np.sqrt(np.einsum("ij,ij->j", a, a))
+    gram = a.T @ a
+    # column norms from the Gram diagonal (no second pass over A)
+    scale = np.sqrt(np.maximum(np.diag(gram), 0.0))
     scale = np.where(scale > 0, scale, 1.0)
-    gram = (a.T @ a) / np.outer(scale, scale)
+    gram = gram / np.outer(scale, scale)
     if extra_gram is not None:
         gram = gram + extra_gram / np.outer(scale, scale)
     atb = (a.T @ b) / scale
