@@ -24,8 +24,10 @@ __all__ = ["bootstrap_designs", "replicate_plant_doc"]
 FIGURES = ("bandwidth_hz", "gain_margin_db", "phase_margin_deg")
 
 
-def replicate_plant_doc(doc: dict[str, Any], num: list[float], den: list[float]) -> dict[str, Any]:
-    """A plant-model document for one replicate: its TF and reductions, the rest as ``doc``."""
+def replicate_plant_doc(
+    doc: dict[str, Any], num: list[float], den: list[float], delay_s: float | None = None
+) -> dict[str, Any]:
+    """A plant-model document for one replicate: its TF, delay and reductions, else ``doc``."""
     reduced: dict[str, dict[str, Any]] = {}
     for name, f in (
         ("third_order", third_order),
@@ -38,6 +40,8 @@ def replicate_plant_doc(doc: dict[str, Any], num: list[float], den: list[float])
             reduced[name] = {"error": str(exc)}
     out = dict(doc)
     out["tf"] = {**doc.get("tf", {}), "num": list(num), "den": list(den)}
+    if delay_s is not None:
+        out["tf"]["delay_s"] = float(delay_s)
     out["reduced"] = reduced
     out.pop("uncertainty", None)
     return out
@@ -92,7 +96,7 @@ def bootstrap_designs(
     samples: dict[str, list[float]] = {}
     failed = unstable = 0
     for rep in reps:
-        rdoc = replicate_plant_doc(doc, rep["num"], rep["den"])
+        rdoc = replicate_plant_doc(doc, rep["num"], rep["den"], rep.get("delay_s"))
         try:
             design = design_method(rdoc, method, ts, **(design_options or {}))
             body = controller_body(design, rdoc, ts, discretisation)

@@ -80,6 +80,7 @@ def bootstrap_plant(
     max_iter: int = 50,
     tol: float = 1e-8,
     allow_unstable: bool = False,
+    delay: float | str | None = None,
     level: float = 0.9,
     seed: int = 0,
 ) -> dict[str, Any]:
@@ -91,8 +92,9 @@ def bootstrap_plant(
         The fit (its FRF and transfer function).
     n_boot : int
         Replicates.
-    nb, na, weights, max_iter, tol, allow_unstable
-        The fit's own options, repeated for the refits.
+    nb, na, weights, max_iter, tol, allow_unstable, delay
+        The fit's own options, repeated for the refits (a fitted delay, ``"auto"``, is
+        refitted per replicate and gets an interval, ``tf.delay_s``).
     level : float
         Interval coverage.
     seed : int
@@ -102,14 +104,15 @@ def bootstrap_plant(
     -------
     dict
         ``{method, n, level, seed, block_length_points, n_failed, params: {NAME: {low,
-        high}}, replicates: [{num, den}, ...]}``; NAME is a dotted path into the
+        high}}, replicates: [{num, den, delay_s}, ...]}``; NAME is a dotted path into the
         plant-model artifact (``poles.re``, ``resonances.freq_hz``, ``dc_gain``,
         ``reduced.second_order.freq_hz`` ...).
     """
     check_bootstrap(n_boot, level)
     if n_boot == 0:
         raise ParameterError("--bootstrap needs at least 1 replicate")
-    h_hat = freqresp(pf.fit.num, pf.fit.den, pf.frf.omega)
+    tau = float(pf.fit.delay_s)
+    h_hat = freqresp(pf.fit.num, pf.fit.den, pf.frf.omega) * np.exp(-1j * pf.frf.omega * tau)
     eps = pf.frf.h / h_hat - 1.0
     block = frf_block_length(eps, pf.frf.method)
     m = eps.size
@@ -138,6 +141,7 @@ def bootstrap_plant(
                 max_iter=max_iter,
                 tol=tol,
                 allow_unstable=allow_unstable,
+                delay=delay,
             )
         except (FitError, ParameterError, np.linalg.LinAlgError):
             failed += 1
@@ -148,7 +152,10 @@ def bootstrap_plant(
         if poles.size != est_poles.size or _n_pairs(poles) != _n_pairs(est_poles):
             failed += 1
             continue
-        replicates.append({"num": num.tolist(), "den": den.tolist()})
+        rep_tau = float(rep.fit.delay_s)
+        replicates.append({"num": num.tolist(), "den": den.tolist(), "delay_s": rep_tau})
+        if delay == "auto":
+            add("tf.delay_s", rep_tau)
         p = _matched(est_poles, poles)
         add("tf.num", num.tolist())
         add("tf.den", den.tolist())
