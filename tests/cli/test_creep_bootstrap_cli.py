@@ -151,3 +151,15 @@ def test_bootstrap_plant_needs_replicates(tmp_path):
     r = run("design-controller", plain, "--bootstrap-plant", "-o", out)
     assert r.exit_code == 1 and "fit-plant --bootstrap" in r.output
     assert not out.exists()
+
+
+def test_plant_bootstrap_with_a_fitted_delay(tmp_path):
+    out = tmp_path / "pd.json"
+    r = run(
+        "fit-plant", STACK / "stepped_sine.csv", "--delay", "auto", "--bootstrap", "5", "-o", out
+    )
+    assert r.exit_code == 0, r.output
+    doc = load_artifact(out, "plant-model")
+    iv = doc["uncertainty"]["params"]["tf.delay_s"]
+    assert 0 <= iv["low"] <= iv["high"]
+    assert all("delay_s" in rep for rep in doc["uncertainty"]["replicates"])
