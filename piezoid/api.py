@@ -80,6 +80,10 @@ def fit_hysteresis(
     initial: str = "zero",
     refine: bool = True,
     tdnn: dict[str, Any] | None = None,
+    creep: str | int = "none",
+    bootstrap: int = 0,
+    level: float = 0.9,
+    seed: int = 0,
 ) -> HysteresisFit:
     """Fit a hysteresis model to a log (``piezoid fit-hysteresis``).
 
@@ -99,18 +103,32 @@ def fit_hysteresis(
     n_operators, n_deadzones, smooth_sigma, initial, refine
         As :func:`piezoid.hysteresis.fitting.fit_log`.
     tdnn : dict, optional
-        TDNN options over :data:`TDNN_DEFAULTS`.
+        TDNN options over :data:`TDNN_DEFAULTS` (its ``seed`` defaults to ``seed``).
+    creep : "none", "auto" or int
+        Creep lags identified with the weights (pi, mpi, rdpi; ``--creep``):
+        :func:`piezoid.hysteresis.creep.choose_creep`.
+    bootstrap : int
+        Bootstrap replicates for parameter intervals (0: none; ``--bootstrap``), stored
+        in the artifact's ``uncertainty``.
+    level : float
+        Coverage of the bootstrap intervals (0.9: 5th to 95th percentile).
+    seed : int
+        Seed of the bootstrap resampling and, unless ``tdnn`` sets one, of the TDNN
+        initialisation (as ``--seed``).
 
     Returns
     -------
     HysteresisFit
     """
+    from piezoid.hysteresis.bootstrap import check_bootstrap
     from piezoid.hysteresis.fitting import fit_log
     from piezoid.results import hysteresis_artifact
 
+    check_bootstrap(bootstrap, level)
     lg = _as_log(log)
     train = lg.between(*train_range)
     held = [_as_log(v) for v in validate]
+    tdnn_opts = {**TDNN_DEFAULTS, "seed": seed, **(tdnn or {})}
     fit = fit_log(
         train,
         model,
@@ -120,9 +138,24 @@ def fit_hysteresis(
         smooth_sigma=smooth_sigma,
         initial=initial,
         refine=refine,
-        tdnn={**TDNN_DEFAULTS, **(tdnn or {})},
+        tdnn=tdnn_opts,
+        creep=creep,
     )
-    doc = hysteresis_artifact(fit, train, held, None, tuple(train_range))
+    uncertainty = None
+    if bootstrap:
+        from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
+
+        uncertainty = bootstrap_hysteresis(
+            fit,
+            train,
+            bootstrap,
+            level=level,
+            seed=seed,
+            n_deadzones=n_deadzones,
+            refine=refine,
+            tdnn={k: v for k, v in tdnn_opts.items() if k != "seed"},
+        )
+    doc = hysteresis_artifact(fit, train, held, None, tuple(train_range), uncertainty=uncertainty)
     return HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held)
 
 
@@ -139,6 +172,9 @@ def fit_plant(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    bootstrap: int = 0,
+    level: float = 0.9,
+    seed: int = 0,
 ) -> PlantFit:
     """Estimate the frequency response and fit ``B(s)/A(s)`` (``piezoid fit-plant``).
 
@@ -160,6 +196,13 @@ def fit_plant(
         As the ``fit-plant`` options.
     delay : {"none", "auto"} or float
         Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
+    bootstrap : int
+        Replicates of the FRF residual bootstrap (0: none; ``--bootstrap``), stored in
+        the artifact's ``uncertainty``.
+    level : float
+        Coverage of the bootstrap intervals.
+    seed : int
+        Bootstrap seed.
 
     Returns
     -------
@@ -221,8 +264,31 @@ def fit_plant(
         delay=tau,
         full=full,
     )
+    uncertainty = None
+    if bootstrap:
+        from piezoid.plant.bootstrap import bootstrap_plant
+
+        uncertainty = bootstrap_plant(
+            pf,
+            bootstrap,
+            nb=nb,
+            na=na,
+            weights=weights,
+            max_iter=max_iter,
+            tol=tol,
+            allow_unstable=allow_unstable,
+            delay=tau,
+            level=level,
+            seed=seed,
+        )
     doc = plant_artifact(
-        pf, method, prov, weights=weights, band_hz=band, extra={"delay": delay_text}
+        pf,
+        method,
+        prov,
+        weights=weights,
+        band_hz=band,
+        extra={"delay": delay_text},
+        uncertainty=uncertainty,
     )
     return PlantFit(doc, fit=pf)
 

@@ -39,8 +39,14 @@ def hysteresis_artifact(
     held_out: list[Any] = (),  # type: ignore[assignment]
     validation: list[dict[str, Any]] | None = None,
     train_range: tuple[float | None, float | None] = (None, None),
+    *,
+    uncertainty: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``hysteresis-model`` artifact of a fit.
+
+    Creep time constants and weights travel in ``fit.params`` and ``fit.info["creep"]``
+    (from :func:`~piezoid.hysteresis.fitting.fit_log` with ``creep=``); bootstrap
+    intervals are passed as ``uncertainty``.
 
     Parameters
     ----------
@@ -54,6 +60,10 @@ def hysteresis_artifact(
         Their :func:`~piezoid.hysteresis.fitting.evaluate` entries; computed when not given.
     train_range : (float or None, float or None)
         The ``--train-range`` [s] that selected ``train``.
+    uncertainty : dict, optional
+        Bootstrap intervals
+        (:func:`~piezoid.hysteresis.bootstrap.bootstrap_hysteresis`), stored as the
+        artifact's ``uncertainty``.
     """
     from piezoid.artifacts import make_artifact
     from piezoid.hysteresis.fitting import evaluate
@@ -79,6 +89,8 @@ def hysteresis_artifact(
             "output": train.units["output" if fwd else "input"],
         },
     }
+    if uncertainty is not None:
+        body["uncertainty"] = uncertainty
     return make_artifact("hysteresis-model", body, provenance=prov)
 
 
@@ -90,6 +102,7 @@ def plant_artifact(
     weights: str,
     band_hz: tuple[float | None, float | None] = (None, None),
     extra: dict[str, Any] | None = None,
+    uncertainty: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The ``plant-model`` artifact of a plant fit.
 
@@ -106,12 +119,17 @@ def plant_artifact(
         Frequency band fitted [Hz].
     extra : dict, optional
         More fit options to record in the provenance (e.g. ``delay``).
+    uncertainty : dict, optional
+        Bootstrap intervals (:func:`~piezoid.plant.bootstrap.bootstrap_plant`), stored
+        as the artifact's ``uncertainty``.
     """
     from piezoid.artifacts import make_artifact
     from piezoid.plant.identify import plant_body
 
     body = plant_body(pf)
     body["method"] = method
+    if uncertainty is not None:
+        body["uncertainty"] = uncertainty
     prov = {**provenance, "method": method, "weights": weights, "band_hz": list(band_hz)}
     prov.update(extra or {})
     return make_artifact("plant-model", body, provenance=prov)

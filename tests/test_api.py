@@ -152,3 +152,21 @@ def test_json_dump_of_results_is_plain(logs):
     doc = pz.fit_hysteresis(logs["hyst"], model="mpi").to_artifact()
     json.dumps(doc, allow_nan=False)  # plain JSON types only
     assert doc["piezoid"] == "hysteresis-model" and doc["units"]["output"] == "um"
+
+
+def test_creep_and_bootstrap_same_bytes_as_the_cli(logs, tmp_path):
+    """--creep / --bootstrap go through the shared builders: the API writes the same file."""
+    c, a = tmp_path / "cli.json", tmp_path / "api.json"
+    _run("fit-hysteresis", str(logs["hyst"]), "--model", "pi", "--creep", "2",
+         "--bootstrap", "12", "--seed", "3", "-o", str(c))  # fmt: skip
+    fit = pz.fit_hysteresis(logs["hyst"], model="pi", creep=2, bootstrap=12, seed=3)
+    fit.save(a)
+    assert a.read_bytes() == c.read_bytes()
+    doc = json.loads(a.read_text())
+    assert len(doc["params"]["creep"]["weights"]) == 2
+    assert doc["uncertainty"]["n"] == 12 and "creep.weights" in doc["uncertainty"]["params"]
+    cp, ap = tmp_path / "cli_p.json", tmp_path / "api_p.json"
+    _run("fit-plant", str(logs["noise"]), "--bootstrap", "8", "--seed", "1", "-o", str(cp))
+    pz.fit_plant(logs["noise"], bootstrap=8, seed=1).save(ap)
+    assert ap.read_bytes() == cp.read_bytes()
+    assert json.loads(ap.read_text())["uncertainty"]["n"] == 8

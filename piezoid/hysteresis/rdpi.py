@@ -17,6 +17,11 @@ grid, then a Nelder-Mead polish in log coordinates.
 
 A rate-dependent model only learns the rates its identification data contains: on a
 slow log the rate terms come out near zero and say nothing about fast inputs.
+
+Creep (:mod:`piezoid.hysteresis.creep`): optional first-order lags of the input
+``Σ c_j z_j[x]`` added to y, identified in the same linear least squares as (c1, c2, d),
+with the sign of d (``c_j >= 0`` forward, ``<= 0`` in the identified inverse, where
+they take the drift back out of the drive).
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 from piezoid.hysteresis._lsq import LSAccumulator, bounded_lstsq_r, triangular_factor
+from piezoid.hysteresis.creep import CreepBank, creep_lags
 from piezoid.hysteresis.operators import rate_kernel, rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
 
@@ -62,6 +68,8 @@ class RDPIModel:
         Operator states before the first sample.
     direction : {"forward", "inverse"}
         Which way the model was identified (sets the sign of d).
+    creep : CreepBank, optional
+        Creep lags of the input added to the output (None: no creep).
     """
 
     c0: float
@@ -73,16 +81,20 @@ class RDPIModel:
     thresholds: np.ndarray
     initial_state: np.ndarray
     direction: str = "forward"
+    creep: CreepBank | None = None
 
     def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Model output for input ``x`` sampled at period ``dt`` [s]."""
         x = np.asarray(x, dtype=np.float64).ravel()
         f, _ = rate_play(x, self.thresholds, self.c3, self.c4, dt, self.initial_state)
-        return self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
+        out = self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
+        if self.creep is not None:
+            out = out + self.creep.predict(x, dt)
+        return out
 
     def to_params(self) -> dict[str, Any]:
         """JSON-ready parameters, named as seed 000 Table 1 (c1, c2, d1..dN, c3, c4) plus c0."""
-        return {
+        out: dict[str, Any] = {
             "c0": self.c0,
             "c1": self.c1,
             "c2": self.c2,
@@ -92,6 +104,9 @@ class RDPIModel:
             "thresholds": self.thresholds.tolist(),
             "initial_state": self.initial_state.tolist(),
         }
+        if self.creep is not None:
+            out["creep"] = self.creep.to_params()
+        return out
 
     @classmethod
     def from_params(cls, p: dict[str, Any], direction: str = "forward") -> RDPIModel:
@@ -100,6 +115,7 @@ class RDPIModel:
             d = np.asarray(p["d"], dtype=np.float64)
             r = np.asarray(p["thresholds"], dtype=np.float64)
             y0 = np.asarray(p["initial_state"], dtype=np.float64)
+            creep = CreepBank.from_params(p["creep"]) if p.get("creep") is not None else None
             m = cls(
                 float(p["c0"]),
                 float(p["c1"]),
@@ -110,6 +126,7 @@ class RDPIModel:
                 r,
                 y0,
                 direction,
+                creep,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"RDPI parameters are incomplete or malformed: {exc}") from None
@@ -117,6 +134,12 @@ class RDPIModel:
             raise ParameterError("RDPI d, thresholds and initial_state must be equal-length lists")
         if m.c3 < 0 or m.c4 < 0:
             raise ParameterError(f"RDPI c3 and c4 must be >= 0, got {m.c3}, {m.c4}")
+        if creep is not None:
+            sign = 1.0 if direction == "forward" else -1.0
+            if (sign * creep.weights < 0).any():
+                raise ParameterError(
+                    f"RDPI {direction} creep weights must be {'>=' if sign > 0 else '<='} 0"
+                )
         return m
 
 
@@ -148,16 +171,22 @@ LS_CHUNK = 1 << 15
 
 @dataclass(frozen=True)
 class _Fixed:
-    """What a fit computes once: the rate |x'| and the columns x³, x that do not move."""
+    """What a fit computes once: the rate |x'| and the columns that do not move with
+    (c3, c4): x³ and the creep lags Z (shape (n, m), m = 0 without creep)."""
 
     x: np.ndarray
     y: np.ndarray
     rate: np.ndarray
     x3: np.ndarray
+    lags: np.ndarray
 
 
-def _fixed(x: np.ndarray, y: np.ndarray, dt: float) -> _Fixed:
-    return _Fixed(x, y, input_rate(x, dt), x**3)
+def _fixed(
+    x: np.ndarray, y: np.ndarray, dt: float, creep_time_constants: np.ndarray | None = None
+) -> _Fixed:
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    lags = creep_lags(x, taus, dt) if taus.size else np.zeros((x.size, 0))
+    return _Fixed(x, y, input_rate(x, dt), x**3, lags)
 
 
 def _linear_fit(
@@ -170,15 +199,17 @@ def _linear_fit(
     sign: int,
     fixed: _Fixed | None = None,
 ) -> tuple[np.ndarray, float]:
-    """Bounded LS for (c1, c2, d, c0) at fixed (c3, c4); returns theta and the RMS residual.
+    """Bounded LS for (c1, c2, d, creep weights, c0) at fixed (c3, c4), and the RMS residual.
 
-    The system ``[x³, x, F, 1 | y]`` is never formed whole: chunks of rows are
-    factorised into a running (p+1) x (p+1) triangle (:class:`LSAccumulator`), so an
-    evaluation costs memory proportional to :data:`LS_CHUNK`, not to the log.
+    The system ``[x³, x, F, Z, 1 | y]`` (Z the creep lags of ``fixed``) is never formed
+    whole: chunks of rows are factorised into a running (p+1) x (p+1) triangle
+    (:class:`LSAccumulator`), so an evaluation costs memory proportional to
+    :data:`LS_CHUNK`, not to the log.
     """
     fx = _fixed(x, y, dt) if fixed is None else fixed
     n, n_op = x.size, r.size
-    p = n_op + 3
+    n_lag = fx.lags.shape[1]
+    p = n_op + n_lag + 3
     s1 = x - c3 * fx.rate
     s2 = x + c4 * fx.rate
     acc = LSAccumulator(p)
@@ -191,16 +222,19 @@ def _linear_fit(
         blk[:, 1] = x[s:e]
         f = rate_kernel(s1[s:e], s2[s:e], r, state)
         blk[:, 2 : 2 + n_op] = f
+        blk[:, 2 + n_op : 2 + n_op + n_lag] = fx.lags[s:e]
         blk[:, -1] = 1.0
         state = f[-1].copy()
         acc.add(blk, y[s:e])
     r_ab = acc.factor
     lb = np.full(p, -np.inf)
     ub = np.full(p, np.inf)
+    # operator and creep weights share the sign of the direction
+    n_sign = n_op + n_lag
     if sign > 0:
-        lb[2 : 2 + n_op] = 0.0
+        lb[2 : 2 + n_sign] = 0.0
     else:
-        ub[2 : 2 + n_op] = 0.0
+        ub[2 : 2 + n_sign] = 0.0
     # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (the
     # column norms of the factor are those of the system); a light ridge on the scaled
     # coefficients (not c0) settles the near-collinearity of x and the r = 0 operator
@@ -227,6 +261,8 @@ def fit_rdpi(
     c_bounds: tuple[float, float] | None = None,
     grid: int = 6,
     polish_iter: int = 40,
+    creep_time_constants: np.ndarray | None = None,
+    start: tuple[float, float] | None = None,
 ) -> RDPIFit:
     """Fit seed 000's rate-dependent PI model.
 
@@ -249,6 +285,11 @@ def fit_rdpi(
         Points per axis of the log-spaced starting grid.
     polish_iter : int
         Nelder-Mead iterations after the grid.
+    creep_time_constants : ndarray, optional
+        τ_j [s] of creep lags of the input identified jointly; None or empty for none.
+    start : (float, float), optional
+        (c3, c4) [s] to start the polish from instead of the grid (a bootstrap refit
+        starts from the estimate).
 
     Returns
     -------
@@ -265,15 +306,16 @@ def fit_rdpi(
     check_identifiable(x, n_operators)
     sign = 1 if direction == "forward" else -1
     r = equal_thresholds(x, n_operators)
-    rate = input_rate(x, dt)
-    max_rate = float(np.quantile(rate, 0.999))
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    # the rate, x³ and the creep lags do not depend on (c3, c4): computed once per fit
+    fixed = _fixed(x, y, dt, taus)
+    max_rate = float(np.quantile(fixed.rate, 0.999))
     if c_bounds is None:
         half = 0.5 * float(np.ptp(x))
         c_hi = 0.5 * half / max(max_rate, np.finfo(float).tiny)
         c_bounds = (1e-6 * c_hi, c_hi)
     lo, hi = np.log(c_bounds[0]), np.log(c_bounds[1])
     cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
-    fixed = _fixed(x, y, dt)
 
     def evaluate(p: np.ndarray) -> float:
         q = np.clip(p, lo, hi)
@@ -284,9 +326,13 @@ def fit_rdpi(
             )
         return cache[key][1]
 
-    axis = np.linspace(lo, hi, grid)
-    best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
-    step = (hi - lo) / (grid - 1)
+    if start is None:
+        axis = np.linspace(lo, hi, grid)
+        best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
+        step = (hi - lo) / (grid - 1)
+    else:
+        best = tuple(np.clip(np.log(np.maximum(start, c_bounds[0])), lo, hi))
+        step = 0.5  # a factor 1.65 in c3 and c4 around the estimate
     simplex = np.array([best, (best[0] + step, best[1]), (best[0], best[1] + step)])
     res = minimize(
         evaluate,
@@ -315,5 +361,6 @@ def fit_rdpi(
         thresholds=r,
         initial_state=np.zeros(n_op),
         direction=direction,
+        creep=CreepBank(taus, theta[2 + n_op : 2 + n_op + taus.size]) if taus.size else None,
     )
     return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))
