@@ -31,6 +31,33 @@ def _discrete(num, den, ts: float, method: str):
     return np.squeeze(d.num[0][0]).astype(float), np.squeeze(d.den[0][0]).astype(float)
 
 
+def _loop_response(
+    plant: tuple[list[float], list[float]],
+    feedback: tuple[list[float], list[float]],
+    ts: float,
+    n_freq: int,
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """z on the upper unit circle, T̄(z) there, and whether S̄'s poles are inside it.
+
+    The plant (ZOH) and the feedback controller (Tustin) are discretised once here.
+    """
+    pb, pa = _discrete(*plant, ts, "zoh")
+    cb, ca = _discrete(*feedback, ts, "tustin")
+    lb, la = np.polymul(np.atleast_1d(pb), np.atleast_1d(cb)), np.polymul(pa, ca)
+    char = np.polyadd(la, lb)
+    s_stable = bool(np.all(np.abs(np.roots(char)) < 1))
+    z = np.exp(1j * np.linspace(0, np.pi, n_freq))
+    loop = np.polyval(lb, z) / np.polyval(la, z)
+    return z, loop / (1 + loop), s_stable
+
+
+def _bound(z: np.ndarray, t_bar: np.ndarray, alpha: float, k_r: float, leads) -> np.ndarray:
+    """max over ω of |Gf (1 - kR z^lead T̄)| for each lead (vectorised over leads)."""
+    gf = (1 - alpha) * z / (z - alpha)
+    m = np.asarray(leads, dtype=float)[:, None]
+    return np.abs(gf * (1 - k_r * z**m * t_bar)).max(axis=1)
+
+
 def rc_bound(
     plant: tuple[list[float], list[float]],
     feedback: tuple[list[float], list[float]],
@@ -42,18 +69,8 @@ def rc_bound(
     n_freq: int = 2000,
 ) -> tuple[float, bool]:
     """max over ω of |Gf (1 - kR z^lead T̄)|, and whether S̄'s poles are inside the unit circle."""
-    pb, pa = _discrete(*plant, ts, "zoh")
-    cb, ca = _discrete(*feedback, ts, "tustin")
-    lb, la = np.polymul(np.atleast_1d(pb), np.atleast_1d(cb)), np.polymul(pa, ca)
-    char = np.polyadd(la, lb)
-    s_stable = bool(np.all(np.abs(np.roots(char)) < 1))
-    w = np.linspace(0, np.pi, n_freq)
-    z = np.exp(1j * w)
-    loop = np.polyval(lb, z) / np.polyval(la, z)
-    t_bar = loop / (1 + loop)
-    gf = (1 - alpha) * z / (z - alpha)
-    val = np.abs(gf * (1 - k_r * z**lead * t_bar))
-    return float(val.max()), s_stable
+    z, t_bar, s_stable = _loop_response(plant, feedback, ts, n_freq)
+    return float(_bound(z, t_bar, alpha, k_r, [lead])[0]), s_stable
 
 
 def design_rc(
@@ -80,11 +97,11 @@ def design_rc(
     else:
         note_n = f"N = T_d / T_s = {n}"
     top = min(n // 4, 200) if max_lead is None else max_lead
-    results = [
-        (rc_bound(plant, feedback, ts, alpha=alpha, k_r=k_r, lead=m)[0], m) for m in range(top + 1)
-    ]
+    # one discretisation of plant and controller for the whole sweep of leads
+    z, t_bar, s_stable = _loop_response(plant, feedback, ts, 2000)
+    values = _bound(z, t_bar, alpha, k_r, range(top + 1))
+    results = [(float(v), m) for m, v in enumerate(values)]
     best, m1 = min(results)
-    _, s_stable = rc_bound(plant, feedback, ts, alpha=alpha, k_r=k_r, lead=m1)
     stable = s_stable and best < 1
     g = {"N": n, "m1": m1, "m2": m2, "alpha": alpha, "kR": k_r}
     notes = [
