@@ -6,54 +6,38 @@ Model ``m ẍ + b ẋ + k x = k (d u - h)``; from ``δ / (s² + 2ξω s + ω²)`
 
     u = (m / (k d)) (b/m ẋ + k/m x + k/m h + v̇ - k2 e2 - β sign(e2))
 
-stable when ``β >= |D|`` (the model inaccuracy in ẍ units). Gains from the model:
-k2 = 0.5/T_s, about the largest the sampled law tolerates, and k1 from
-``k1 k2 = 3 ωm²``: the law cancels the model's stiffness with ``ω² x / δ``, and when the
-real gain exceeds the model's that term becomes positive feedback, which the error
-feedback ``k1 k2 e1 / δ`` must outweigh (here by 3x). β = 1.2 × max|D| estimated on the
+stable when ``β >= |D|`` (the model inaccuracy in ẍ units). Integral action is added
+through ``v = ẋ_ref - k1 e1 - ki ∫e1`` (no steady error under creep or a feedforward
+offset). With an inverse-hysteresis feedforward the law's own static inverse of the
+reference ``x_ref / K`` (K = δ/ω²) is replaced by it (:mod:`piezoid.design.laws`).
+k2 = 0.5/T_s, about the largest the sampled law tolerates; k1 around ``k1 k2 = 3 ωm²``
+(the law cancels the model's stiffness with ``ω² x / δ``; when the real gain exceeds the
+model's that term becomes positive feedback, which the error feedback ``k1 k2 e1 / δ``
+must outweigh), ki and β are chosen among a few candidates by simulated tracking on the
+full plant (:mod:`piezoid.design.tracking`), with β relative to max|D| estimated on the
 full plant's response to a full-range 5 Hz sine. Seed 004: k1 = 500, k2 = 30000, β = 1000.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import sine_test
+from piezoid.design.laws import BacksteppingLaw
 from piezoid.errors import FitError
 
 __all__ = ["BacksteppingLaw", "design_backstepping"]
 
 #: k1 k2 / ωm²: how much the error feedback outweighs the model-cancellation term.
 ROBUSTNESS = 3.0
-
-
-class BacksteppingLaw:
-    """Discrete backstepping law; velocities by a filtered difference."""
-
-    def __init__(
-        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
-    ):
-        self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
-        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
-        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
-        self.x_prev: float | None = None
-        self.v_f = 0.0
-        self.alpha = np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts))
-
-    def __call__(self, xr: float, xr_dot: float, xr_ddot: float, x: float) -> float:
-        raw = 0.0 if self.x_prev is None else (x - self.x_prev) / self.ts
-        self.x_prev = x
-        self.v_f = self.alpha * self.v_f + (1 - self.alpha) * raw
-        xd = self.v_f
-        e1 = x - xr
-        v = xr_dot - self.k1 * e1
-        e2 = xd - v
-        v_dot = xr_ddot - self.k1 * (xd - xr_dot)
-        u = (
-            self.a1 * xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * np.sign(e2)
-        ) / self.delta
-        return min(max(u, self.lo), self.hi)
+#: k2 Ts (about the largest the sampled law tolerates) and the candidate grids.
+K2_TS = 0.5
+K1_GRID = (0.5, 1.0, 2.0)
+KI_GRID = (0.03, 0.1, 0.3)
+BETA_GRID = (0.1, 1.0)
 
 
 def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
@@ -64,6 +48,10 @@ def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range)
     return float(np.max(np.abs(d)))
 
 
+def _bs_doc(second: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
+    return {"method": "backstepping", "gains": g, "extra": {"second_order": second}}
+
+
 def design_backstepping(
     second: dict[str, float],
     full_plant: tuple[list[float], list[float]],
@@ -72,21 +60,52 @@ def design_backstepping(
     v_range: tuple[float, float] = (0.0, 150.0),
     k1: float | None = None,
 ) -> Design:
-    """Backstepping gains k1, k2, β (see the module docstring)."""
+    """Backstepping gains k1, k2, ki, β (see the module docstring).
+
+    Parameters
+    ----------
+    second : dict
+        Second-order reduction (``delta``, ``two_xi_omega``, ``omega_m2``, ``omega_m``).
+    full_plant : (num, den)
+        The full identified plant (V -> µm), on which the gains are tuned.
+    ts : float
+        Sample period [s].
+    v_range : (float, float)
+        Amplifier range [V].
+    k1 : float, optional
+        Fix k1 [1/s]; the others are still tuned.
+    """
+    from piezoid.design.tracking import tune_by_tracking
+
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
-    k2 = 0.5 / ts
-    k1 = ROBUSTNESS * wm**2 / k2 if k1 is None else k1
+    k2 = K2_TS / ts
     bound = _model_error_bound(second, full_plant, ts, v_range)
-    beta = 1.2 * bound
-    g = {"k1": float(k1), "k2": float(k2), "beta": float(beta), "m_over_kd": 1.0 / second["delta"]}
-    notes = [
-        f"k2 = 0.5/Ts, k1 k2 = {ROBUSTNESS:g} omega_m^2; "
-        f"beta = 1.2 x max|D| = 1.2 x {bound:.4g} um/s^2 "
-        "(second-order model error on the full plant, full-range 5 Hz sine)"
+    k1s = [k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID]
+    cands = [
+        {"k1": float(a), "k2": float(k2), "ki": float(c * a * a), "beta": float(b * bound)}
+        for a in k1s
+        for c in KI_GRID
+        for b in BETA_GRID
     ]
-    # error dynamics of the model: (s + k1)(s + k2); no fixed linear controller block
+    g, cost, n = tune_by_tracking(lambda g: _bs_doc(second, g), cands, full_plant, ts, v_range)
+    if g is None:
+        raise FitError(
+            "backstepping: no candidate (k1, ki, beta) keeps the loop on the full plant bounded "
+            "with 3.5 dB of gain margin"
+        )
+    g["m_over_kd"] = 1.0 / second["delta"]
+    notes = [
+        f"k2 = {K2_TS:g}/Ts; k1, ki, beta chosen among {n} candidates (k1 k2 / omega_m^2 in "
+        f"{[ROBUSTNESS * f for f in K1_GRID]}, ki / k1^2 in {list(KI_GRID)}, beta / max|D| in "
+        f"{list(BETA_GRID)}) by simulated tracking on the full plant: worst RMSE {cost:.3g} um "
+        "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded "
+        "at 1.5 x the gain",
+        f"max|D| = {bound:.4g} um/s^2 (second-order model error on the full plant, full-range "
+        "5 Hz sine)",
+        "integral action: v = xr' - k1 e1 - ki int(e1) (no steady error)",
+    ]
     model = ([second["delta"]], [1.0, second["two_xi_omega"], second["omega_m2"]])
     return Design(
         "backstepping",
@@ -95,5 +114,10 @@ def design_backstepping(
         "none",
         model,
         notes,
-        {"second_order": second, "D_bound": bound, "v_range": list(v_range)},
+        {
+            "second_order": second,
+            "D_bound": bound,
+            "v_range": list(v_range),
+            "tracking_cost_um": cost,
+        },
     )

@@ -5,6 +5,14 @@ becomes ``law(r, rdot, rddot, y, u_ff) -> u``: PAVPF and PVPF run their stored
 difference equations, PID (and multirate) its back-calculation law, RC the PID with the
 repetitive block added, SMC and backstepping their own nonlinear laws. The output is
 saturated to the amplifier range.
+
+Every law adds the inverse-hysteresis feedforward ``u_ff`` [V]: ``u = sat(u_ff + u_fb)``.
+The model-based laws (SMC, backstepping) contain a static inverse of their own linear
+model, ``r / K`` (K the model's DC gain [µm/V]); with a feedforward
+(``with_feedforward=True``) that term is replaced by ``u_ff``, as seed 001 puts the
+inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and seed 004 its
+inverse network in front of backstepping. Each law is a small state machine (a class
+whose ``__call__`` is one sample) so it can be written out for a target as it stands.
 """
 
 from __future__ import annotations
@@ -16,7 +24,11 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 
-__all__ = ["controller_law"]
+__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law"]
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
 class _Filter:
@@ -39,27 +51,145 @@ class _Filter:
 
 
 class _Repetitive:
-    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer."""
+    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer.
+
+    State: the ring buffer of the last N - m1 values of (q + e) and the filter state q.
+    """
 
     def __init__(self, g: dict[str, float]) -> None:
         self.n, self.m1, self.kr, self.alpha = int(g["N"]), int(g["m1"]), g["kR"], g["alpha"]
-        self.delay = self.n - self.m1
-        self.buf = np.zeros(self.delay)
+        self.delay = max(self.n - self.m1, 1)
+        self.buf = [0.0] * self.delay
         self.k = 0
         self.q = 0.0
 
     def __call__(self, e: float) -> float:
-        old = self.buf[self.k % self.delay]  # (q + e) from N - m1 samples ago
+        i = self.k % self.delay
+        old = self.buf[i]  # (q + e) from N - m1 samples ago
         self.q = self.alpha * self.q + (1 - self.alpha) * old
-        self.buf[self.k % self.delay] = self.q + e
+        self.buf[i] = self.q + e
         self.k += 1
         return self.kr * self.q
 
 
+class SMCLaw:
+    """Discrete integral sliding-mode law (seed 001) on the first-order model K / (T s + 1).
+
+    State: the error integral ``ie`` and the averaged switching term ``psi``. Per sample::
+
+        e = r - y;  ie += Ts e;  S = e + lam ie
+        psi = a psi + (1 - a) eta sat(S / phi)     (a = exp(-Ts / tau); sign(S) if phi = 0)
+        u_fb = T (rdot + lam e + psi) / K
+        u = sat(u_ff + u_fb)      with a feedforward, else sat(r / K + u_fb)
+
+    The integral is not updated while the output saturates, nor while the switch is
+    saturated (|S| > phi) and integrating would push S further out (conditional
+    integration: no wind-up against the amplifier's rails or the switching bound eta).
+    """
+
+    def __init__(
+        self, g: dict[str, float], first: dict[str, float], ts: float, v_range: tuple[float, float]
+    ):
+        self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
+        self.phi = g.get("phi", 0.0)
+        self.T, self.K, self.ts = first["T"], first["K"], ts
+        self.lo, self.hi = v_range
+        self.ie = 0.0
+        self.psi = 0.0
+        self.a = float(np.exp(-ts / self.tau))
+
+    def __call__(self, r: float, rdot: float, y: float, u_ff: float | None = None) -> float:
+        e = r - y
+        ie_prev = self.ie
+        s = e + self.lam * (ie_prev + self.ts * e)
+        if abs(s) <= max(self.phi, abs(e + self.lam * ie_prev)):
+            self.ie = ie_prev + self.ts * e
+        else:  # the switch is saturated and integrating would push S further out
+            s = e + self.lam * ie_prev
+        sw = _sign(s) if s * s >= self.phi * self.phi else s / self.phi
+        self.psi = self.a * self.psi + (1 - self.a) * self.eta * sw
+        u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K
+        u = (r / self.K if u_ff is None else u_ff) + u_fb
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.ie = ie_prev
+        return sat
+
+
+class BacksteppingLaw:
+    """Discrete backstepping law with integral action on the second-order model (seed 004).
+
+    Model ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2), DC gain
+    K = delta / a0. State: the previous measurement, the filtered velocity ``xd`` and the
+    error integral ``z``. Per sample::
+
+        xd = alpha xd + (1 - alpha) (x - x_prev) / Ts
+        e1 = x - r;  z += Ts e1
+        v = rdot - k1 e1 - ki z;          vdot = rddot - k1 (xd - rdot) - ki e1
+        e2 = xd - v
+        w = (a1 xd + a0 x + vdot - k2 e2 - beta sign(e2)) / delta
+        u = sat(w - r / K + u_ff)  with a feedforward, else sat(w)
+
+    While the output saturates the integral is not updated (conditional integration).
+    """
+
+    def __init__(
+        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
+    ):
+        self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
+        self.ki = g.get("ki", 0.0)
+        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
+        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
+        self.x_prev: float | None = None
+        self.xd = 0.0
+        self.z = 0.0
+        self.alpha = float(np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts)))
+
+    def __call__(
+        self, xr: float, xr_dot: float, xr_ddot: float, x: float, u_ff: float | None = None
+    ) -> float:
+        raw = 0.0 if self.x_prev is None else (x - self.x_prev) / self.ts
+        self.x_prev = x
+        self.xd = self.alpha * self.xd + (1 - self.alpha) * raw
+        e1 = x - xr
+        self.z += self.ts * e1
+        v = xr_dot - self.k1 * e1 - self.ki * self.z
+        e2 = self.xd - v
+        v_dot = xr_ddot - self.k1 * (self.xd - xr_dot) - self.ki * e1
+        w = (
+            self.a1 * self.xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * _sign(e2)
+        ) / self.delta
+        u = w if u_ff is None else w - xr * self.a0 / self.delta + u_ff
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.z -= self.ts * e1
+        return sat
+
+
 def controller_law(
-    doc: dict[str, Any], ts: float, v_range: tuple[float, float]
+    doc: dict[str, Any],
+    ts: float,
+    v_range: tuple[float, float],
+    *,
+    with_feedforward: bool = False,
+    period_samples: int | None = None,
 ) -> Callable[..., float]:
-    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact."""
+    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact.
+
+    Parameters
+    ----------
+    doc : dict
+        A ``controller`` artifact (or body).
+    ts : float
+        Period at which the law is called [s].
+    v_range : (float, float)
+        Amplifier range [V].
+    with_feedforward : bool
+        Whether ``u_ff`` is an inverse-hysteresis feedforward; the model-based laws then
+        use it in place of their own static model inverse (see the module docstring).
+    period_samples : int, optional
+        Repetitive control: the reference's period in samples (N); default the design's.
+    """
     method = doc["method"]
     g = doc["gains"]
     lo, hi = v_range
@@ -77,21 +207,22 @@ def controller_law(
 
         gains = doc["extra"]["pid_gains"] if method == "rc" else g
         pid = PIDLaw(gains, ts, v_range, 0.0)
-        rc = _Repetitive(g) if method == "rc" else None
+        if method != "rc":
+            return lambda r, rdot, rddot, y, u_ff: pid(r, y, u_ff)
+        rc = _Repetitive({**g, "N": period_samples or g["N"]})
 
-        def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            extra = rc(r - y) if rc is not None else 0.0
-            return pid(r, y, u_ff + extra)
+        def law_rc(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+            return pid(r, y, u_ff + rc(r - y))
 
-        return law_pid
+        return law_rc
     if method == "smc":
-        from piezoid.design.smc import SMCLaw
-
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
     if method == "backstepping":
-        from piezoid.design.backstepping import BacksteppingLaw
-
         bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
     raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")

@@ -1,25 +1,33 @@
 """Integral sliding-mode control on the first-order model (seed 001).
 
 Model ``ẏ = -y/T + K u/T + φ``; sliding variable ``S = e + λ ∫e`` (e = y_d - y);
-law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K`` with the switching term ``ψ = η sign(S)``
-averaged by ``τ ψ̇_av + ψ_av = ψ`` (the low-pass that removes chattering). Choices:
-λ from the target bandwidth (seed 001: λ = 550 1/s for a 438 1/s pole, λT ≈ 1.25),
-kept below a third of the first resonance and so that the law's proportional gain
-T λ / K stays below half the full plant's root-locus gain limit (a lightly damped
-resonance the first-order model does not see); η above the bound of φ, estimated from the
-residual of the first-order model against the full plant on a full-range 5 Hz sine;
-τ = 0.2/λ, small against 1/λ. Seed 001: λ = 550, η = 20, τ = 1.8 ms.
+law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K`` with the switching term
+``ψ = η sat(S/φ_b)`` averaged by ``τ ψ̇_av + ψ_av = ψ`` (the low-pass that removes
+chattering; the boundary layer φ_b keeps sensor noise from toggling the switch). With an
+inverse-hysteresis feedforward the law's static inverse ``y_d / K`` is replaced by it
+(:mod:`piezoid.design.laws`). λ, η and φ_b are chosen among a few candidates by
+simulated tracking on the full plant (:mod:`piezoid.design.tracking`), not capped from
+the reduced model; τ = 0.2/λ, small against 1/λ. Seed 001: λ = 550, η = 20, τ = 1.8 ms.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import sine_test
+from piezoid.design.laws import SMCLaw
 from piezoid.errors import FitError
 
 __all__ = ["SMCLaw", "design_smc", "disturbance_bound"]
+
+#: Candidate λT (seed 001: λT = 550 x 2.28 ms = 1.25) and η / max|φ|.
+LAMBDA_GRID = (2.0, 4.0, 8.0)
+ETA_GRID = (0.03, 0.1)
+#: Candidate boundary-layer widths φ / stroke of the switching term (0: the pure sign).
+PHI_GRID = (0.001, 0.01)
 
 
 def disturbance_bound(
@@ -35,26 +43,17 @@ def disturbance_bound(
     return float(np.max(np.abs(phi)))
 
 
-class SMCLaw:
-    """Discrete integral sliding-mode law."""
+def _smc_doc(first: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
+    return {"method": "smc", "gains": g, "extra": {"first_order": first}}
 
-    def __init__(
-        self, g: dict[str, float], first: dict[str, float], ts: float, v_range: tuple[float, float]
-    ):
-        self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
-        self.T, self.K, self.ts = first["T"], first["K"], ts
-        self.lo, self.hi = v_range
-        self.ie = 0.0
-        self.psi = 0.0
-        self.a = np.exp(-ts / self.tau)
 
-    def __call__(self, yd: float, yd_dot: float, y: float) -> float:
-        e = yd - y
-        self.ie += self.ts * e
-        s = e + self.lam * self.ie
-        self.psi = self.a * self.psi + (1 - self.a) * self.eta * np.sign(s)
-        u = (self.T * (yd_dot + self.lam * e) + yd + self.T * self.psi) / self.K
-        return min(max(u, self.lo), self.hi)
+def _gains(lam: float, eta: float, phi: float, ts: float) -> dict[str, float]:
+    return {
+        "lam": float(lam),
+        "eta": float(eta),
+        "tau": float(max(0.2 / lam, 2 * ts)),
+        "phi": float(phi),
+    }
 
 
 def design_smc(
@@ -66,42 +65,56 @@ def design_smc(
     lam: float | None = None,
     v_range: tuple[float, float] = (0.0, 150.0),
 ) -> Design:
-    """Integral sliding-mode gains λ, η, τ (see the module docstring)."""
+    """Integral sliding-mode gains λ, η, τ (see the module docstring).
+
+    Parameters
+    ----------
+    first : dict
+        First-order reduction (``K`` [µm/V], ``T`` [s]).
+    full_plant : (num, den)
+        The full identified plant (V -> µm), on which the gains are tuned.
+    ts : float
+        Sample period [s].
+    omega_m : float, optional
+        First resonance [rad/s] (reported only).
+    lam : float, optional
+        Fix λ [1/s]; η is still tuned.
+    v_range : (float, float)
+        Amplifier range [V].
+    """
+    from piezoid.design.tracking import tune_by_tracking
+
     if "error" in first:
         raise FitError(f"sliding mode needs the first-order reduction: {first['error']}")
-    notes = []
-    if lam is None:
-        from piezoid.plant.reduce import gain_limit
-
-        lam = 1.25 / first["T"]
-        if omega_m is not None and lam > omega_m / 3:
-            lam = omega_m / 3
-            notes.append(f"lam capped at a third of the resonance ({omega_m:.6g} rad/s)")
-        k_lim = gain_limit(np.asarray(full_plant[0], float), np.asarray(full_plant[1], float))
-        lam_lim = 0.5 * k_lim * first["K"] / first["T"]
-        if np.isfinite(lam_lim) and lam > lam_lim:
-            lam = lam_lim
-            notes.append(
-                f"lam capped at {lam_lim:.4g} 1/s: T lam / K = half the full plant's gain limit "
-                f"{k_lim:.4g}"
-            )
     bound = disturbance_bound(first, full_plant, ts, v_range)
-    eta = 1.2 * bound
-    tau = 0.2 / lam
-    if tau < 2 * ts:
-        tau = 2 * ts
-        notes.append("tau raised to two sample periods")
-    notes.append(
-        f"eta = 1.2 x max|phi| = 1.2 x {bound:.4g} um/s (first-order model residual on the full "
-        "plant, full-range 5 Hz sine)"
-    )
-    notes.append(
+    lams = [lam] if lam is not None else [f / first["T"] for f in LAMBDA_GRID]
+    stroke = first["K"] * (v_range[1] - v_range[0])
+    cands = [
+        _gains(lm, f * stroke / first["T"], p * stroke, ts)
+        for lm in lams
+        for f in ETA_GRID
+        for p in PHI_GRID
+    ]
+    g, cost, n = tune_by_tracking(lambda g: _smc_doc(first, g), cands, full_plant, ts, v_range)
+    if g is None:
+        raise FitError(
+            "sliding mode: no candidate (lam, eta) keeps the loop on the full plant bounded "
+            "with 3.5 dB of gain margin"
+        )
+    notes = [
+        f"lam, eta chosen among {n} candidates (lam T in {list(LAMBDA_GRID)}, eta T / stroke in "
+        f"{list(ETA_GRID)}, phi / stroke in {list(PHI_GRID)}) by simulated tracking on the "
+        f"full plant: worst RMSE {cost:.3g} um on "
+        "a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded at "
+        "1.5 x the gain; tau = 0.2 / lam (at least 2 Ts)",
+        f"max|phi| = {bound:.4g} um/s (first-order model residual on the full plant, "
+        "full-range 5 Hz sine)",
         "predicted closed-loop figures are those of the law's linear feedback part T lam / K; "
-        "the feedforward and the averaged switching term are checked by simulation"
-    )
-    g = {"lam": float(lam), "eta": float(eta), "tau": float(tau)}
-    # linear part seen by the error (switching term averaged out): e -> T lam / K
-    blocks = {"C": ([first["T"] * lam / first["K"]], [1.0])}
+        "the feedforward and the averaged switching term are checked by simulation",
+    ]
+    if omega_m is not None and g["lam"] > omega_m:
+        notes.append(f"lam is above the first resonance ({omega_m:.4g} rad/s)")
+    blocks = {"C": ([first["T"] * g["lam"] / first["K"]], [1.0])}
     return Design(
         "smc",
         g,
@@ -109,5 +122,10 @@ def design_smc(
         "unity",
         (list(first["num"]), list(first["den"])),
         notes,
-        {"first_order": first, "phi_bound": bound, "v_range": list(v_range)},
+        {
+            "first_order": first,
+            "phi_bound": bound,
+            "v_range": list(v_range),
+            "tracking_cost_um": cost,
+        },
     )

@@ -97,7 +97,11 @@ def simulate_loop(
     u_ff = (
         np.zeros_like(r) if feedforward is None else np.clip(feedforward.predict(r, ts), *v_range)
     )
-    law = None if controller is None else controller_law(controller, ts, v_range)
+    law = (
+        None
+        if controller is None
+        else controller_law(controller, ts, v_range, with_feedforward=feedforward is not None)
+    )
     rdot = np.gradient(r, ts)
     rddot = np.gradient(rdot, ts)
     noise = np.random.default_rng(seed).standard_normal(r.size) * noise_rms
