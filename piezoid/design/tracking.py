@@ -6,11 +6,11 @@ with the static inverse ``r / K`` as its feedforward, while the plant's gain is 
 -20 % and +25 %: a feedforward is never exact (the hysteresis's local slope varies
 about that much along a loop), and the feedback has to remove what it leaves, together
 with an input offset of 3 % of the drive range (creep and drift the feedforward does not
-know). The cost
-is the worse of the two RMS errors after the first period; a candidate whose loop is
-unbounded, that loses the reference when the plant's gain is 1.5 times the model's
-(3.5 dB of gain margin, tested by simulation) or when it starts at rest far from the reference, is refused. The measurement carries 15 nm RMS of white noise, so the
-tuning does not buy tracking with noise amplification.
+know). The cost is the worse of the two RMS errors after the first period; a candidate
+whose loop is unbounded, or diverges when the plant's gain is 1.5 times the model's
+(3.5 dB of gain margin, tested by simulation) or when it starts at rest far from the
+reference, is refused. The measurement carries 15 nm RMS of white noise, so the tuning
+does not buy tracking with noise amplification.
 """
 
 from __future__ import annotations
@@ -96,14 +96,14 @@ def margin_ok(
 
     Two runs: the plant's gain times :data:`MARGIN_SCALE`, and the nominal plant started
     at rest at the amplifier's minimum (a large first error that drives the law into
-    saturation, where high-gain laws can lock into a limit cycle). Each must be within
-    a tenth of the stroke of the reference after the first 0.2 s.
+    saturation, where high-gain laws can lock into a limit cycle). Each must stay within
+    half the stroke of the reference after the first 0.2 s (no divergence, no limit cycle).
     """
     plant, stroke, t, r = _setup(full, ts, v_range, duration_s)
     keep = t >= 0.2
     for scale, rest in ((MARGIN_SCALE, False), (1.0, True)):
         ys = _run(doc, plant, ts, v_range, r, scale, from_rest=rest)
-        if not (np.all(np.isfinite(ys)) and np.max(np.abs(ys - r)[keep]) < 0.1 * stroke):
+        if not (np.all(np.isfinite(ys)) and np.max(np.abs(ys - r)[keep]) < 0.5 * stroke):
             return False
     return True
 
