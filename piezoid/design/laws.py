@@ -212,7 +212,9 @@ def controller_law(
         rc = _Repetitive({**g, "N": period_samples or g["N"]})
 
         def law_rc(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            return pid(r, y, u_ff + rc(r - y))
+            # plug-in RC: its output corrects the feedback loop's reference (the loop the
+            # stability bound |Gf (1 - kR z^m1 T)| < 1 is written for)
+            return pid(r + rc(r - y), y, u_ff)
 
         return law_rc
     if method == "smc":

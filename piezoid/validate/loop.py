@@ -57,6 +57,7 @@ def simulate_loop(
     seed: int = 0,
     stage: object | None = None,
     channel: int = 0,
+    period_samples: int | None = None,
 ) -> LoopResult:
     """Run one configuration (see the module docstring).
 
@@ -82,6 +83,10 @@ def simulate_loop(
     stage : StageSpec, optional
         Run the loop on this virtual stage (its own hysteresis, creep and dynamics)
         instead of the models: the closest a simulation gets to the bench.
+    channel : int
+        The stage's actuator.
+    period_samples : int, optional
+        The reference's period in samples, for repetitive control (its N).
     """
     from piezoid.hysteresis.stepper import stepper
 
@@ -100,7 +105,13 @@ def simulate_loop(
     law = (
         None
         if controller is None
-        else controller_law(controller, ts, v_range, with_feedforward=feedforward is not None)
+        else controller_law(
+            controller,
+            ts,
+            v_range,
+            with_feedforward=feedforward is not None,
+            period_samples=period_samples,
+        )
     )
     rdot = np.gradient(r, ts)
     rddot = np.gradient(rdot, ts)

@@ -20,9 +20,16 @@ from piezoid.validate.loop import LoopResult, simulate_loop
 
 __all__ = ["Validation", "references", "render_html", "run_validation", "step_metrics"]
 
-#: Controllers whose law adds the inverse-hysteresis feedforward (the model-based laws
-#: SMC and backstepping carry their own feedforward).
-FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate")
+#: Controllers whose law adds the inverse-hysteresis feedforward (SMC and backstepping
+#: replace their own static model inverse by it).
+FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate", "smc", "backstepping")
+
+#: Periods [s] of the periodic references that run :data:`N_PERIODS` periods and are
+#: scored over the last two (the slower ones, 1 Hz and the 1 s multi-frequency profile,
+#: run about one period, scored after the first tenth: ten periods of them would
+#: multiply the validation's time).
+PERIODS = {"triangle_5hz": 0.2, "sine_5hz": 0.2, "sine_10hz": 0.1, "sine_20hz": 0.05}
+N_PERIODS = 10
 
 
 def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
@@ -30,7 +37,8 @@ def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
 
     ``step`` (from 20 % to 60 % of the range at 0.02 s), ``triangle_5hz`` (the full range,
     as seed 000's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (seed 001), and a multi-frequency
-    profile (1 + 5 + 10 Hz). Periodic references start at their minimum.
+    profile (1 + 5 + 10 Hz). Periodic references start at their minimum; those in
+    :data:`PERIODS` run :data:`N_PERIODS` periods (repetitive control needs them to learn).
     """
     span = high - low
 
@@ -40,10 +48,10 @@ def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     t = tvec(0.25)
     out["step"] = np.where(t >= 0.02, low + 0.6 * span, low + 0.2 * span)
-    t = tvec(0.6)
+    t = tvec(N_PERIODS * PERIODS["triangle_5hz"])
     out["triangle_5hz"] = low + span * (1 - np.abs(2 * ((5 * t) % 1) - 1))
-    for f, d in ((1, 1.2), (5, 0.6), (10, 0.4), (20, 0.3)):
-        t = tvec(d)
+    for f in (1, 5, 10, 20):
+        t = tvec(N_PERIODS * PERIODS.get(f"sine_{f}hz", 0.12))
         out[f"sine_{f}hz"] = low + 0.5 * span * (1 - np.cos(2 * np.pi * f * t))
     t = tvec(1.2)
     multi = (
@@ -125,11 +133,25 @@ def run_validation(
         )
     else:
         notes.append("loops closed on the identified linear plant (no hysteresis model given)")
+    notes.append(
+        f"{', '.join(k for k in PERIODS if k in refs)} run {N_PERIODS} periods and are scored "
+        "over the last two (rmse_first_two_periods: the first two); repetitive control's N is "
+        "the reference's period; other references are scored after their first tenth"
+    )
+    notes.append(
+        "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
+        "own static model inverse (u = u_ff + u_fb)"
+    )
     runs: dict[str, dict[str, dict[str, Any]]] = {}
     traces: dict[str, dict[str, LoopResult]] = {}
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
-        skip = max(1, r.size // 10) if rname != "step" else 0
+        period = round(PERIODS[rname] / ts) if rname in PERIODS else None
+        if period is not None and r.size >= 4 * period:
+            skip = r.size - 2 * period  # the last two periods
+        else:
+            period = None
+            skip = max(1, r.size // 10) if rname != "step" else 0
         base = None
         if rname != "step":
             # the uncompensated open loop: the reference scaled linearly onto the drive range
@@ -146,11 +168,15 @@ def run_validation(
                 seed=seed,
                 stage=stage,
                 channel=channel,
+                period_samples=period,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
             if res.bounded:
                 m.update(tracking_metrics(r[skip:], res.y[skip:], res.u[skip:]))
+                if period is not None:
+                    e2 = r[: 2 * period] - res.y[: 2 * period]
+                    m["rmse_first_two_periods"] = float(np.sqrt(np.mean(e2**2)))
                 if rname == "step":
                     m.update(step_metrics(res.t, r, res.y, band_um))
                 else:
@@ -340,7 +366,7 @@ def report_document(
         extra = (
             ["overshoot_pct", "settling_time_s"]
             if rname == "step"
-            else ["loop_width_pct", "loop_width_reduction_pct"]
+            else ["loop_width_pct", "loop_width_reduction_pct", "rmse_first_two_periods"]
         )
         rows = [
             [name, m.get("bounded")] + [m.get(k) for k in cols + extra] for name, m in runs.items()
