@@ -151,3 +151,19 @@ def test_stage_stepper_matches_simulate():
         y.append(b.output())
     # same equations; simulate's creep lags run one sample behind (documented): < 0.01 um
     np.testing.assert_allclose(np.array(y)[:-1], ref[1:], rtol=0, atol=0.01)
+
+
+def test_backstepping_with_feedforward_beats_pid_with_feedforward(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    for ref in ("triangle_5hz", "sine_1hz", "sine_5hz"):
+        bs = runs[ref]["backstepping + feedforward"]["rmse"]
+        pid = runs[ref]["pid + feedforward"]["rmse"]
+        # seed 004's ordering (backstepping + inverse model well below PID)
+        assert bs <= 0.9 * pid, (ref, bs, pid)
+
+
+def test_periodic_references_scored_over_the_last_two_periods(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    m = runs["triangle_5hz"]["pid + feedforward"]
+    assert "rmse_first_two_periods" in m  # the start-up figure is reported beside it
+    assert "rmse_first_two_periods" not in runs["step"]["pid + feedforward"]
