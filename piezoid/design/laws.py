@@ -24,7 +24,7 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 
-__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law"]
+__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law", "rc_filter_taps"]
 
 
 def _sign(x: float) -> float:
@@ -50,26 +50,64 @@ class _Filter:
         return out
 
 
-class _Repetitive:
-    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer.
+def rc_filter_taps(order: int) -> list[float]:
+    """Zero-phase binomial low-pass ``((z^-1 + 2 + z) / 4)^order`` as 2 order + 1 taps."""
+    taps = np.ones(1)
+    for _ in range(order):
+        taps = np.convolve(taps, [0.25, 0.5, 0.25])
+    return [float(v) for v in taps]
 
-    State: the ring buffer of the last N - m1 values of (q + e) and the filter state q.
+
+class _Repetitive:
+    """``kR Q z^(-N+m) / (1 - Q z^(-N))`` on the error: an internal model of period N.
+
+    Q is the paper's ``Gf = (1-alpha) / (1 - alpha z^-1)`` or, with a gain ``q_order`` = p,
+    the zero-phase low-pass ``((z^-1 + 2 + z)/4)^p`` (its p samples of look-ahead come
+    from the memory, a period back). The lead m < N is realised by running the memory m
+    samples ahead. State: ring buffers of the memory input x = q + e and of q. Per sample k::
+
+        q[k+m] = Q{x}[k+m-N]                  (alpha q[k+m-1] + (1-alpha) x[k+m-N] for Gf)
+        x[k] = q[k] + e[k]
+        u_rc = kR q[k+m]
     """
 
     def __init__(self, g: dict[str, float]) -> None:
-        self.n, self.m1, self.kr, self.alpha = int(g["N"]), int(g["m1"]), g["kR"], g["alpha"]
-        self.delay = max(self.n - self.m1, 1)
-        self.buf = [0.0] * self.delay
+        self.n, self.kr = int(g["N"]), g["kR"]
+        self.alpha = g.get("alpha", 0.0)
+        p = int(g.get("q_order", 0))
+        self.taps = rc_filter_taps(p) if p > 0 else []
+        self.p = p
+        self.m = min(max(int(g["m1"]), 0), self.n - 1 - p)
+        self.size = self.n + 2 * p + 1
+        self.x = [0.0] * self.size
+        self.q = [0.0] * self.n
+        self.q_ahead = 0.0
         self.k = 0
-        self.q = 0.0
+
+    def _ahead(self) -> None:
+        j = self.k + self.m  # the memory sample computed now, used m samples later
+        base = j - self.n
+        if self.taps:
+            val = 0.0
+            for i, c in enumerate(self.taps):
+                idx = base - self.p + i
+                if idx >= 0:
+                    val += c * self.x[idx % self.size]
+            self.q_ahead = val
+        else:
+            old = self.x[base % self.size] if base >= 0 else 0.0
+            self.q_ahead = self.alpha * self.q_ahead + (1 - self.alpha) * old
+        self.q[j % self.n] = self.q_ahead
 
     def __call__(self, e: float) -> float:
-        i = self.k % self.delay
-        old = self.buf[i]  # (q + e) from N - m1 samples ago
-        self.q = self.alpha * self.q + (1 - self.alpha) * old
-        self.buf[i] = self.q + e
-        self.k += 1
-        return self.kr * self.q
+        k = self.k
+        if self.m == 0:
+            self._ahead()
+        self.x[k % self.size] = self.q[k % self.n] + e
+        if self.m > 0:
+            self._ahead()
+        self.k = k + 1
+        return self.kr * self.q_ahead
 
 
 class SMCLaw:

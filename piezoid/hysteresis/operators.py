@@ -194,6 +194,7 @@ def rate_play(
     dt: float,
     y0: np.ndarray | float | None = None,
     x_prev: float | None = None,
+    max_rate: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Seed 000's rate-dependent play: ``max(s1 - r, min(s2 + r, F(k-1)))``.
 
@@ -212,6 +213,8 @@ def rate_play(
         Initial states (default 0).
     x_prev : float, optional
         The input sample before ``x[0]`` (for chunked processing).
+    max_rate : float, optional
+        Clamp |x'| to this (unit of x per s) in the rate terms.
 
     Returns
     -------
@@ -226,6 +229,8 @@ def rate_play(
     if x.size == 0:
         return np.empty((0, r.size)), state
     rate = np.abs(np.diff(x, prepend=x[0] if x_prev is None else x_prev)) / dt
+    if max_rate is not None:
+        rate = np.minimum(rate, max_rate)
     s1 = x - c3 * rate
     s2 = x + c4 * rate
     out = clamp_scan(s1[:, None] - r, s2[:, None] + r, state)

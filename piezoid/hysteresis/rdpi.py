@@ -62,6 +62,10 @@ class RDPIModel:
         Operator states before the first sample.
     direction : {"forward", "inverse"}
         Which way the model was identified (sets the sign of d).
+    max_rate : float or None
+        Input rates |x'| above this (unit of x per s) are clamped to it in the rate terms:
+        the range the model was identified on (set for fitted inverse models, so a step
+        in the reference does not throw the operators' states).
     """
 
     c0: float
@@ -73,11 +77,14 @@ class RDPIModel:
     thresholds: np.ndarray
     initial_state: np.ndarray
     direction: str = "forward"
+    max_rate: float | None = None
 
     def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Model output for input ``x`` sampled at period ``dt`` [s]."""
         x = np.asarray(x, dtype=np.float64).ravel()
-        f, _ = rate_play(x, self.thresholds, self.c3, self.c4, dt, self.initial_state)
+        f, _ = rate_play(
+            x, self.thresholds, self.c3, self.c4, dt, self.initial_state, max_rate=self.max_rate
+        )
         return self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
 
     def to_params(self) -> dict[str, Any]:
@@ -91,6 +98,7 @@ class RDPIModel:
             "c4": self.c4,
             "thresholds": self.thresholds.tolist(),
             "initial_state": self.initial_state.tolist(),
+            **({"max_rate": self.max_rate} if self.max_rate is not None else {}),
         }
 
     @classmethod
@@ -110,6 +118,7 @@ class RDPIModel:
                 r,
                 y0,
                 direction,
+                float(p["max_rate"]) if p.get("max_rate") is not None else None,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"RDPI parameters are incomplete or malformed: {exc}") from None
@@ -262,5 +271,7 @@ def fit_rdpi(
         thresholds=r,
         initial_state=np.zeros(n_op),
         direction=direction,
+        # the inverse is run on references (steps): clamp its rate to what it was fitted on
+        max_rate=float(max_rate) if direction == "inverse" else None,
     )
     return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))

@@ -30,15 +30,45 @@ FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate", "smc", "backstepping
 #: multiply the validation's time).
 PERIODS = {"triangle_5hz": 0.2, "sine_5hz": 0.2, "sine_10hz": 0.1, "sine_20hz": 0.05}
 N_PERIODS = 10
+#: Periods [s] of the slower periodic references (RC's N on them; not run ten times).
+SLOW_PERIODS = {"sine_1hz": 1.0, "multi": 1.0}
 
 
-def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
+def step_shaping_accel(plant: tuple[list[float], list[float]], move_um: float) -> float | None:
+    """Acceleration limit a [µm/s²] of the tracking differentiator for a step of move_um.
+
+    The time-optimal move (accelerate, then brake, each for half the move) is given
+    pulses one period of the plant's least-damped resonance long, so the two pulses
+    leave (nearly) no residual vibration: ``a = move / T_m²``. None without a resonance.
+    """
+    poles = np.roots(np.asarray(plant[1], dtype=float))
+    osc = poles[np.abs(poles.imag) > 1e-9]
+    if osc.size == 0 or move_um <= 0:
+        return None
+    p = osc[np.argmin(-osc.real / np.abs(osc))]  # the least damped pair
+    t_m = 2 * np.pi / abs(p.imag)
+    return float(move_um / t_m**2)
+
+
+def shape_step(r: np.ndarray, ts: float, a: float) -> np.ndarray:
+    """A step reference run through the tracking differentiator fhan (seed 002, Eq. 12-13)."""
+    from piezoid.design.fhan import td_profile
+
+    x, _ = td_profile(r, a, ts, x0=float(r[0]))
+    return x
+
+
+def references(
+    ts: float, low: float, high: float, *, step_accel: float | None = None
+) -> dict[str, np.ndarray]:
     """The standard references [µm] between ``low`` and ``high``.
 
     ``step`` (from 20 % to 60 % of the range at 0.02 s), ``triangle_5hz`` (the full range,
     as seed 000's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (seed 001), and a multi-frequency
     profile (1 + 5 + 10 Hz). Periodic references start at their minimum; those in
     :data:`PERIODS` run :data:`N_PERIODS` periods (repetitive control needs them to learn).
+    With ``step_accel`` [µm/s²] the step is shaped by the tracking differentiator
+    (:func:`shape_step`) and the raw one is kept as ``step_unshaped``.
     """
     span = high - low
 
@@ -48,6 +78,9 @@ def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     t = tvec(0.25)
     out["step"] = np.where(t >= 0.02, low + 0.6 * span, low + 0.2 * span)
+    if step_accel is not None:
+        out["step_unshaped"] = out["step"]
+        out["step"] = shape_step(out["step"], ts, step_accel)
     t = tvec(N_PERIODS * PERIODS["triangle_5hz"])
     out["triangle_5hz"] = low + span * (1 - np.abs(2 * ((5 * t) % 1) - 1))
     for f in (1, 5, 10, 20):
@@ -147,13 +180,15 @@ def run_validation(
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
         period = round(PERIODS[rname] / ts) if rname in PERIODS else None
+        rc_n = period
         if period is not None and r.size >= 4 * period:
             skip = r.size - 2 * period  # the last two periods
         else:
             period = None
-            skip = max(1, r.size // 10) if rname != "step" else 0
+            rc_n = round(SLOW_PERIODS[rname] / ts) if rname in SLOW_PERIODS else None
+            skip = max(1, r.size // 10) if not rname.startswith("step") else 0
         base = None
-        if rname != "step":
+        if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range
             base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel)
         for name, ff, ctl in configs:
@@ -168,7 +203,7 @@ def run_validation(
                 seed=seed,
                 stage=stage,
                 channel=channel,
-                period_samples=period,
+                period_samples=rc_n,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
@@ -177,7 +212,7 @@ def run_validation(
                 if period is not None:
                     e2 = r[: 2 * period] - res.y[: 2 * period]
                     m["rmse_first_two_periods"] = float(np.sqrt(np.mean(e2**2)))
-                if rname == "step":
+                if rname.startswith("step"):
                     m.update(step_metrics(res.t, r, res.y, band_um))
                 else:
                     w = loop_width(r[skip:], res.y[skip:])
@@ -365,7 +400,7 @@ def report_document(
     for rname, runs in val.runs.items():
         extra = (
             ["overshoot_pct", "settling_time_s"]
-            if rname == "step"
+            if rname.startswith("step")
             else ["loop_width_pct", "loop_width_reduction_pct", "rmse_first_two_periods"]
         )
         rows = [

@@ -57,9 +57,14 @@ def run_report(
         st = load_stage(stage)
     plant = ([float(v) for v in plant_doc["tf"]["num"]], [float(v) for v in plant_doc["tf"]["den"]])
     dc = plant[0][-1] / plant[1][-1]
-    low = 0.05 * dc * 150.0
+    # 10 % of the stroke at the bottom: below it the inverse drive of a hysteretic stack
+    # reaches the amplifier's 0 V on the descending branch, an error no controller removes
+    low = 0.10 * dc * 150.0
     high = 0.45 * dc * 150.0
-    refs = references(ts, low, high)
+    from piezoid.validate.report import step_shaping_accel
+
+    accel = step_shaping_accel(plant, 0.4 * (high - low))
+    refs = references(ts, low, high, step_accel=accel)
     if reference_path:
         ref = read_reference(reference_path)
         if abs(ref.dt - ts) > 1e-6 * ts:
