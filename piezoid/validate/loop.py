@@ -9,6 +9,12 @@ hysteresis model carries the static gain from volts to micrometres); without one
 identified plant is used as it is. The plant is discretised by ZOH; the controller runs
 its stored difference equations (PAVPF, PVPF) or its discrete law (PID with
 back-calculation, RC around the PID, SMC, backstepping).
+
+A multirate controller with a feedforward runs as seed 003 (Zareinejad et al. 2009)
+describes it: the plant (or stage) and the inverse-hysteresis feedforward at Ts / N,
+the feedback law sampled at Ts and its output held; the drive at each fast step is
+``sat(u_ff(fast) + u_fb(held))``. The returned signals are those at the feedback
+instants.
 """
 
 from __future__ import annotations
@@ -42,6 +48,26 @@ class LoopResult:
     u: np.ndarray
     u_ff: np.ndarray
     bounded: bool
+
+
+def _fast_factor(controller: dict[str, Any] | None, feedforward: object | None) -> int:
+    """Fast steps per feedback sample: the multirate design's N (with a feedforward), else 1."""
+    if controller is None or feedforward is None or controller.get("method") != "multirate":
+        return 1
+    return max(int(controller["gains"].get("N", 1)), 1)
+
+
+def _feedforward(
+    feedforward: object | None, r: np.ndarray, ts: float, nf: int, v_range: tuple[float, float]
+) -> np.ndarray:
+    """The feedforward drive [V] at Ts / nf, on the reference interpolated linearly."""
+    if feedforward is None:
+        return np.zeros(r.size * nf)
+    if nf == 1:
+        return np.clip(feedforward.predict(r, ts), *v_range)
+    t = np.arange(r.size) * ts
+    t_f = np.arange(r.size * nf) * (ts / nf)
+    return np.clip(feedforward.predict(np.interp(t_f, t, r), ts / nf), *v_range)
 
 
 def simulate_loop(
@@ -95,13 +121,15 @@ def simulate_loop(
     if hysteresis is not None:
         dc = num[-1] / den[-1]
         num = [v / dc for v in num]
-        h_step = stepper(hysteresis, ts)
-    else:
-        h_step = None
-    dp = DiscretePlant.from_tf(num, den, ts)
-    u_ff = (
-        np.zeros_like(r) if feedforward is None else np.clip(feedforward.predict(r, ts), *v_range)
-    )
+    h_step = None
+    # multirate (seed 003): plant and feedforward at Ts / nf, the feedback sampled and held
+    nf = _fast_factor(controller, feedforward)
+    ts_f = ts / nf
+    dp = DiscretePlant.from_tf(num, den, ts_f)
+    if hysteresis is not None:
+        h_step = stepper(hysteresis, ts_f)
+    u_ff_fast = _feedforward(feedforward, r, ts, nf, v_range)
+    u_ff = u_ff_fast[::nf]
     law = (
         None
         if controller is None
@@ -120,26 +148,32 @@ def simulate_loop(
     y = np.empty_like(r)
     u = np.empty_like(r)
     a, b, c = dp.a, dp.b, dp.c
+    lo, hi = v_range
     bench = None
     if stage is not None:
         from piezoid.stage import StageStepper
 
-        bench = StageStepper(stage, 1.0 / ts, channel=channel, u0=v_range[0])
+        bench = StageStepper(stage, 1.0 / ts_f, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
     bounded = True
     for k in range(r.size):
+        # 1. measure (the dynamics are strictly proper: y does not depend on this sample's u)
         yk = bench.output() if bench is not None else float(c @ x)
         y[k] = yk
+        # 2. the control law at Ts
         if law is None:
             uk = float(u_ff[k])
         else:
             uk = law(r[k], rdot[k], rddot[k], yk + noise[k], float(u_ff[k]))
         u[k] = uk
-        if bench is not None:
-            bench.advance(uk)
-        else:
-            drive = h_step(uk) if h_step is not None else uk
-            x = a @ x + b * drive
+        # 3. the plant over one Ts: nf fast steps, feedback part held, feedforward updated
+        u_fb = uk - float(u_ff[k])
+        for j in range(k * nf, (k + 1) * nf):
+            uj = uk if nf == 1 else min(max(float(u_ff_fast[j]) + u_fb, lo), hi)
+            if bench is not None:
+                bench.advance(uj)
+            else:
+                x = a @ x + b * (h_step(uj) if h_step is not None else uj)
         if not np.isfinite(yk) or abs(yk) > stroke:
             bounded = False
             y[k:], u[k:] = np.nan, np.nan

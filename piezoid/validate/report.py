@@ -118,12 +118,16 @@ def step_metrics(
 
 @dataclass
 class Validation:
-    """All runs of a validation: ``runs[reference][configuration] -> metrics``."""
+    """All runs of a validation: ``runs[reference][configuration] -> metrics``.
+
+    ``multirate`` holds the slower-feedback comparison (seed 003 Fig. 5), if any.
+    """
 
     runs: dict[str, dict[str, dict[str, Any]]]
     traces: dict[str, dict[str, LoopResult]]
     config_names: list[str]
     notes: list[str]
+    multirate: dict[str, Any] | None = None
 
 
 def run_validation(
@@ -139,15 +143,21 @@ def run_validation(
     band_um: float = 0.05,
     seed: int = 0,
     channel: int = 0,
+    feedback_ts: float | None = None,
 ) -> Validation:
-    """Run every configuration on every reference (see the module docstring)."""
+    """Run every configuration on every reference (see the module docstring).
+
+    ``feedback_ts`` [s] is the slower feedback period of the multirate comparison
+    (default 5 Ts).
+    """
     configs: list[tuple[str, Any, dict[str, Any] | None]] = []
     if feedforward is not None:
         configs.append(("feedforward only", feedforward, None))
     for c in controllers:
         if c["method"] == "fhan":
             continue
-        configs.append((c["method"], None, c))
+        if c["method"] != "multirate":  # without a feedforward it is the PID, row for row
+            configs.append((c["method"], None, c))
         if feedforward is not None and c["method"] in FF_COMPATIBLE:
             configs.append((f"{c['method']} + feedforward", feedforward, c))
     notes = []
@@ -220,7 +230,61 @@ def run_validation(
                     if base:
                         m["loop_width_reduction_pct"] = 100.0 * (1.0 - m["loop_width_pct"] / base)
             runs[rname][name] = m
-    return Validation(runs, traces, [c[0] for c in configs], notes)
+    mr = None
+    mctl = next((c for c in controllers if c["method"] == "multirate"), None)
+    if mctl is not None and feedforward is not None and "triangle_5hz" in refs:
+        mr = _multirate_comparison(
+            plant,
+            ts,
+            mctl,
+            hysteresis,
+            feedforward,
+            refs["triangle_5hz"],
+            stage,
+            noise_rms,
+            seed,
+            channel,
+            feedback_ts,
+        )
+    return Validation(runs, traces, [c[0] for c in configs], notes, mr)
+
+
+def _multirate_comparison(
+    plant, ts, mctl, hysteresis, feedforward, r, stage, noise_rms, seed, channel, feedback_ts
+) -> dict[str, Any]:
+    """PID + feedforward at a slower feedback period, single-rate against multirate.
+
+    Single rate: feedback and feedforward both sampled at T_fb. Multirate: the feedback at
+    T_fb, the feedforward at T_fb / N with N = T_fb / Ts (the plant always at Ts), the
+    benefit seed 003 shows in its Fig. 5. Scored over the last two periods of the triangle.
+    """
+    t_fb = feedback_ts if feedback_ts else 5 * ts
+    n = max(round(t_fb / ts), 1)
+    t_fb = n * ts
+    r_slow = r[::n]
+    skip = r_slow.size - 2 * max(round(PERIODS["triangle_5hz"] / t_fb), 1)
+    rows = {}
+    for name, ctl in (
+        ("pid + feedforward (single rate)", {**mctl, "method": "pid"}),
+        ("multirate + feedforward", {**mctl, "gains": {**mctl["gains"], "N": n}}),
+    ):
+        res = simulate_loop(
+            r_slow,
+            t_fb,
+            plant,
+            hysteresis=hysteresis,
+            feedforward=feedforward,
+            controller=ctl,
+            noise_rms=noise_rms,
+            seed=seed,
+            stage=stage,
+            channel=channel,
+        )
+        m: dict[str, Any] = {"bounded": res.bounded}
+        if res.bounded:
+            m.update(tracking_metrics(r_slow[skip:], res.y[skip:], res.u[skip:]))
+        rows[name] = m
+    return {"feedback_ts": t_fb, "N": n, "reference": "triangle_5hz", "runs": rows}
 
 
 @dataclass(frozen=True)
@@ -409,6 +473,22 @@ def report_document(
         loop_tables.append(
             {"title": rname, "headers": ["configuration", "bounded", *cols, *extra], "rows": rows}
         )
+    if val.multirate is not None:
+        mr = val.multirate
+        loop_tables.append(
+            {
+                "title": (
+                    f"multirate (seed 003): feedback at {1e3 * mr['feedback_ts']:.3g} ms, "
+                    f"feedforward at {1e3 * mr['feedback_ts'] / mr['N']:.3g} ms (N = {mr['N']}), "
+                    "triangle 5 Hz, last two periods"
+                ),
+                "headers": ["configuration", "bounded", "rmse", "e_ma", "IAE"],
+                "rows": [
+                    [k, m.get("bounded"), m.get("rmse"), m.get("e_ma"), m.get("IAE")]
+                    for k, m in mr["runs"].items()
+                ],
+            }
+        )
     bw_rows = [
         [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
         for c in controllers
@@ -491,4 +571,5 @@ def report_document(
             },
         },
         "runs": val.runs,
+        "multirate": val.multirate,
     }
