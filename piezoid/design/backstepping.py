@@ -10,7 +10,7 @@ stable when ``β >= |D|`` (the model inaccuracy in ẍ units). Integral action i
 through ``v = ẋ_ref - k1 e1 - ki ∫e1`` (no steady error under creep or a feedforward
 offset). With an inverse-hysteresis feedforward the law's own static inverse of the
 reference ``x_ref / K`` (K = δ/ω²) is replaced by it (:mod:`piezoid.design.laws`).
-k2 = 0.5/T_s, about the largest the sampled law tolerates; k1 around ``k1 k2 = 3 ωm²``
+k2 Ts in {0.25, 0.5} (about the largest the sampled law tolerates); k1 around ``k1 k2 = 3 ωm²``
 (the law cancels the model's stiffness with ``ω² x / δ``; when the real gain exceeds the
 model's that term becomes positive feedback, which the error feedback ``k1 k2 e1 / δ``
 must outweigh), ki and β are chosen among a few candidates by simulated tracking on the
@@ -34,9 +34,9 @@ __all__ = ["BacksteppingLaw", "design_backstepping"]
 #: k1 k2 / ωm²: how much the error feedback outweighs the model-cancellation term.
 ROBUSTNESS = 3.0
 #: k2 Ts (about the largest the sampled law tolerates) and the candidate grids.
-K2_TS = 0.5
-K1_GRID = (0.5, 1.0, 2.0)
-KI_GRID = (0.03, 0.1, 0.3)
+K2_TS_GRID = (0.25, 0.5)
+K1_GRID = (0.15, 0.5, 1.0)
+KI_GRID = (0.1, 0.3)
 BETA_GRID = (0.1, 1.0)
 
 
@@ -80,12 +80,11 @@ def design_backstepping(
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
-    k2 = K2_TS / ts
     bound = _model_error_bound(second, full_plant, ts, v_range)
-    k1s = [k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID]
     cands = [
         {"k1": float(a), "k2": float(k2), "ki": float(c * a * a), "beta": float(b * bound)}
-        for a in k1s
+        for k2 in (h / ts for h in K2_TS_GRID)
+        for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
         for c in KI_GRID
         for b in BETA_GRID
     ]
@@ -97,7 +96,8 @@ def design_backstepping(
         )
     g["m_over_kd"] = 1.0 / second["delta"]
     notes = [
-        f"k2 = {K2_TS:g}/Ts; k1, ki, beta chosen among {n} candidates (k1 k2 / omega_m^2 in "
+        f"k2, k1, ki, beta chosen among {n} candidates (k2 Ts in {list(K2_TS_GRID)}, "
+        "k1 k2 / omega_m^2 in "
         f"{[ROBUSTNESS * f for f in K1_GRID]}, ki / k1^2 in {list(KI_GRID)}, beta / max|D| in "
         f"{list(BETA_GRID)}) by simulated tracking on the full plant: worst RMSE {cost:.3g} um "
         "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded "

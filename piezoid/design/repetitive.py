@@ -53,8 +53,8 @@ def _loop_response(
     char = np.polyadd(la, lb)
     s_stable = bool(np.all(np.abs(np.roots(char)) < 1))
     z = np.exp(1j * np.linspace(0, np.pi, n_freq))
-    loop = np.polyval(lb, z) / np.polyval(la, z)
-    return z, loop / (1 + loop), s_stable
+    # T = L / (1 + L) = lb / (la + lb): finite at z = 1, where the integrator makes la zero
+    return z, np.polyval(lb, z) / np.polyval(char, z), s_stable
 
 
 def _q_response(z: np.ndarray, alpha: float, q_order: int) -> np.ndarray:
