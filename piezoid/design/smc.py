@@ -25,12 +25,12 @@ from piezoid.errors import FitError
 __all__ = ["SMCLaw", "design_smc", "disturbance_bound"]
 
 #: Candidate λT (seed 001: λT = 550 x 2.28 ms = 1.25) and η / max|φ|.
-LAMBDA_GRID = (0.01, 0.03, 0.1)
-ETA_GRID = (0.001, 0.003, 0.01, 0.03)
+LAMBDA_GRID = (0.03, 0.1)
+ETA_GRID = (0.01, 0.03)
 #: Candidate averaging time constants τ / T.
-TAU_GRID = (10.0, 30.0)
+TAU_GRID = (30.0, 100.0)
 #: Candidate boundary-layer widths φ / stroke of the switching term (0: the pure sign).
-PHI_GRID = (0.01, 0.03)
+PHI_GRID = (0.01,)
 
 
 def disturbance_bound(

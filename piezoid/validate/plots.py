@@ -134,6 +134,72 @@ def plot_traces(t, ref, outputs: dict, *, title: str):
     return fig
 
 
+def _family(name: str) -> str:
+    """The controller family of a configuration name (``pid + feedforward`` -> ``pid``)."""
+    return name.split(" + ")[0]
+
+
+def plot_traces_by_family(t, ref, outputs: dict, *, title: str):
+    """One panel per controller family: its tracking errors with and without feedforward.
+
+    The feedforward-only run is drawn in every panel (grey) as the common baseline.
+    """
+    plt = _pyplot()
+    base = outputs.get("feedforward only")
+    fams: dict[str, dict] = {}
+    for name, y in outputs.items():
+        if name != "feedforward only":
+            fams.setdefault(_family(name), {})[name] = y
+    if not fams:
+        fams = {"feedforward only": {}}
+    n = len(fams)
+    cols = min(n, 3)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4.0 * cols, 2.8 * rows), sharex=True, squeeze=False
+    )
+    for ax, (fam, runs) in zip(axes.flat, fams.items(), strict=False):
+        if base is not None:
+            ax.plot(t, ref - base, color="0.7", lw=0.8, label="feedforward only")
+        for name, y in runs.items():
+            ax.plot(t, ref - y, lw=0.8, label=name)
+        ax.set_title(fam, fontsize=9)
+        ax.set_ylabel("error [um]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def plot_rmse_bars(runs: dict[str, dict[str, dict]], references: Sequence[str]):
+    """RMSE [µm] per configuration (bars) and reference (groups), log scale."""
+    plt = _pyplot()
+    refs = [r for r in references if r in runs]
+    names = list(dict.fromkeys(n for r in refs for n in runs[r]))
+    fig, ax = plt.subplots(figsize=(max(7.0, 0.55 * len(names) * max(len(refs), 1) / 2), 4.0))
+    width = 0.8 / max(len(refs), 1)
+    x = np.arange(len(names))
+    for i, r in enumerate(refs):
+        vals = [
+            runs[r][n].get("rmse", np.nan) if runs[r].get(n, {}).get("bounded") else np.nan
+            for n in names
+        ]
+        ax.bar(x + (i - (len(refs) - 1) / 2) * width, vals, width, label=r)
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=40, ha="right", fontsize=7)
+    ax.set_yscale("log")
+    ax.set_ylabel("RMSE [um]")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, ncol=min(len(refs), 4))
+    fig.tight_layout()
+    return fig
+
+
 def plot_pole_map(designs: dict, pattern: dict):
     """Closed-loop poles per design [rad/s] and the Butterworth patterns they were matched to."""
     plt = _pyplot()
@@ -211,5 +277,7 @@ def report_images(
         outs = {k: v.y for k, v in runs.items() if v.bounded}
         t = next(iter(runs.values())).t if runs else np.zeros(1)
         r = next(iter(runs.values())).r if runs else np.zeros(1)
-        images[name] = figure_png(plot_traces(t, r, outs, title=ref))
+        images[name] = figure_png(plot_traces_by_family(t, r, outs, title=ref))
+    bar_refs = ("triangle_5hz", "sine_1hz", "sine_5hz", "sine_10hz", "step")
+    images["rmse_bars.png"] = figure_png(plot_rmse_bars(val.runs, bar_refs))
     return images

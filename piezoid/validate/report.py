@@ -28,10 +28,16 @@ FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate", "smc", "backstepping
 #: scored over the last two (the slower ones, 1 Hz and the 1 s multi-frequency profile,
 #: run about one period, scored after the first tenth: ten periods of them would
 #: multiply the validation's time).
-PERIODS = {"triangle_5hz": 0.2, "sine_5hz": 0.2, "sine_10hz": 0.1, "sine_20hz": 0.05}
+PERIODS = {
+    "triangle_5hz": 0.2,
+    "sine_5hz": 0.2,
+    "sine_10hz": 0.1,
+    "sine_15hz": 1 / 15,
+    "sine_20hz": 0.05,
+}
 N_PERIODS = 10
 #: Periods [s] of the slower periodic references (RC's N on them; not run ten times).
-SLOW_PERIODS = {"sine_1hz": 1.0, "multi": 1.0}
+SLOW_PERIODS = {"sine_1hz": 1.0, "triangle_1hz": 1.0, "multi": 1.0}
 
 
 def step_shaping_accel(plant: tuple[list[float], list[float]], move_um: float) -> float | None:
@@ -83,7 +89,9 @@ def references(
         out["step"] = shape_step(out["step"], ts, step_accel)
     t = tvec(N_PERIODS * PERIODS["triangle_5hz"])
     out["triangle_5hz"] = low + span * (1 - np.abs(2 * ((5 * t) % 1) - 1))
-    for f in (1, 5, 10, 20):
+    t = tvec(1.2)
+    out["triangle_1hz"] = low + span * (1 - np.abs(2 * (t % 1) - 1))
+    for f in (1, 5, 10, 15, 20):
         t = tvec(N_PERIODS * PERIODS.get(f"sine_{f}hz", 0.12))
         out[f"sine_{f}hz"] = low + 0.5 * span * (1 - np.cos(2 * np.pi * f * t))
     t = tvec(1.2)
@@ -225,6 +233,9 @@ def run_validation(
                 if rname.startswith("step"):
                     m.update(step_metrics(res.t, r, res.y, band_um))
                 else:
+                    half = 0.5 * float(np.ptp(r[skip:]))
+                    if half > 0:
+                        m["e_ma_pct_amplitude"] = 100.0 * m["e_ma"] / half
                     w = loop_width(r[skip:], res.y[skip:])
                     m["loop_width_pct"] = 100.0 * w / max(float(np.ptp(res.y[skip:])), 1e-300)
                     if base:
@@ -323,6 +334,8 @@ def _fmt(v: Any) -> str:
         return "-"
     if isinstance(v, bool):
         return "yes" if v else "NO"
+    if isinstance(v, float) and not np.isfinite(v):
+        return "n/a"
     if isinstance(v, float):
         return f"{v:.4g}"
     return html.escape(str(v))
@@ -331,7 +344,9 @@ def _fmt(v: Any) -> str:
 def _table(headers: list[str], rows: list[list[Any]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
     body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return (
+        f"<div class='tbl'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>"
+    )
 
 
 def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
@@ -341,6 +356,7 @@ def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         "<title>piezoid validation report</title>",
         "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}"
+        ".tbl{overflow-x:auto;max-width:100%}"
         "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
         "text-align:right}th{background:#eee}.pass{color:#070}.fail{color:#b00}img{max-width:100%}"
         "</style></head><body>",
@@ -383,6 +399,75 @@ def headline(val: Validation, reference: str = "triangle_5hz") -> tuple[str, dic
         return "", {}
     best = min(ok, key=lambda k: ok[k]["rmse"])
     return best, ok[best]
+
+
+#: Seed 000 (Zhu et al., Actuators 2024) Table 6, PEA1 on the 5 Hz triangle, RMSE [µm].
+ZHU2024_TABLE6 = {"feedforward only": 0.88, "pavpf": 0.57, "pavpf + feedforward": 0.16}
+
+
+def paper_tables(runs: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The seed papers' own tables, computed on this stage.
+
+    * Integral sliding mode with and without the inverse model: max error as % of the
+      amplitude at 1, 5, 10, 15 Hz (the inverse-PI + ISMC paper, Table 1).
+    * Del Rio et al., Micromachines 2025, Table 6: IAE, RMSE, RRMSE, IAU of PID and
+      backstepping on the 1 and 5 Hz triangles and sines.
+    * Zhu et al., Actuators 2024, Table 6: RMSE of feedforward, PAVPF and both on the
+      5 Hz triangle, beside the paper's values (their bench, not this stage).
+    """
+    out = []
+    freqs = [f for f in (1, 5, 10, 15) if f"sine_{f}hz" in runs]
+    rows = []
+    for name in ("smc", "smc + feedforward"):
+        row: list[Any] = [name]
+        for f in freqs:
+            m = runs[f"sine_{f}hz"].get(name, {})
+            row.append(m.get("e_ma_pct_amplitude") if m.get("bounded") else None)
+        rows.append(row)
+    if freqs:
+        out.append(
+            {
+                "title": "integral sliding mode, max error [% of amplitude] (as the inverse-PI "
+                "+ ISMC paper's Table 1)",
+                "headers": ["configuration", *[f"{f} Hz" for f in freqs]],
+                "rows": rows,
+            }
+        )
+    refs = [r for r in ("triangle_1hz", "triangle_5hz", "sine_1hz", "sine_5hz") if r in runs]
+    rows = []
+    for ref in refs:
+        for name in ("pid", "pid + feedforward", "backstepping", "backstepping + feedforward"):
+            m = runs[ref].get(name)
+            if m is None:
+                continue
+            ok = m.get("bounded")
+            rows.append(
+                [ref, name, *[m.get(k) if ok else None for k in ("IAE", "rmse", "RRMSE", "IAU")]]
+            )
+    if rows:
+        out.append(
+            {
+                "title": "PID and backstepping (as del Rio et al., Micromachines 2025, Table 6)",
+                "headers": ["reference", "configuration", "IAE", "RMSE [um]", "RRMSE", "IAU"],
+                "rows": rows,
+            }
+        )
+    tri = runs.get("triangle_5hz", {})
+    rows = [
+        [name, tri[name].get("rmse") if tri[name].get("bounded") else None, paper]
+        for name, paper in ZHU2024_TABLE6.items()
+        if name in tri
+    ]
+    if rows:
+        out.append(
+            {
+                "title": "feedforward, PAVPF and both on the 5 Hz triangle (as Zhu et al., "
+                "Actuators 2024, Table 6)",
+                "headers": ["configuration", "RMSE [um] here", "RMSE [um] paper (PEA1)"],
+                "rows": rows,
+            }
+        )
+    return out
 
 
 def report_document(
@@ -489,6 +574,7 @@ def report_document(
                 ],
             }
         )
+    loop_tables.extend(paper_tables(val.runs))
     bw_rows = [
         [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
         for c in controllers
@@ -567,7 +653,7 @@ def report_document(
                     },
                 ],
                 "notes": val.notes,
-                "images": ["step_responses.png", "tracking.png"],
+                "images": ["rmse_bars.png", "step_responses.png", "tracking.png"],
             },
         },
         "runs": val.runs,

@@ -63,6 +63,7 @@ def test_report_html_has_every_section_and_image(out):
         "bode.png",
         "pole_map.png",
         "step_responses.png",
+        "rmse_bars.png",
         "tracking.png",
     }
     assert not re.search(r"(src|href)=['\"]https?:", (out / "report.html").read_text())
