@@ -168,3 +168,23 @@ def test_periodic_references_scored_over_the_last_two_periods(out):
     m = runs["triangle_5hz"]["pid + feedforward"]
     assert "rmse_first_two_periods" in m  # the start-up figure is reported beside it
     assert "rmse_first_two_periods" not in runs["step"]["pid + feedforward"]
+
+
+def test_stack_a_figures_of_issue_13(out):
+    doc = load_artifact(out / "report.json")
+    runs = doc["runs"]
+    tri = runs["triangle_5hz"]
+    # repetitive control learns the periodic triangle (scored over its last two periods)
+    assert tri["rc + feedforward"]["rmse"] <= 0.5 * tri["pid + feedforward"]["rmse"]
+    # the multirate row is simulated at Ts/N, not a copy of PID's
+    assert tri["multirate + feedforward"]["rmse"] != tri["pid + feedforward"]["rmse"]
+    assert "multirate" not in tri  # without a feedforward it would be the PID row again
+    # and at a slower feedback rate the fast feedforward pays off (seed 003 Fig. 5)
+    mr = doc["multirate"]["runs"]
+    assert mr["multirate + feedforward"]["rmse"] < mr["pid + feedforward (single rate)"]["rmse"]
+    # the fhan-shaped step: no ringing with PAVPF, and the feedforward alone lands on it
+    step = runs["step"]
+    assert step["pavpf + feedforward"]["overshoot_pct"] <= 10.0
+    assert step["feedforward only"]["rmse"] <= 2.0
+    # the unshaped step is kept for comparison and rings far more
+    assert runs["step_unshaped"]["pavpf + feedforward"]["overshoot_pct"] > 20.0
