@@ -181,7 +181,7 @@ def plot_rmse_bars(runs: dict[str, dict[str, dict]], references: Sequence[str]):
     plt = _pyplot()
     refs = [r for r in references if r in runs]
     names = list(dict.fromkeys(n for r in refs for n in runs[r]))
-    fig, ax = plt.subplots(figsize=(max(7.0, 0.55 * len(names) * max(len(refs), 1) / 2), 4.0))
+    fig, ax = plt.subplots(figsize=(min(12.0, max(7.0, 0.12 * len(names) * len(refs))), 4.0))
     width = 0.8 / max(len(refs), 1)
     x = np.arange(len(names))
     for i, r in enumerate(refs):
