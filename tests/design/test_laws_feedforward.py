@@ -65,7 +65,7 @@ def test_rc_sweep_discretises_once_and_matches_lead_by_lead(monkeypatch):
     d = design_rc(PLANT, pid, TS, 0.2)
     assert calls["n"] == 2  # plant (ZOH) and controller (Tustin), once for all 201 leads
     for row in d.extra["sweep"][::40]:
-        one, _ = rc_bound(PLANT, pid, TS, alpha=0.995, k_r=0.8, lead=row["m1"])
+        one, _ = rc_bound(PLANT, pid, TS, alpha=0.995, k_r=0.5, lead=row["m1"], q_order=4)
         assert row["bound_max"] == pytest.approx(one, rel=1e-12)  # same arithmetic
 
 
