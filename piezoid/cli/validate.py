@@ -63,6 +63,11 @@ def json_path(html_path: str) -> str:
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
 @click.option(
+    "--feedback-ts",
+    type=float,
+    help="Slower feedback period [s] of the multirate comparison (default 5 x the plant's Ts).",
+)
+@click.option(
     "--max-rmse", type=float, help="Acceptance: headline RMSE [um] at most this (exit 3 if not)."
 )
 @click.option("--max-error", type=float, help="Acceptance: headline max error [um] at most this.")
@@ -108,6 +113,7 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         noise_rms=opts["noise"],
         seed=opts["seed"],
         criteria=criteria,
+        feedback_ts=opts["feedback_ts"],
     )
     _finish(ctx, opts, doc, html_text, out_json)
 

@@ -20,8 +20,14 @@ def run_report(
     noise_rms: float,
     seed: int,
     criteria: dict[str, float],
+    feedback_ts: float | None = None,
 ) -> tuple[dict[str, Any], str]:
-    """Run a validation from artifact files; returns the report artifact and its HTML."""
+    """Run a validation from artifact files; returns the report artifact and its HTML.
+
+    ``feedback_ts`` [s]: the slower feedback period of the multirate comparison.
+    """
+    import numpy as np
+
     from piezoid.artifacts import load_artifact, make_artifact
     from piezoid.data import read_reference
     from piezoid.hysteresis.fitting import model_from_artifact
@@ -50,6 +56,10 @@ def run_report(
                 f"controller {c['method']} was discretised at {c['discrete']['ts']:g} s, "
                 f"the plant at {ts:g} s"
             )
+    if feedback_ts is not None and not (np.isfinite(feedback_ts) and feedback_ts >= ts):
+        raise ParameterError(
+            f"--feedback-ts must be at least the plant's sample period {ts:g} s, got {feedback_ts}"
+        )
     st = None
     if stage:
         from piezoid.stage import load_stage
@@ -82,6 +92,7 @@ def run_report(
         stage=st,
         noise_rms=noise_rms,
         seed=seed,
+        feedback_ts=feedback_ts,
     )
     body = report_document(
         val,

@@ -188,3 +188,13 @@ def test_stack_a_figures_of_issue_13(out):
     assert step["feedforward only"]["rmse"] <= 2.0
     # the unshaped step is kept for comparison and rings far more
     assert runs["step_unshaped"]["pavpf + feedforward"]["overshoot_pct"] > 20.0
+
+
+def test_feedback_ts_below_the_sample_period_is_refused(out, tmp_path):
+    target = tmp_path / "r.html"
+    args = ["validate", "--plant", str(out / "plant.json")]
+    args += ["--controller", str(out / "controller.multirate.json")]
+    r = CliRunner().invoke(cli, [*args, "--feedback-ts", "1e-5", "-o", str(target)])
+    assert r.exit_code != 0
+    assert "--feedback-ts must be at least the plant's sample period" in r.output
+    assert "Traceback" not in r.output and not target.exists()
