@@ -12,6 +12,7 @@ import time
 
 import control
 
+from piezoid.design import repetitive
 from piezoid.design.pid import pid_block
 from piezoid.design.repetitive import design_rc, rc_bound
 
@@ -37,11 +38,16 @@ def _counted(fn):
         control.sample_system = orig
 
 
+def _lead_by_lead() -> None:
+    for m in range(201):
+        repetitive._discrete_cached.cache_clear()  # as before the sweep shared one
+        rc_bound(PLANT, PID, TS, alpha=0.995, k_r=0.5, lead=m, q_order=4)
+
+
 def main() -> None:
+    repetitive._discrete_cached.cache_clear()
     n_new, t_new = _counted(lambda: design_rc(PLANT, PID, TS, 0.2))
-    n_old, t_old = _counted(
-        lambda: [rc_bound(PLANT, PID, TS, alpha=0.995, k_r=0.8, lead=m) for m in range(201)]
-    )
+    n_old, t_old = _counted(_lead_by_lead)
     print("bench_rc: repetitive-control lead sweep (m1 = 0..200)")
     print(f"  design_rc           {n_new:4d} discretisations  {t_new:.3f} s")
     print(f"  lead by lead (old)  {n_old:4d} discretisations  {t_old:.3f} s")

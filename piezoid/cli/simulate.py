@@ -184,7 +184,7 @@ def signal_spec(opts: dict[str, Any], low: float, high: float) -> Any:
     "--stage",
     default="stack-a",
     show_default=True,
-    help="Built-in stage (stack-a, ttp) or a stage description file (.json, .toml).",
+    help="Built-in stage (stack-a, ttp, walking) or a stage description file (.json, .toml).",
 )
 @signal_options("sine")
 @click.option(

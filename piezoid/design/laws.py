@@ -245,16 +245,23 @@ def controller_law(
 
         gains = doc["extra"]["pid_gains"] if method == "rc" else g
         pid = PIDLaw(gains, ts, v_range, 0.0)
-        if method != "rc":
-            return lambda r, rdot, rddot, y, u_ff: pid(r, y, u_ff)
-        rc = _Repetitive({**g, "N": period_samples or g["N"]})
+        rc = _Repetitive({**g, "N": period_samples or g["N"]}) if method == "rc" else None
+        # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
+        # followed reference gives no error), velocity and acceleration feedforward
+        # kf ṙ + ka r̈. The RC is plugged in at the feedback loop's reference,
+        # u = C (e + G_RC e), the loop its stability bound |Q (1 - kR z^m1 T)| < 1 is for
+        h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
+        sensor = _Filter(**h_blk) if h_blk is not None else None
+        matched = _Filter(**h_blk) if h_blk is not None else None
+        kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
 
-        def law_rc(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            # plug-in RC: its output corrects the feedback loop's reference (the loop the
-            # stability bound |Gf (1 - kR z^m1 T)| < 1 is written for)
-            return pid(r + rc(r - y), y, u_ff)
+        def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+            if sensor is not None:
+                y, r = sensor(y), matched(r)
+            extra = rc(r - y) if rc is not None else 0.0
+            return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
 
-        return law_rc
+        return law_pid
     if method == "smc":
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
         if with_feedforward:

@@ -84,6 +84,7 @@ def simulate_loop(
     stage: object | None = None,
     channel: int = 0,
     period_samples: int | None = None,
+    delay_s: float = 0.0,
 ) -> LoopResult:
     """Run one configuration (see the module docstring).
 
@@ -113,6 +114,9 @@ def simulate_loop(
         The stage's actuator.
     period_samples : int, optional
         The reference's period in samples, for repetitive control (its N).
+    delay_s : float
+        Dead time of the plant [s] (``tf.delay_s``): whole samples of delay line plus
+        the exact ZOH sampling of the fractional part (see :mod:`piezoid.plant.delay`).
     """
     from piezoid.hysteresis.stepper import stepper
 
@@ -128,6 +132,11 @@ def simulate_loop(
     dp = DiscretePlant.from_tf(num, den, ts_f)
     if hysteresis is not None:
         h_step = stepper(hysteresis, ts_f)
+    delayed = None
+    if delay_s:
+        from piezoid.plant.delay import DelayedPlant
+
+        delayed = DelayedPlant(num, den, ts_f, delay_s)
     u_ff_fast = _feedforward(feedforward, r, ts, nf, v_range)
     u_ff = u_ff_fast[::nf]
     law = (
@@ -173,7 +182,8 @@ def simulate_loop(
             if bench is not None:
                 bench.advance(uj)
             else:
-                x = a @ x + b * (h_step(uj) if h_step is not None else uj)
+                drive = h_step(uj) if h_step is not None else uj
+                x = a @ x + b * drive if delayed is None else delayed.step(x, drive)
         if not np.isfinite(yk) or abs(yk) > stroke:
             bounded = False
             y[k:], u[k:] = np.nan, np.nan

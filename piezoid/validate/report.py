@@ -152,11 +152,12 @@ def run_validation(
     seed: int = 0,
     channel: int = 0,
     feedback_ts: float | None = None,
+    delay_s: float = 0.0,
 ) -> Validation:
     """Run every configuration on every reference (see the module docstring).
 
     ``feedback_ts`` [s] is the slower feedback period of the multirate comparison
-    (default 5 Ts).
+    (default 5 Ts); ``delay_s`` is the plant's dead time [s], simulated in every loop.
     """
     configs: list[tuple[str, Any, dict[str, Any] | None]] = []
     if feedforward is not None:
@@ -222,6 +223,7 @@ def run_validation(
                 stage=stage,
                 channel=channel,
                 period_samples=rc_n,
+                delay_s=delay_s,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
@@ -256,12 +258,24 @@ def run_validation(
             seed,
             channel,
             feedback_ts,
+            delay_s,
         )
     return Validation(runs, traces, [c[0] for c in configs], notes, mr)
 
 
 def _multirate_comparison(
-    plant, ts, mctl, hysteresis, feedforward, r, stage, noise_rms, seed, channel, feedback_ts
+    plant,
+    ts,
+    mctl,
+    hysteresis,
+    feedforward,
+    r,
+    stage,
+    noise_rms,
+    seed,
+    channel,
+    feedback_ts,
+    delay_s=0.0,
 ) -> dict[str, Any]:
     """PID + feedforward at a slower feedback period, single-rate against multirate.
 
@@ -290,6 +304,7 @@ def _multirate_comparison(
             seed=seed,
             stage=stage,
             channel=channel,
+            delay_s=delay_s,
         )
         m: dict[str, Any] = {"bounded": res.bounded}
         if res.bounded:

@@ -66,6 +66,8 @@ def run_report(
 
         st = load_stage(stage)
     plant = ([float(v) for v in plant_doc["tf"]["num"]], [float(v) for v in plant_doc["tf"]["den"]])
+    from piezoid.plant.identify import plant_delay
+
     dc = plant[0][-1] / plant[1][-1]
     # 10 % of the stroke at the bottom: below it the inverse drive of a hysteretic stack
     # reaches the amplifier's 0 V on the descending branch, an error no controller removes
@@ -93,6 +95,7 @@ def run_report(
         noise_rms=noise_rms,
         seed=seed,
         feedback_ts=feedback_ts,
+        delay_s=plant_delay(plant_doc),
     )
     body = report_document(
         val,

@@ -62,6 +62,9 @@ def test_rc_sweep_discretises_once_and_matches_lead_by_lead(monkeypatch):
         return orig(*a, **k)
 
     monkeypatch.setattr(control, "sample_system", counted)
+    from piezoid.design import repetitive
+
+    repetitive._discrete_cached.cache_clear()  # count from a cold cache
     d = design_rc(PLANT, pid, TS, 0.2)
     assert calls["n"] == 2  # plant (ZOH) and controller (Tustin), once for all 201 leads
     for row in d.extra["sweep"][::40]:
