@@ -36,6 +36,14 @@ PERIODS = {
     "sine_20hz": 0.05,
 }
 N_PERIODS = 10
+#: References run only for the configurations of the paper table they serve (time).
+REF_CONFIGS = {
+    "triangle_1hz": ("pid", "pid + feedforward", "backstepping", "backstepping + feedforward"),
+    "sine_15hz": ("feedforward only", "pid + feedforward", "smc", "smc + feedforward"),
+}
+#: References the multirate row runs on: its plant runs N times faster, so it is
+#: simulated where it shows (the triangle, a 10 Hz sine, the step).
+MULTIRATE_REFS = ("triangle_5hz", "sine_10hz", "step")
 #: Periods [s] of the slower periodic references (RC's N on them; not run ten times).
 SLOW_PERIODS = {"sine_1hz": 1.0, "triangle_1hz": 1.0, "multi": 1.0}
 
@@ -194,6 +202,12 @@ def run_validation(
         "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
         "own static model inverse (u = u_ff + u_fb)"
     )
+    notes.append(
+        "multirate + feedforward runs on "
+        + ", ".join(MULTIRATE_REFS)
+        + " (plant and feedforward at Ts/N); "
+        + "; ".join(f"{k} only for {', '.join(v)}" for k, v in REF_CONFIGS.items())
+    )
     runs: dict[str, dict[str, dict[str, Any]]] = {}
     traces: dict[str, dict[str, LoopResult]] = {}
     for rname, r in refs.items():
@@ -211,6 +225,10 @@ def run_validation(
             # the uncompensated open loop: the reference scaled linearly onto the drive range
             base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel)
         for name, ff, ctl in configs:
+            if rname in REF_CONFIGS and name not in REF_CONFIGS[rname]:
+                continue
+            if name == "multirate + feedforward" and rname not in MULTIRATE_REFS:
+                continue
             res = simulate_loop(
                 r,
                 ts,
