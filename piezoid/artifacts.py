@@ -15,19 +15,23 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
 
 from piezoid import __version__
-from piezoid.errors import ArtifactError
+from piezoid.errors import ArtifactError, OutputExistsError
 
 __all__ = [
     "FIXED_FIELDS",
     "KINDS",
     "SCHEMA",
+    "check_artifact",
     "load_artifact",
     "make_artifact",
+    "no_replace",
     "save_artifact",
     "summarize_artifact",
     "write_atomic",
@@ -68,18 +72,89 @@ FIXED_FIELDS: dict[str, tuple[str, ...]] = {
 _RESERVED = ("piezoid", "schema", "version")
 
 
+#: Real paths that the running command planned as new files: the final move must not
+#: replace a file that appeared there after the plan was made (another run, a user).
+_NO_REPLACE: ContextVar[frozenset[str]] = ContextVar("piezoid_no_replace", default=frozenset())
+
+
+def _real(path: str | Path) -> str:
+    return os.path.realpath(os.fspath(path))
+
+
+@contextmanager
+def no_replace(paths: Iterable[str | Path]) -> Iterator[None]:
+    """Within the block, :func:`write_atomic` creates these paths but never replaces them."""
+    token = _NO_REPLACE.set(_NO_REPLACE.get() | {_real(p) for p in paths})
+    try:
+        yield
+    finally:
+        _NO_REPLACE.reset(token)
+
+
+def mark_no_replace(paths: Iterable[str | Path]) -> None:
+    """Add paths to the no-replace set of the current context (the CLI resets it per command)."""
+    _NO_REPLACE.set(_NO_REPLACE.get() | {_real(p) for p in paths})
+
+
+def reset_no_replace() -> None:
+    """Forget every no-replace path of the current context."""
+    _NO_REPLACE.set(frozenset())
+
+
+def _publish_new(tmp: str, path: Path) -> None:
+    """Give the finished temporary file the name ``path`` only if that name is still free.
+
+    A hard link fails with ``EEXIST`` when the name exists, so a file created there after
+    the command's checks is never replaced; where hard links are not supported an
+    exclusive create reserves the name before the move.
+    """
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputExistsError(
+            f"{path}: now exists (created while this command ran); not replaced, "
+            "pass --overwrite to replace it"
+        ) from None
+    except OSError:
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+        except FileExistsError:
+            raise OutputExistsError(
+                f"{path}: now exists (created while this command ran); not replaced, "
+                "pass --overwrite to replace it"
+            ) from None
+        os.close(fd)
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
+
+
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
 
     The data goes to a temporary file in the same directory, is flushed to disk and
-    then moved over the target with :func:`os.replace`.
+    then moved over the target with :func:`os.replace`. For a path planned as new
+    (:func:`no_replace`) the move refuses to replace a file that appeared meanwhile.
+
+    Raises
+    ------
+    ArtifactError
+        The directory is missing or not writable.
+    OutputExistsError
+        A planned-new path was created by someone else while the command ran.
     """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise ArtifactError(f"{path}: directory {directory} does not exist")
     payload = data.encode("utf-8") if isinstance(data, str) else data
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise ArtifactError(
+            f"{path}: cannot write in {directory} ({exc.strerror or exc})"
+        ) from None
+    exclusive = _real(path) in _NO_REPLACE.get()
     try:
         umask = os.umask(0)
         os.umask(umask)
@@ -88,12 +163,17 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
             fh.write(payload)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
+        if exclusive:
+            _publish_new(tmp, path)
+        else:
+            os.replace(tmp, path)
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError) and not isinstance(exc, FileExistsError):
+            raise ArtifactError(f"{path}: cannot write ({exc.strerror or exc})") from None
         raise
 
 
@@ -186,7 +266,9 @@ def _parse_float(text: str) -> float:
     return value
 
 
-def load_artifact(path: str | Path, kind: str | tuple[str, ...] | None = None) -> dict[str, Any]:
+def load_artifact(
+    path: str | Path, kind: str | tuple[str, ...] | None = None, *, check: bool = True
+) -> dict[str, Any]:
     """Read an artifact and check its kind, schema and fixed fields.
 
     Parameters
@@ -195,6 +277,8 @@ def load_artifact(path: str | Path, kind: str | tuple[str, ...] | None = None) -
         The JSON file.
     kind : str or tuple of str, optional
         The kind(s) expected; any known kind when omitted.
+    check : bool
+        Also check the contents' meaning (default); False checks the structure only.
 
     Returns
     -------
@@ -205,7 +289,10 @@ def load_artifact(path: str | Path, kind: str | tuple[str, ...] | None = None) -
     ------
     ArtifactError
         One line naming the file: missing file, truncated or invalid JSON, non-finite
-        numbers, wrong kind, unknown or newer schema, missing fields.
+        numbers, wrong kind, unknown or newer schema, missing fields, and contents
+        without meaning (:mod:`piezoid.checks`: a plant without gain or with a zero
+        leading denominator, reductions that disagree with ``tf``, a controller
+        without the gains its method needs, a non-invertible hysteresis model).
     """
     path = Path(path)
     try:
@@ -234,7 +321,16 @@ def load_artifact(path: str | Path, kind: str | tuple[str, ...] | None = None) -
     if found not in wanted:
         raise ArtifactError(f"{path}: is a {found} artifact, expected {' or '.join(wanted)}")
     _validate(doc, found, source=str(path))
+    if check:
+        check_artifact(doc, found, str(path))
     return doc
+
+
+def check_artifact(doc: Mapping[str, Any], kind: str, source: str) -> None:
+    """Check what an artifact's numbers mean (see :mod:`piezoid.checks`)."""
+    from piezoid.checks import check_artifact as _check
+
+    _check(doc, kind, source)
 
 
 def _validate(doc: Mapping[str, Any], kind: str, *, source: str) -> None:

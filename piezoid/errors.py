@@ -12,9 +12,12 @@ __all__ = [
     "ArtifactError",
     "DataError",
     "FitError",
+    "OptionError",
+    "OutputConflictError",
     "OutputExistsError",
     "ParameterError",
     "PiezoidError",
+    "PoorFitError",
 ]
 
 
@@ -40,8 +43,27 @@ class FitError(PiezoidError):
     """A fit or a design failed to produce a usable result."""
 
 
+class PoorFitError(FitError):
+    """A fit ran but explains too little of the data to trust (``--accept-poor-fit`` keeps it)."""
+
+
 class OutputExistsError(PiezoidError):
-    """An output file exists and overwriting was not requested."""
+    """An output file exists and overwriting was not requested (or appeared during the run)."""
+
+
+class OutputConflictError(PiezoidError):
+    """Two outputs of one command are the same file, or an output is one of its inputs (exit 2)."""
+
+    exit_code = 2
+
+
+class OptionError(PiezoidError, ValueError):
+    """An option value is out of range or inconsistent with another one (exit 2).
+
+    Raised before any data are read, so a bad command line costs no computation.
+    """
+
+    exit_code = 2
 
 
 class AcceptanceError(PiezoidError):

@@ -41,13 +41,14 @@ def test_roundtrip_any_content(tmp_path_factory, params):
     doc = make_artifact("hysteresis-model", body, provenance={"file": "x.csv"})
     path = tmp_path_factory.mktemp("a") / "m.json"
     save_artifact(path, doc)
-    assert load_artifact(path, "hysteresis-model") == doc
+    # storage layer only: these parameters are random, not a model (check=False)
+    assert load_artifact(path, "hysteresis-model", check=False) == doc
 
 
 def test_numpy_values_are_stored_as_lists(tmp_path):
     doc = make_artifact("plant-model", {**PLANT, "extra": np.arange(3.0)})
     save_artifact(tmp_path / "p.json", doc)
-    assert load_artifact(tmp_path / "p.json")["extra"] == [0.0, 1.0, 2.0]
+    assert load_artifact(tmp_path / "p.json", check=False)["extra"] == [0.0, 1.0, 2.0]
 
 
 def test_same_inputs_same_bytes(tmp_path):
@@ -81,7 +82,8 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr("piezoid.artifacts.os.replace", boom)
-    with pytest.raises(OSError, match="disk full"):
+    # an I/O failure is a one-line piezoid error naming the file, not an internal error
+    with pytest.raises(ArtifactError, match=r"x\.json: cannot write \(disk full\)"):
         write_atomic(target, "new")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["x.json"]  # no temporary left behind

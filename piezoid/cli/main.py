@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import sys
 import traceback
+import warnings
 from typing import Any
 
 import click
@@ -57,6 +58,21 @@ class LazyGroup(click.Group):
         return getattr(importlib.import_module(f"piezoid.cli.{module}"), attr)
 
     def invoke(self, ctx: click.Context) -> Any:
+        from piezoid.artifacts import reset_no_replace
+
+        reset_no_replace()
+        failed = True
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                result = self._invoke_reporting(ctx)
+                failed = False
+                return result
+            finally:
+                reset_no_replace()
+                _report_warnings(ctx, caught, failed)
+
+    def _invoke_reporting(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
         except (click.ClickException, click.exceptions.Exit, click.Abort):
@@ -74,6 +90,33 @@ class LazyGroup(click.Group):
             raise CommandFailed(
                 f"internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)", 1
             ) from exc
+
+
+_SILENT = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
+
+
+def _report_warnings(
+    ctx: click.Context, caught: list[warnings.WarningMessage], failed: bool
+) -> None:
+    """NumPy/SciPy/library warnings as piezoid warnings: one line per distinct message.
+
+    After a failure the error line says what matters; the numerical warnings behind it
+    are shown only with -v. With -q they are not shown.
+    """
+    verbose = (ctx.obj or {}).get("verbose", 0)
+    if verbose < 0 or (failed and verbose < 1):
+        return
+    counts: dict[str, int] = {}
+    for w in caught:
+        if issubclass(w.category, _SILENT):
+            continue
+        kind = "numerical problem" if issubclass(w.category, RuntimeWarning) else "warning"
+        msg = f"{kind}: {str(w.message).splitlines()[0] if str(w.message) else w.category.__name__}"
+        counts[msg] = counts.get(msg, 0) + 1
+    for msg, n in counts.items():
+        more = f" ({n} times)" if n > 1 else ""
+        tail = "; results computed through it may be inaccurate" if "numerical" in msg else ""
+        click.echo(f"piezoid: warning: {msg}{more}{tail}", err=True)
 
 
 @click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import click
-
-from piezoid.errors import OutputExistsError
 
 F = Callable[..., Any]
 
@@ -60,6 +57,9 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         fs=opts.get("fs"),
         allow_jitter=bool(opts.get("allow_jitter")),
     )
+    from piezoid.checks import check_log_magnitudes
+
+    check_log_magnitudes(log)
     channel = opts.get("channel")
     return log.channel(channel) if channel and channel != "all" else log
 
@@ -105,17 +105,18 @@ def json_option(f: F) -> F:
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")(f)
 
 
-def check_outputs(*paths: str | None, overwrite: bool) -> None:
-    """Refuse existing outputs (unless ``overwrite``) and missing directories, before any work."""
-    for p in paths:
-        if p is None:
-            continue
-        path = Path(p)
-        if path.exists() and not overwrite:
-            raise OutputExistsError(f"{path}: exists; pass --overwrite to replace it")
-        parent = path.parent if str(path.parent) else Path(".")
-        if not parent.is_dir():
-            raise OutputExistsError(f"{path}: directory {parent} does not exist")
+def check_outputs(
+    *paths: str | None, overwrite: bool, inputs: tuple[str | None, ...] | list[str | None] = ()
+) -> None:
+    """Plan the outputs before any work (see :mod:`piezoid.cli.outputs`).
+
+    Refuses outputs that are one file or an input (exit 2, with or without
+    ``overwrite``), existing outputs without ``overwrite``, and missing or unwritable
+    directories.
+    """
+    from piezoid.cli.outputs import plan_outputs
+
+    plan_outputs(list(paths), inputs=inputs, overwrite=overwrite)
 
 
 def echo_json(doc: Any) -> None:
