@@ -22,6 +22,7 @@ Library module: no click, no printing.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -137,6 +138,39 @@ def _column(cols: Any, k: int) -> str:
     return str(cols[k])
 
 
+_UNIT_IN_NAME = re.compile(r"[\[(]\s*(?P<unit>[^\])]*?)\s*[\])]\s*$")
+
+
+def _unit_problem(role: str, unit: str) -> str | None:
+    known = _VOLT if role == "input" else _MICRON
+    canon = {k.lower(): k for k in known}
+    canon["µm"] = "um"
+    if unit.lower() in canon:
+        return None
+    what = "drive" if role == "input" else "displacement"
+    return f"unknown {what} unit {unit!r}; piezoid reads {', '.join(known)}"
+
+
+def check_column_units(input_col: str | None, output_col: str | None) -> None:
+    """Refuse ``--input-col``/``--output-col`` names whose bracketed unit piezoid cannot convert.
+
+    Raises
+    ------
+    OptionError
+        Naming the option and the unit (exit 2, before the log is read).
+    """
+    for option, role, value in (
+        ("--input-col", "input", input_col),
+        ("--output-col", "output", output_col),
+    ):
+        for name in (value or "").split(","):
+            m = _UNIT_IN_NAME.search(name.strip())
+            if m and m.group("unit"):
+                problem = _unit_problem(role, m.group("unit"))
+                if problem:
+                    raise OptionError(f"{option} {name.strip()!r}: {problem}")
+
+
 def check_log_magnitudes(log: Any) -> None:
     """Refuse drives beyond 1e6 V and displacements beyond 1e9 µm, after unit conversion.
 
@@ -148,7 +182,8 @@ def check_log_magnitudes(log: Any) -> None:
     Raises
     ------
     DataError
-        Naming the file, the row (1 = first data row) and the column.
+        Naming the file, the row (1 = first data row) and the column; or a column whose
+        unit piezoid cannot convert to V or µm.
     """
     where = "sample" if getattr(log, "resampled", False) else "row"
     for role, arr, scales, limit, unit in (
@@ -156,9 +191,12 @@ def check_log_magnitudes(log: Any) -> None:
         ("output", log.y, _MICRON, MAX_ABS_DISPLACEMENT_UM, "um"),
     ):
         col_unit = log.units.get(role, unit)
-        scale = scales.get(col_unit)
-        if scale is None:
-            continue  # a unit piezoid does not convert: judged in its own unit
+        problem = _unit_problem(role, col_unit)
+        if problem:
+            raise DataError(
+                f"{log.source}: column {_column(log.columns.get(role), 0)!r}: {problem}"
+            )
+        scale = {k.lower(): v for k, v in scales.items()}.get(col_unit.lower(), 1.0)
         hit = _first_beyond(arr, limit / scale)
         if hit is None:
             continue

@@ -49,7 +49,9 @@ def compare_hysteresis_cmd(log_path: str, **opts: Any) -> None:
         raise click.BadParameter(
             f"unknown model {unknown[0]!r}; models are {', '.join(MODELS)}", param_hint="--models"
         )
-    check_outputs(opts["output"], overwrite=opts["overwrite"])
+    check_outputs(
+        opts["output"], overwrite=opts["overwrite"], inputs=[log_path, *opts["validate_paths"]]
+    )
     from piezoid.hysteresis.fitting import evaluate, fit_log
 
     log = read_log_from_options(log_path, opts)

@@ -37,7 +37,14 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
     rate-dependent PI needs its identified inverse (fit-hysteresis --direction inverse).
     With --stage, reports the open-loop hysteresis reduction on the virtual stage.
     """
-    check_outputs(opts["output"], overwrite=opts["overwrite"])
+    from piezoid.checks import check_range_order
+
+    check_range_order(opts["vmin"], opts["vmax"], "--vmin", "--vmax")
+    check_outputs(
+        opts["output"],
+        overwrite=opts["overwrite"],
+        inputs=[*model_path.split(","), ref_path, opts["stage"]],
+    )
     if opts["pose"]:
         _compensate_pose(ctx, model_path, ref_path, opts)
         return

@@ -17,7 +17,7 @@ def convert_cmd(path: str, output: str, overwrite: bool, **opts: object) -> None
     Useful to normalise delimiters and column names, to add a time column to a
     log sampled at --fs, or (with --allow-jitter) to resample onto a uniform grid.
     """
-    check_outputs(output, overwrite=overwrite)
+    check_outputs(output, overwrite=overwrite, inputs=[path])
     from piezoid.data import canonical_columns, write_log
 
     log = read_log_from_options(path, opts)

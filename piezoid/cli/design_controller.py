@@ -74,6 +74,12 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     identified plant; nonlinear laws checked by closed-loop simulation.
     """
     methods = list(METHODS) if opts["method"] == "all" else [opts["method"]]
+    from piezoid.checks import check_positive, check_range_order
+
+    check_range_order(opts["vmin"], opts["vmax"], "--vmin", "--vmax")
+    check_positive(opts["wb"], "--wb")
+    check_positive(opts["ts"], "--ts")
+    check_positive(opts["period"], "--period")
     from piezoid.artifacts import load_artifact, make_artifact, save_artifact
     from piezoid.design.api import controller_body, design_method
     from piezoid.errors import FitError, ParameterError
@@ -93,7 +99,9 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
         return {m: (method_path(base, m) if opts["method"] == "all" else base) for m in methods}
 
     check_outputs(
-        *[p for label in plants for p in outputs_for(label).values()], overwrite=opts["overwrite"]
+        *[p for label in plants for p in outputs_for(label).values()],
+        overwrite=opts["overwrite"],
+        inputs=[*plant_paths, opts["hysteresis"]],
     )
     hyst = None
     if opts["hysteresis"]:

@@ -83,6 +83,11 @@ def inverse_path(path: str) -> str:
     help="Held-out log (repeatable).",
 )
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
+@click.option(
+    "--accept-poor-fit",
+    is_flag=True,
+    help="Write the artifact (reason in its warnings) even when the training R² is below 0.5.",
+)
 @log_options
 @output_option()
 @json_option
@@ -103,8 +108,18 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             outs["inverse"] = inverse_path(base)
         return outs
 
+    from piezoid.checks import check_positive
+
+    for key, name in (("operators", "--operators"), ("deadzones", "--deadzones")):
+        check_positive(opts[key], name)
+    for key, name in (("delays", "--delays"), ("hidden", "--hidden"), ("epochs", "--epochs")):
+        check_positive(opts[key], name)
+    check_positive(opts["smooth"], "--smooth", allow_zero=True)
+    inputs = [log_path, *opts["validate_paths"]]
     if not all_channels:
-        check_outputs(*outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"])
+        check_outputs(
+            *outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"], inputs=inputs
+        )
     t0, t1 = parse_range(opts["train_range"], "--train-range")
 
     from piezoid.artifacts import make_artifact, save_artifact
@@ -117,6 +132,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             *[p for ch in channels for p in outputs_for(ch).values()],
             opts["plot"],
             overwrite=opts["overwrite"],
+            inputs=inputs,
         )
     held_all = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
 
@@ -145,6 +161,16 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                 },
                 progress=_progress() if opts["model"] == "tdnn" else None,
             )
+            from piezoid.checks import hysteresis_fit_problems
+
+            poor = hysteresis_fit_problems(fit.train)
+            if poor and not opts["accept_poor_fit"]:
+                from piezoid.errors import PoorFitError
+
+                raise PoorFitError(
+                    f"{train.source}: {direction} {fit.model_name}: {'; '.join(poor)}; "
+                    "nothing written (--accept-poor-fit keeps it)"
+                )
             validation = [evaluate(fit, v) for v in held_out]
             for v in validation:
                 if "warning" in v:
@@ -161,6 +187,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                 "params": fit.params,
                 "metrics": {"train": fit.train, "validation": validation},
                 "fit": fit.info,
+                "warnings": poor,
                 "units": {
                     "input": log.units["input" if direction == "forward" else "output"],
                     "output": log.units["output" if direction == "forward" else "input"],

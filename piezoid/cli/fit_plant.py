@@ -53,6 +53,12 @@ from piezoid.cli.options import (
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
+@click.option(
+    "--accept-poor-fit",
+    is_flag=True,
+    help="Write the artifact (reason in its warnings) even when the fit explains nothing: "
+    "relative error > 0.5, or coherence < 0.5 at every frequency (no usable excitation).",
+)
 @log_options
 @output_option()
 @json_option
@@ -63,9 +69,24 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     Prints the transfer function, poles, resonances, DC gain, fit error and the
     reduced models; writes a plant-model artifact.
     """
+    from piezoid.checks import check_positive, plant_order_problem
+    from piezoid.errors import OptionError
+
+    order = plant_order_problem(opts["nb"], opts["na"])
+    if order:
+        raise OptionError(order)
+    check_positive(opts["tol"], "--tol")
+    check_positive(opts["max_iter"], "--iter")
+    check_positive(opts["settle"], "--settle", allow_zero=True)
     all_channels = opts["channel"] == "all"
     if not all_channels:
-        check_outputs(opts["output"], opts["frf_out"], opts["plot"], overwrite=opts["overwrite"])
+        check_outputs(
+            opts["output"],
+            opts["frf_out"],
+            opts["plot"],
+            overwrite=opts["overwrite"],
+            inputs=[path],
+        )
     band = parse_range(opts["band"], "--band")
 
     from piezoid.artifacts import make_artifact, save_artifact
@@ -85,6 +106,9 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         if method is None:
             method = "stepped-sine" if log.frequency_hz is not None else "broadband"
         channels = channel_names(log, opts["channel"])
+        from piezoid.checks import check_band_in_log
+
+        check_band_in_log(band, log.fs, log.duration)
 
     def path_for(p: str | None, ch: str | None) -> str | None:
         return per_channel_path(p, ch) if (p and ch) else p
@@ -93,6 +117,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         check_outputs(
             *[path_for(opts[k], ch) for ch in channels for k in ("output", "frf_out", "plot")],
             overwrite=opts["overwrite"],
+            inputs=[path],
         )
 
     def work(ch: str | None) -> dict[str, Any]:
@@ -121,6 +146,16 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         )
         body = plant_body(pf)
         body["method"] = method
+        from piezoid.checks import plant_fit_problems
+
+        poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
+        if poor and not opts["accept_poor_fit"]:
+            from piezoid.errors import PoorFitError
+
+            raise PoorFitError(
+                f"{path}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
+            )
+        body["warnings"] = [*body.get("warnings", []), *poor]
         prov.update({"method": method, "weights": weights, "band_hz": list(band)})
         doc = make_artifact("plant-model", body, provenance=prov)
         out = path_for(opts["output"], ch)

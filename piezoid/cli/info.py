@@ -27,7 +27,7 @@ def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **op
     For a log: samples, sample rate, duration, channels and the range of every
     signal. For an artifact: kind, schema, version and provenance.
     """
-    check_outputs(output, overwrite=overwrite)
+    check_outputs(output, overwrite=overwrite, inputs=[path])
     if Path(path).suffix.lower() == ".json":
         from piezoid.artifacts import load_artifact, summarize_artifact
 

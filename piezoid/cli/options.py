@@ -47,8 +47,10 @@ def _split(value: str | None) -> str | tuple[str, ...] | None:
 
 def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
     """Call :func:`piezoid.data.read_log` with the options of :func:`log_options`."""
+    from piezoid.checks import check_column_units, check_log_magnitudes
     from piezoid.data import read_log
 
+    check_column_units(opts.get("input_col"), opts.get("output_col"))
     log = read_log(
         path,
         time_col=opts.get("time_col"),
@@ -57,8 +59,6 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         fs=opts.get("fs"),
         allow_jitter=bool(opts.get("allow_jitter")),
     )
-    from piezoid.checks import check_log_magnitudes
-
     check_log_magnitudes(log)
     channel = opts.get("channel")
     return log.channel(channel) if channel and channel != "all" else log

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from piezoid.cli.options import check_outputs, echo_json, json_option, note
+from piezoid.cli.options import echo_json, json_option, note
 
 
 @click.command("pipeline")
@@ -34,14 +34,24 @@ def pipeline_cmd(
 
     Prints the time each stage took and the path of report.html.
     """
+    from piezoid.cli.outputs import plan_outputs
+    from piezoid.errors import DataError
     from piezoid.pipeline import dataset_channels, pipeline_outputs, run_pipeline
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise click.UsageError(f"{out} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    channels = dataset_channels(dataset_dir) if Path(dataset_dir).is_dir() else None
-    check_outputs(*[str(p) for p in pipeline_outputs(out, channels).values()], overwrite=overwrite)
+    if not Path(dataset_dir).is_dir():
+        raise DataError(f"{dataset_dir}: not a dataset directory")
+    channels = dataset_channels(dataset_dir)  # reads and checks the identification log
+    inputs = [str(p) for p in Path(dataset_dir).iterdir() if p.is_file()]
+    plan_outputs(
+        {k: str(p) for k, p in pipeline_outputs(out, channels).items()},
+        inputs=inputs,
+        overwrite=overwrite,
+        create_dirs=True,
+    )
+    out.mkdir(parents=True, exist_ok=True)  # only now that the inputs and outputs are checked
     res = run_pipeline(dataset_dir, out, stage=opts["stage"])
     for w in res.warnings:
         note(ctx, f"warning: {w}")

@@ -32,7 +32,7 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
 
     So anyone can check a model against data without trusting piezoid's metrics.
     """
-    check_outputs(opts["output"], overwrite=opts["overwrite"])
+    check_outputs(opts["output"], overwrite=opts["overwrite"], inputs=[model_path, log_path])
     from piezoid.artifacts import load_artifact
     from piezoid.data import write_log
     from piezoid.hysteresis.fitting import io_for, model_from_artifact

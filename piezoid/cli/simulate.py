@@ -101,7 +101,7 @@ def simulate_cmd(ctx: click.Context, **opts: object) -> None:
     out = opts["output"]
     if out is None:
         raise click.UsageError("missing option '-o' / '--output' (or pass --describe)")
-    check_outputs(str(out), overwrite=bool(opts["overwrite"]))
+    check_outputs(str(out), overwrite=bool(opts["overwrite"]), inputs=[opts["stage"]])
 
     band = _band(str(opts["band"]))
     freqs = _floats(opts["freqs"], "--freqs")  # type: ignore[arg-type]

@@ -74,9 +74,32 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
 
     Compares feedforward only, each controller alone and each with the feedforward, on
     a step, a 5 Hz triangle, sines at 1, 5, 10, 20 Hz and a multi-frequency profile.
+
+    Exit code 3 when an acceptance criterion fails or when any loop is unbounded (with
+    or without criteria).
     """
+    from piezoid.errors import OptionError
+
+    if Path(opts["output"]).suffix.lower() not in (".html", ".htm"):
+        raise OptionError(
+            f"-o {opts['output']}: the report is HTML; name an .html file "
+            "(the JSON report is written beside it)"
+        )
     out_json = json_path(opts["output"])
-    check_outputs(opts["output"], out_json, overwrite=opts["overwrite"])
+    stage_file = opts["stage"] if opts["stage"] and Path(opts["stage"]).is_file() else None
+    check_outputs(
+        opts["output"],
+        out_json,
+        overwrite=opts["overwrite"],
+        inputs=[
+            *opts["plant_paths"],
+            *opts["controller_paths"],
+            *opts["hysteresis_paths"],
+            opts["pose_path"],
+            opts["reference_path"],
+            stage_file,
+        ],
+    )
     from piezoid.validate.run import run_pose_report, run_report
 
     criteria = {

@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.checks import unbounded_verdict
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
 from piezoid.validate.report import Validation, run_validation
 
@@ -125,10 +126,12 @@ def pose_report_document(
     if not checks:
         checks.append("no acceptance criteria given")
     bounded = all(m.get("bounded") for v in vals for runs in v.runs.values() for m in runs.values())
+    for v in vals:
+        passed, checks = unbounded_verdict(passed, checks, v.runs)
     items = {
         "actuators": ", ".join(names),
         "controllers": ", ".join(sorted({c["method"] for cs in controllers for c in cs})),
-        "best configuration (pose, dz RMSE)": best,
+        "best configuration (pose, dz RMSE)": best or "none (no loop was bounded)",
         "its dz RMSE [um]": bm.get("dz_rmse_um"),
         "its theta_x RMSE [mrad]": bm.get("theta_x_rmse_mrad"),
         "its theta_y RMSE [mrad]": bm.get("theta_y_rmse_mrad"),

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.checks import unbounded_verdict
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.validate.loop import LoopResult, simulate_loop
 
@@ -285,12 +286,13 @@ def report_document(
     if not checks:
         checks.append("no acceptance criteria given")
     bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
+    passed, checks = unbounded_verdict(passed, checks, val.runs)
     items = {
         "plant": inputs.get("plant", ""),
         "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
         or "none",
         "controllers": ", ".join(c["method"] for c in controllers) or "none",
-        "best configuration (triangle 5 Hz)": best,
+        "best configuration (triangle 5 Hz)": best or "none (no loop was bounded)",
         "its RMSE [um]": hm.get("rmse"),
         "its max error [um]": hm.get("e_ma"),
         "its e_mr": hm.get("e_mr"),

@@ -145,8 +145,18 @@ def test_failing_channel_does_not_hide_the_others(tmp_path):
         rows.append(f"{k / 1000},{u[k]},{u[k]},{y[k]},0")
     log = tmp_path / "two.csv"
     log.write_text("\n".join(rows) + "\n")
+    # PEA1's FIR response is not a low-order continuous plant (relative error ~0.7): this
+    # test is about channel isolation, so the poor fit is accepted
     r = run(
-        "fit-plant", log, "--channel", "all", "--method", "broadband", "-o", tmp_path / "p.json"
+        "fit-plant",
+        log,
+        "--channel",
+        "all",
+        "--method",
+        "broadband",
+        "--accept-poor-fit",
+        "-o",
+        tmp_path / "p.json",
     )
     assert r.exit_code == 1
     assert "channel PEA2" in r.output
