@@ -11,8 +11,9 @@ Thresholds (stated in ``--help`` and the README):
   :data:`MAX_ABS_DISPLACEMENT_UM` (1e9 µm = 1 km), after unit conversion, is not a
   measurement;
 * a plant fit explains nothing when its relative error exceeds
-  :data:`MAX_PLANT_REL_ERROR` (0.5), or when the coherence (broadband estimate) stays
-  below :data:`MIN_COHERENCE` (0.5) at every frequency;
+  :data:`MAX_PLANT_REL_ERROR` (0.5), or when the coherence (broadband estimate) is
+  below :data:`MIN_COHERENCE` (0.5) at 90 % or more of the frequencies (no usable
+  excitation);
 * a hysteresis fit explains nothing when its training R² is below
   :data:`MIN_HYSTERESIS_R2` (0.5).
 
@@ -29,6 +30,7 @@ from typing import Any
 from piezoid.errors import ArtifactError, DataError, OptionError
 
 __all__ = [
+    "COHERENCE_LOW_FRACTION",
     "MAX_ABS_DISPLACEMENT_UM",
     "MAX_ABS_VOLTAGE_V",
     "MAX_PLANT_REL_ERROR",
@@ -52,6 +54,8 @@ MAX_ABS_DISPLACEMENT_UM = 1e9
 MAX_PLANT_REL_ERROR = 0.5
 #: With a coherence estimate, some frequency must reach at least this coherence.
 MIN_COHERENCE = 0.5
+#: No usable excitation when at least this fraction of the frequencies is below MIN_COHERENCE.
+COHERENCE_LOW_FRACTION = 0.9
 #: A hysteresis fit with a lower R² on its training data explains nothing.
 MIN_HYSTERESIS_R2 = 0.5
 
@@ -228,10 +232,16 @@ def plant_fit_problems(rel_error: float, coherence: Any = None) -> list[str]:
         import numpy as np
 
         c = np.asarray(coherence, dtype=np.float64)
-        if c.size and float(np.nanmax(c)) < MIN_COHERENCE:
+        c = c[np.isfinite(c)]
+        # uncorrelated signals give a coherence near 1/(segments averaged) with scattered
+        # peaks above 0.5, so "below 0.5 almost everywhere" is the test, not "everywhere"
+        low = float(np.mean(c < MIN_COHERENCE)) if c.size else 1.0
+        if low >= COHERENCE_LOW_FRACTION:
+            where = "every frequency" if low == 1.0 else f"{100 * low:.0f} % of the frequencies"
             problems.append(
-                f"no usable excitation: coherence below {MIN_COHERENCE:g} at every frequency "
-                f"(at most {float(np.nanmax(c)):.3g}); the output does not follow the input"
+                f"no usable excitation: coherence below {MIN_COHERENCE:g} at {where} "
+                f"(median {float(np.median(c)) if c.size else 0.0:.2g}); "
+                "the output does not follow the input"
             )
     if not (math.isfinite(rel_error) and rel_error <= MAX_PLANT_REL_ERROR):
         problems.append(

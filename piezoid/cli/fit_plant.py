@@ -57,7 +57,8 @@ from piezoid.cli.options import (
     "--accept-poor-fit",
     is_flag=True,
     help="Write the artifact (reason in its warnings) even when the fit explains nothing: "
-    "relative error > 0.5, or coherence < 0.5 at every frequency (no usable excitation).",
+    "relative error > 0.5, or coherence < 0.5 at 90 % or more of the frequencies (no usable "
+    "excitation).",
 )
 @log_options
 @output_option()

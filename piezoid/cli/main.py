@@ -110,8 +110,9 @@ def _report_warnings(
     for w in caught:
         if issubclass(w.category, _SILENT):
             continue
-        kind = "numerical problem" if issubclass(w.category, RuntimeWarning) else "warning"
-        msg = f"{kind}: {str(w.message).splitlines()[0] if str(w.message) else w.category.__name__}"
+        text = str(w.message).splitlines()[0] if str(w.message) else w.category.__name__
+        numerical = issubclass(w.category, RuntimeWarning)
+        msg = f"numerical problem: {text}" if numerical else text
         counts[msg] = counts.get(msg, 0) + 1
     for msg, n in counts.items():
         more = f" ({n} times)" if n > 1 else ""

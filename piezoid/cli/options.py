@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -65,20 +66,29 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
 
 
 def parse_range(text: str | None, option: str) -> tuple[float | None, float | None]:
-    """``A:B`` (either side may be empty) as two floats or None."""
+    """``A:B`` (either side may be empty) as two floats or None.
+
+    Raises
+    ------
+    OptionError
+        One line naming the option (exit 2): not ``A:B``, not numbers, or ``B <= A``.
+    """
+    from piezoid.errors import OptionError
+
     if text is None:
         return None, None
     parts = text.split(":")
     if len(parts) != 2:
-        raise click.BadParameter(f"expected START:END, got {text!r}", param_hint=option)
+        raise OptionError(f"{option}: expected START:END, got {text!r}")
     try:
         lo, hi = (float(p) if p.strip() else None for p in parts)
     except ValueError:
-        raise click.BadParameter(
-            f"expected numbers START:END, got {text!r}", param_hint=option
-        ) from None
+        raise OptionError(f"{option}: expected numbers START:END, got {text!r}") from None
+    for v in (lo, hi):
+        if v is not None and not math.isfinite(v):
+            raise OptionError(f"{option}: expected finite numbers, got {text!r}")
     if lo is not None and hi is not None and not hi > lo:
-        raise click.BadParameter(f"END must exceed START, got {text!r}", param_hint=option)
+        raise OptionError(f"{option}: END must exceed START, got {text!r} (an empty range)")
     return lo, hi
 
 

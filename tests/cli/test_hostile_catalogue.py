@@ -1,0 +1,660 @@
+"""Hostile runs: output collisions, races, poor fits, edited artifacts, bad options, absurd data.
+
+Each catalogue entry gives the command line, the exit code and the first stderr line
+(a regular expression; ``{d}`` is the run's directory). Every entry runs in a fresh copy
+of the fixture files, and every file there is hashed before and after the run: a
+failing run may neither create nor change a file, a passing one may only add the
+outputs it names.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from piezoid.cli.main import cli
+
+# --------------------------------------------------------------------------- fixtures
+
+
+def _frf_csv(path: Path, pole: float) -> None:
+    """FRF of 3e9 / ((s + pole)(s^2 + 600 s + 6000^2)), 1 Hz - 2 kHz: not the sample stage."""
+    f = np.logspace(0, 3.3, 60)
+    s = 2j * np.pi * f
+    h = 3e9 / ((s + pole) * (s**2 + 2 * 0.05 * 6000 * s + 6000**2))
+    np.savetxt(path, np.c_[f, h.real, h.imag], delimiter=",", header="freq_hz,re,im", comments="")
+
+
+def _log(path: Path, u: np.ndarray, y: np.ndarray, fs: float, header: str = "t,u,y") -> None:
+    t = np.arange(u.size) / fs
+    np.savetxt(path, np.c_[t, u, y], delimiter=",", header=header, comments="", fmt="%.10g")
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("hostile")
+    runner = CliRunner()
+
+    def run(*args: object) -> None:
+        r = runner.invoke(cli, [str(a) for a in args])
+        assert r.exit_code == 0, r.output
+
+    run("simulate", "--stage", "stack-a", "--signal", "sine", "--freq", "2", "--duration", "1.5",
+        "--fs", "2000", "-o", d / "h.csv")  # fmt: skip
+    run("fit-hysteresis", d / "h.csv", "-o", d / "m.json")
+    _frf_csv(d / "frf.csv", 800.0)
+    run("fit-plant", d / "frf.csv", "-o", d / "p.json")
+    run("design-controller", d / "p.json", "--method", "pid", "--ts", "2e-4", "-o", d / "c.json")
+    rng = np.random.default_rng(11)
+    fs = 1000.0
+    n = 4000
+    # no usable excitation: the drive varies at the noise level, the output is noise of
+    # its own (coherence far below 0.5 at every frequency)
+    _log(d / "noexc.csv", 75 + 1e-3 * rng.standard_normal(n), rng.standard_normal(n), fs)
+    # a 3-tap FIR response sampled at 1 kHz: no low-order continuous plant explains it
+    u = 75 + 20 * rng.standard_normal(n)
+    _log(d / "fir.csv", u, np.convolve(u, [0.2, 0.15, 0.05], mode="same"), fs)
+    from piezoid.data import read_log
+
+    h = read_log(d / "h.csv")
+    u0, y0 = h.u, h.y
+    _log(d / "flipped.csv", u0, -y0, 2000.0)
+    # absurd magnitudes, after unit conversion
+    big_u = u0.copy()
+    big_u[2] = 2e6
+    _log(d / "bigu.csv", big_u, y0, 2000.0)
+    _log(d / "bigy_m.csv", u0, y0 * 0 + 2000.0 + np.arange(y0.size) % 3, 2000.0, "t,u [V],y [m]")
+    _log(d / "hugeu.csv", u0 * 1e300, y0, 2000.0)
+    (d / "ref.csv").write_text("t,ref\n" + "".join(f"{k / 1000},{5 + k % 7}\n" for k in range(200)))
+    _edited_artifacts(d)
+    return d
+
+
+def _edit(src: Path, dst: Path, change) -> None:
+    doc = json.loads(src.read_text())
+    change(doc)
+    dst.write_text(json.dumps(doc))
+
+
+def _edited_artifacts(d: Path) -> None:
+    p, c, m = d / "p.json", d / "c.json", d / "m.json"
+
+    def tf(num=None, den=None):
+        def f(doc):
+            if num is not None:
+                doc["tf"]["num"] = num
+            if den is not None:
+                doc["tf"]["den"] = den
+
+        return f
+
+    _edit(p, d / "p_den_empty.json", tf(den=[]))
+    _edit(p, d / "p_den_zero.json", tf(den=[0.0, 0.0, 0.0, 0.0]))
+    _edit(p, d / "p_den_lead0.json", tf(den=[0.0, 1400.0, 3.648e7, 2.88e10]))
+    _edit(p, d / "p_num_zero.json", tf(num=[0.0, 0.0, 0.0]))
+    _edit(p, d / "p_absurd.json", tf(num=[1e200, 0.0, 1.0]))
+    _edit(p, d / "p_num_text.json", tf(num=["3e9"]))
+
+    def scale_delta(doc):
+        doc["reduced"]["second_order"]["delta"] *= 2
+
+    _edit(p, d / "p_reduced.json", scale_delta)
+    _edit(c, d / "c_no_kp.json", lambda doc: doc["gains"].pop("kp"))
+    _edit(c, d / "c_ts0.json", lambda doc: doc["discrete"].update(ts=0))
+
+    def pavpf_without_wb(doc):
+        doc["method"] = "pavpf"
+        doc["gains"] = {"k": 1.0}
+
+    _edit(c, d / "c_pavpf.json", pavpf_without_wb)
+
+    def a0_zero(doc):
+        blocks = doc["discrete"]["blocks"]
+        name = next(iter(blocks))
+        blocks[name]["a"][0] = 0.0
+
+    _edit(c, d / "c_a0.json", a0_zero)
+
+    def w0_negative(doc):
+        doc["params"]["weights"][0] = -0.5
+
+    _edit(m, d / "m_w0.json", w0_negative)
+
+    def weights_text(doc):
+        doc["params"]["weights"][1] = "big"
+
+    _edit(m, d / "m_text.json", weights_text)
+    _edit(m, d / "m_no_thresholds.json", lambda doc: doc["params"].pop("thresholds"))
+
+
+# --------------------------------------------------------------------------- catalogue
+
+P = r"piezoid: error: "
+CATALOGUE: list[dict] = [
+    # 1. output collisions: refused before any work, exit 2, with or without --overwrite
+    {
+        "id": "validate-o-json",
+        "argv": "validate --plant p.json --controller c.json -o r.json",
+        "exit": 2,
+        "first": P + r"-o r\.json: the report is HTML; name an \.html file.*",
+    },
+    {
+        "id": "validate-report-json-is-plant",
+        "argv": "validate --plant p.json --controller c.json -o p.html --overwrite",
+        "exit": 2,
+        "first": P
+        + r"output .*p\.json is the input file .*p\.json; refusing to replace an input.*",
+    },
+    {
+        "id": "fit-hysteresis-plot-is-output",
+        "argv": "fit-hysteresis h.csv -o m2.json --plot m2.json",
+        "exit": 2,
+        "first": P + r"output .*m2\.json is the same file as output .*m2\.json.*",
+    },
+    {
+        "id": "fit-hysteresis-plot-is-inverse",
+        "argv": "fit-hysteresis h.csv --direction both -o m2.json --plot m2.inverse.json",
+        "exit": 2,
+        "first": P + r"output .*m2\.inverse\.json is the same file as output .*",
+    },
+    {
+        "id": "fit-hysteresis-output-is-log",
+        "argv": "fit-hysteresis h.csv -o h.csv --overwrite",
+        "exit": 2,
+        "first": P + r"output .*h\.csv is the input file .*",
+    },
+    {
+        "id": "fit-hysteresis-output-is-validate-log",
+        "argv": "fit-hysteresis h.csv --validate flipped.csv -o ./sub/../flipped.csv --overwrite",
+        "exit": 2,
+        "first": P + r"output .*flipped\.csv is the input file .*",
+    },
+    {
+        "id": "fit-plant-frf-out-is-output",
+        "argv": "fit-plant frf.csv -o f.json --frf-out f.json",
+        "exit": 2,
+        "first": P + r"output .*f\.json is the same file as output .*f\.json.*",
+    },
+    {
+        "id": "fit-plant-output-is-input",
+        "argv": "fit-plant frf.csv -o frf.csv --overwrite",
+        "exit": 2,
+        "first": P + r"output .*frf\.csv is the input file .*",
+    },
+    {
+        "id": "predict-output-is-model",
+        "argv": "predict m.json h.csv -o m.json --overwrite",
+        "exit": 2,
+        "first": P + r"output .*m\.json is the input file .*",
+    },
+    {
+        "id": "convert-onto-itself",
+        "argv": "convert h.csv -o h.csv --overwrite",
+        "exit": 2,
+        "first": P + r"output .*h\.csv is the input file .*",
+    },
+    {
+        "id": "info-onto-itself",
+        "argv": "info m.json -o m.json --overwrite",
+        "exit": 2,
+        "first": P + r"output .*m\.json is the input file .*",
+    },
+    {
+        "id": "compensate-output-is-reference",
+        "argv": "compensate m.json ref.csv -o ref.csv --overwrite",
+        "exit": 2,
+        "first": P + r"output .*ref\.csv is the input file .*",
+    },
+    {
+        "id": "design-output-is-plant",
+        "argv": "design-controller p.json --ts 2e-4 -o p.json --overwrite",
+        "exit": 2,
+        "first": P + r"output .*p\.json is the input file .*",
+    },
+    {
+        "id": "output-directory-missing",
+        "argv": "convert h.csv -o nowhere/x.csv",
+        "exit": 1,
+        "first": P + r"nowhere/x\.csv: directory nowhere does not exist",
+    },
+    # 3. fits that explain nothing fail, exit 1, no artifact
+    {
+        "id": "fit-plant-no-excitation",
+        "argv": "fit-plant noexc.csv --method broadband -o q.json",
+        "exit": 1,
+        "first": P + r".*noexc\.csv: no usable excitation: coherence below 0\.5 at 9\d % of "
+        r"the frequencies \(median 0\.\d+\); .*nothing written \(--accept-poor-fit keeps it\)",
+    },
+    {
+        "id": "fit-plant-explains-too-little",
+        "argv": "fit-plant fir.csv --method broadband -o q.json",
+        "exit": 1,
+        "first": P + r".*fir\.csv: the fit explains too little: relative error 0\.\d+ > 0\.5.*",
+    },
+    {
+        "id": "fit-hysteresis-sign-flipped",
+        "argv": "fit-hysteresis flipped.csv -o q.json",
+        "exit": 1,
+        "first": P + r"flipped\.csv: forward pi: the fit explains too little: "
+        r"training R² -?\d.* < 0\.5 .*",
+    },
+    {
+        "id": "fit-hysteresis-1e302-volt",
+        "argv": "fit-hysteresis hugeu.csv -o q.json",
+        "exit": 1,
+        "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond physical sense "
+        r"\(\|u\| > 1e\+06 V\)",
+    },
+    # 4. artifacts checked for meaning
+    {
+        "id": "plant-den-empty",
+        "argv": "info p_den_empty.json",
+        "exit": 1,
+        "first": P + r"p_den_empty\.json: tf\.den is empty",
+    },
+    {
+        "id": "plant-den-all-zero",
+        "argv": "design-controller p_den_zero.json --ts 2e-4 -o q.json",
+        "exit": 1,
+        "first": P + r"p_den_zero\.json: tf\.den is all zero",
+    },
+    {
+        "id": "plant-den-zero-leading",
+        "argv": "validate --plant p_den_lead0.json --controller c.json -o q.html",
+        "exit": 1,
+        "first": P + r"p_den_lead0\.json: tf\.den\[0\] is 0: the leading denominator .*",
+    },
+    {
+        "id": "plant-num-all-zero",
+        "argv": "info p_num_zero.json",
+        "exit": 1,
+        "first": P + r"p_num_zero\.json: tf\.num is all zero: the plant has no gain",
+    },
+    {
+        "id": "plant-absurd-coefficient",
+        "argv": "info p_absurd.json",
+        "exit": 1,
+        "first": P + r"p_absurd\.json: tf\.num\[0\] = 1e\+200 is absurd .*",
+    },
+    {
+        "id": "plant-coefficient-text",
+        "argv": "info p_num_text.json",
+        "exit": 1,
+        "first": P + r"p_num_text\.json: tf\.num\[0\] must be a number, got '3e9'",
+    },
+    {
+        "id": "plant-reduction-disagrees",
+        "argv": "design-controller p_reduced.json --method pvpf --ts 2e-4 -o q.json",
+        "exit": 1,
+        "first": P + r"p_reduced\.json: reduced\.second_order\.delta = .* disagrees with tf .*",
+    },
+    {
+        "id": "controller-missing-gain",
+        "argv": "validate --plant p.json --controller c_no_kp.json -o q.html",
+        "exit": 1,
+        "first": P + r"c_no_kp\.json: a pid controller needs gains\.kp, it is missing",
+    },
+    {
+        "id": "controller-pavpf-without-omega-b",
+        "argv": "validate --plant p.json --controller c_pavpf.json -o q.html",
+        "exit": 1,
+        "first": P + r"c_pavpf\.json: a pavpf controller needs gains\.omega_b, it is missing",
+    },
+    {
+        "id": "controller-a0-zero",
+        "argv": "info c_a0.json",
+        "exit": 1,
+        "first": P + r"c_a0\.json: discrete\.blocks\.\w+\.a\[0\] is 0: the difference equation .*",
+    },
+    {
+        "id": "controller-ts-zero",
+        "argv": "info c_ts0.json",
+        "exit": 1,
+        "first": P + r"c_ts0\.json: discrete\.ts must be a positive sample period \[s\], got 0",
+    },
+    {
+        "id": "hysteresis-not-invertible",
+        "argv": "predict m_w0.json h.csv -o q.csv",
+        "exit": 1,
+        "first": P + r"m_w0\.json: not invertible: w0 = -0\.5 must be > 0",
+    },
+    {
+        "id": "hysteresis-weight-text",
+        "argv": "compensate m_text.json ref.csv -o q.csv",
+        "exit": 1,
+        "first": P + r"m_text\.json: PI parameters are incomplete or malformed: .*",
+    },
+    {
+        "id": "hysteresis-missing-thresholds",
+        "argv": "info m_no_thresholds.json",
+        "exit": 1,
+        "first": P + r"m_no_thresholds\.json: PI parameters are incomplete or malformed: .*",
+    },
+    # 6. option values checked before data are read, exit 2
+    {
+        "id": "nb-negative",
+        "argv": "fit-plant fir.csv --nb -1 -o q.json",
+        "exit": 2,
+        "first": P + r"--nb must be >= 0, got -1",
+    },
+    {
+        "id": "na-below-nb",
+        "argv": "fit-plant fir.csv --nb 4 --na 2 -o q.json",
+        "exit": 2,
+        "first": P + r"--nb 4 exceeds --na 2: the fit needs a proper model \(nb <= na\)",
+    },
+    {
+        "id": "tol-zero",
+        "argv": "fit-plant fir.csv --tol 0 -o q.json",
+        "exit": 2,
+        "first": P + r"--tol must be > 0, got 0",
+    },
+    {
+        "id": "tol-negative",
+        "argv": "fit-plant fir.csv --tol -1e-3 -o q.json",
+        "exit": 2,
+        "first": P + r"--tol must be > 0, got -0\.001",
+    },
+    {
+        "id": "vmin-above-vmax",
+        "argv": "compensate m.json ref.csv --vmin 150 --vmax 0 -o q.csv",
+        "exit": 2,
+        "first": P + r"--vmin 150 must be below --vmax 0",
+    },
+    {
+        "id": "vmin-equals-vmax",
+        "argv": "design-controller p.json --ts 2e-4 --vmin 10 --vmax 10 -o q.json",
+        "exit": 2,
+        "first": P + r"--vmin 10 must be below --vmax 10",
+    },
+    {
+        "id": "band-reversed",
+        "argv": "fit-plant fir.csv --band 50:5 -o q.json",
+        "exit": 2,
+        "first": P + r"--band: END must exceed START, got '50:5' \(an empty range\)",
+    },
+    {
+        "id": "band-not-a-range",
+        "argv": ["fit-plant", "fir.csv", "--band", "", "-o", "q.json"],
+        "exit": 2,
+        "first": P + r"--band: expected START:END, got ''",
+    },
+    {
+        "id": "band-above-nyquist",
+        "argv": "fit-plant fir.csv --band 600:900 -o q.json",
+        "exit": 2,
+        "first": P + r"--band 600:900 Hz is empty: it starts at or above the Nyquist "
+        r"frequency 500 Hz of the log",
+    },
+    {
+        "id": "unknown-unit-option",
+        "argv": ["fit-hysteresis", "h.csv", "--output-col", "y [furlong]", "-o", "q.json"],
+        "exit": 2,
+        "first": P + r"--output-col 'y \[furlong\]': unknown displacement unit 'furlong'; .*",
+    },
+    {
+        "id": "operators-zero",
+        "argv": "fit-hysteresis h.csv --operators 0 -o q.json",
+        "exit": 2,
+        "first": P + r"--operators must be > 0, got 0",
+    },
+    # 7. numbers beyond physical sense
+    {
+        "id": "drive-beyond-1e6-volt",
+        "argv": "fit-hysteresis bigu.csv -o q.json",
+        "exit": 1,
+        "first": P + r"bigu\.csv: row 3: column 'u': drive 2e\+06 V is beyond physical sense .*",
+    },
+    {
+        "id": "displacement-in-metres",
+        "argv": "info bigy_m.csv",
+        "exit": 1,
+        "first": P + r"bigy_m\.csv: row 1: column 'y \[m\]': displacement 2000 m is beyond "
+        r"physical sense \(\|y\| > 1e\+09 um\)",
+    },
+    {
+        "id": "info-huge-drive-no-inf",
+        "argv": "info hugeu.csv",
+        "exit": 1,
+        "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond physical sense .*",
+    },
+]
+
+
+def _hashes(d: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(d.rglob("*"))
+        if p.is_file()
+    }
+
+
+def _argv(case: dict) -> list[str]:
+    argv = case["argv"]
+    return argv.split() if isinstance(argv, str) else list(argv)
+
+
+@pytest.fixture
+def workdir(base, tmp_path, monkeypatch) -> Path:
+    d = tmp_path / "w"
+    shutil.copytree(base, d)
+    (d / "sub").mkdir()
+    monkeypatch.chdir(d)
+    return d
+
+
+def test_catalogue_is_large_and_unique():
+    ids = [c["id"] for c in CATALOGUE]
+    assert len(ids) == len(set(ids)) and len(ids) >= 40
+
+
+@pytest.mark.parametrize("case", CATALOGUE, ids=[c["id"] for c in CATALOGUE])
+def test_hostile_run(case, workdir):
+    before = _hashes(workdir)
+    r = CliRunner().invoke(cli, _argv(case))
+    lines = r.stderr.splitlines()
+    assert r.exit_code == case["exit"], r.output
+    assert lines, "no message on stderr"
+    assert re.fullmatch(case["first"].replace("{d}", re.escape(str(workdir))), lines[0]), lines[0]
+    assert "Traceback" not in r.output and "internal error" not in r.output
+    assert "Warning" not in r.stderr  # no raw numpy/scipy warning class names
+    # nothing written, nothing changed, not even with --overwrite
+    assert _hashes(workdir) == before
+
+
+# --------------------------------------------------------------------------- accepted poor fits
+
+
+@pytest.mark.parametrize(
+    ("argv", "reason"),
+    [
+        ("fit-plant fir.csv --method broadband --accept-poor-fit -o q.json", "relative error"),
+        ("fit-hysteresis flipped.csv --accept-poor-fit -o q.json", "training R²"),
+    ],
+)
+def test_accept_poor_fit_writes_the_reason(workdir, argv, reason):
+    before = _hashes(workdir)
+    r = CliRunner().invoke(cli, argv.split())
+    assert r.exit_code == 0, r.output
+    doc = json.loads((workdir / "q.json").read_text())
+    assert any(reason in w for w in doc["warnings"]), doc["warnings"]
+    after = _hashes(workdir)
+    assert {k: v for k, v in after.items() if k != "q.json"} == before
+
+
+def test_good_fits_have_no_poor_fit_warning(base):
+    assert json.loads((base / "p.json").read_text())["warnings"] == []
+    assert json.loads((base / "m.json").read_text())["warnings"] == []
+
+
+# --------------------------------------------------------------------------- races, directories
+
+
+def test_file_appearing_during_the_run_is_not_replaced(workdir, monkeypatch):
+    """Two runs to one new path: the one that finishes second exits 1, the first file stays."""
+    import piezoid.cli.outputs as outputs
+
+    real_plan = outputs.plan_outputs
+
+    def plan_then_race(*args, **kwargs):
+        planned = real_plan(*args, **kwargs)
+        (workdir / "race.csv").write_text("the other run's result\n")  # after the check
+        return planned
+
+    monkeypatch.setattr(outputs, "plan_outputs", plan_then_race)
+    r = CliRunner().invoke(cli, ["convert", "h.csv", "-o", "race.csv"])
+    assert r.exit_code == 1, r.output
+    assert re.fullmatch(
+        r"piezoid: error: race\.csv: now exists \(created while this command ran\); not "
+        r"replaced, pass --overwrite to replace it",
+        r.stderr.splitlines()[0],
+    )
+    assert (workdir / "race.csv").read_text() == "the other run's result\n"
+    assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_overwrite_replaces_a_file_appearing_during_the_run(workdir, monkeypatch):
+    import piezoid.cli.outputs as outputs
+
+    real_plan = outputs.plan_outputs
+
+    def plan_then_race(*args, **kwargs):
+        planned = real_plan(*args, **kwargs)
+        (workdir / "race.csv").write_text("other\n")
+        return planned
+
+    monkeypatch.setattr(outputs, "plan_outputs", plan_then_race)
+    r = CliRunner().invoke(cli, ["convert", "h.csv", "-o", "race.csv", "--overwrite"])
+    assert r.exit_code == 0, r.output
+    assert (workdir / "race.csv").read_text().startswith("#")
+
+
+def test_concurrent_processes_one_wins(workdir):
+    """Two real processes racing for one new name: never both succeed silently."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    cmd = [sys.executable, "-m", "piezoid", "convert", "h.csv", "-o", "both.csv"]
+    procs = [
+        subprocess.Popen(cmd, cwd=workdir, env=env, stderr=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    errs = [p.communicate(timeout=120)[1] for p in procs]
+    results = [(p.returncode, err) for p, err in zip(procs, errs, strict=True)]
+    codes = sorted(c for c, _ in results)
+    assert codes[0] == 0 and codes[1] == 1, results
+    loser = next(err for c, err in results if c == 1)
+    assert "both.csv: exists" in loser or "both.csv: now exists" in loser
+
+
+def test_unwritable_directory_is_found_before_the_work(workdir, monkeypatch):
+    ro = workdir / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    if os.geteuid() == 0:  # root writes anywhere: make the access check say what a user sees
+        real_access = os.access
+        monkeypatch.setattr(
+            "piezoid.cli.outputs.os.access",
+            lambda p, mode: False if Path(p) == Path("ro") else real_access(p, mode),
+        )
+    called = []
+    monkeypatch.setattr(
+        "piezoid.hysteresis.fitting.fit_log", lambda *a, **k: called.append(1) or 1 / 0
+    )
+    r = CliRunner().invoke(cli, ["fit-hysteresis", "h.csv", "-o", "ro/m.json"])
+    ro.chmod(0o755)
+    assert r.exit_code == 1, r.output
+    assert r.stderr.splitlines()[0] == "piezoid: error: ro/m.json: directory ro is not writable"
+    assert not called
+
+
+def test_band_checked_before_the_frf_estimate(workdir, monkeypatch):
+    called = []
+    monkeypatch.setattr(
+        "piezoid.plant.identify.frf_from_log", lambda *a, **k: called.append(1) or 1 / 0
+    )
+    r = CliRunner().invoke(cli, ["fit-plant", "fir.csv", "--band", "600:", "-o", "q.json"])
+    assert r.exit_code == 2 and not called, r.output
+
+
+def test_pipeline_creates_no_directory_for_bad_inputs(tmp_path):
+    empty = tmp_path / "dataset"
+    empty.mkdir()
+    out = tmp_path / "out" / "deeper"
+    for dataset in (empty, tmp_path / "missing"):
+        r = CliRunner().invoke(cli, ["pipeline", str(dataset), "-o", str(out)])
+        assert r.exit_code == 1, r.output
+        assert r.stderr.startswith("piezoid: error: ")
+        assert not (tmp_path / "out").exists()
+
+
+# --------------------------------------------------------------------------- validation verdict
+
+
+def test_unbounded_loop_fails_validation(workdir, monkeypatch):
+    import piezoid.validate.report as report
+
+    real = report.run_validation
+
+    def one_loop_diverges(*args, **kwargs):
+        val = real(*args, **kwargs)
+        for runs in val.runs.values():
+            for m in runs.values():
+                m["bounded"] = False
+        return val
+
+    monkeypatch.setattr(report, "run_validation", one_loop_diverges)
+    r = CliRunner().invoke(cli, ["validate", "--plant", "p.json", "--controller", "c.json",
+                                 "-o", "r.html"])  # fmt: skip
+    assert r.exit_code == 3, r.output
+    assert r.stderr.splitlines()[-1].startswith(
+        "piezoid: error: acceptance criteria failed: every loop bounded: FAIL (unbounded: "
+    )
+    s = json.loads((workdir / "r.json").read_text())["summary"]
+    assert s["pass"] is False
+    assert s["items"]["best configuration (triangle 5 Hz)"] == "none (no loop was bounded)"
+    assert "no acceptance criteria given" not in s["criteria"]
+
+
+def test_bounded_validation_without_criteria_passes():
+    from piezoid.checks import unbounded_verdict
+
+    runs = {"step": {"pid": {"bounded": True}}, "sine": {"pid": {"bounded": True}}}
+    assert unbounded_verdict(True, ["no acceptance criteria given"], runs) == (
+        True,
+        ["no acceptance criteria given"],
+    )
+    runs["sine"]["ff"] = {"bounded": False}
+    ok, lines = unbounded_verdict(True, ["rmse: pass"], runs)
+    assert not ok and lines == ["rmse: pass", "every loop bounded: FAIL (unbounded: ff)"]
+
+
+# --------------------------------------------------------------------------- warnings
+
+
+def test_numpy_warnings_become_piezoid_warnings(workdir, monkeypatch):
+    import piezoid.data as data
+
+    real = data.summarize_log
+
+    def noisy(log):
+        np.log(np.zeros(3))  # divide by zero -> RuntimeWarning
+        return real(log)
+
+    monkeypatch.setattr(data, "summarize_log", noisy)
+    r = CliRunner().invoke(cli, ["info", "h.csv"])
+    assert r.exit_code == 0, r.output
+    assert r.stderr.splitlines() == [
+        "piezoid: warning: numerical problem: divide by zero encountered in log; "
+        "results computed through it may be inaccurate"
+    ]
+    assert "RuntimeWarning" not in r.output
