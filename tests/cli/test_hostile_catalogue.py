@@ -424,7 +424,8 @@ CATALOGUE: list[dict] = [
         "id": "info-huge-drive-no-inf",
         "argv": "info hugeu.csv",
         "exit": 1,
-        "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond physical sense .*",
+        "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond "
+        r"physical sense .*",
     },
 ]
 
