@@ -485,6 +485,15 @@ def _trial(doc: Mapping[str, Any], source: str, kind: str) -> None:
         raise ArtifactError(f"{source}: malformed {kind}: {what}") from None
 
 
+#: Fields that, when present, must be JSON objects (commands look keys up in them).
+_OBJECT_FIELDS: dict[str, tuple[str, ...]] = {
+    "plant-model": ("tf", "frf", "reduced", "diagnostics"),
+    "controller": ("gains", "continuous", "discrete", "extra", "predicted", "simulation"),
+    "hysteresis-model": ("params", "metrics", "fit", "units"),
+    "report": ("summary", "sections"),
+}
+
+
 def check_artifact(doc: Mapping[str, Any], kind: str, source: str) -> None:
     """Check an artifact's meaning after its structure (see the module docstring).
 
@@ -493,6 +502,11 @@ def check_artifact(doc: Mapping[str, Any], kind: str, source: str) -> None:
     ArtifactError
         One line naming the file and the field.
     """
+    for name in ("provenance", *_OBJECT_FIELDS.get(kind, ())):
+        if name in doc and not isinstance(doc[name], Mapping):
+            raise ArtifactError(
+                f"{source}: field {name!r} must be an object, got {type(doc[name]).__name__}"
+            )
     if kind == "plant-model":
         _check_plant(doc, source)
     elif kind == "controller":
