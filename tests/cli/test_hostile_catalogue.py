@@ -659,3 +659,44 @@ def test_numpy_warnings_become_piezoid_warnings(workdir, monkeypatch):
         "results computed through it may be inaccurate"
     ]
     assert "RuntimeWarning" not in r.output
+
+
+# --------------------------------------------------------------------------- hand-edited artifacts
+
+_CONSUMERS = {
+    "m.json": (["compensate", "X.json", "ref.csv", "-o", "out.csv"], ("params", "fit", "units")),
+    "p.json": (
+        ["design-controller", "X.json", "--method", "pid", "--ts", "2e-4", "-o", "out.json"],
+        ("provenance", "tf", "reduced"),
+    ),
+    "c.json": (
+        ["validate", "--plant", "p.json", "--controller", "X.json", "-o", "out.html"],
+        ("gains", "discrete", "extra"),
+    ),
+}
+
+
+@pytest.mark.parametrize("source", sorted(_CONSUMERS))
+def test_hand_edited_artifacts_never_give_an_internal_error(workdir, source):
+    """A field deleted or replaced by a string, null or a list: a one-line error, never a bug."""
+    argv, fields = _CONSUMERS[source]
+    base_doc = json.loads((workdir / source).read_text())
+    for field in fields:
+        for value in (KeyError, "x", None, []):
+            doc = json.loads(json.dumps(base_doc))
+            if value is KeyError:
+                doc.pop(field)
+            else:
+                doc[field] = value
+            (workdir / "X.json").write_text(json.dumps(doc))
+            r = CliRunner().invoke(cli, argv)
+            what = f"{source} {field}={value!r}"
+            assert "internal error" not in r.output and "Traceback" not in r.output, what
+            if r.exit_code == 0:  # an optional field (e.g. a controller's extra) may go
+                assert value is KeyError, (what, r.output)
+                for out in workdir.glob("out.*"):
+                    out.unlink()
+                continue
+            assert r.exit_code == 1, (what, r.output)
+            assert r.stderr.startswith("piezoid: error: X.json: "), (what, r.stderr)
+            assert not list(workdir.glob("out.*")), what
