@@ -155,18 +155,27 @@ def _unit_problem(role: str, unit: str) -> str | None:
     return f"unknown {what} unit {unit!r}; piezoid reads {', '.join(known)}"
 
 
-def check_column_units(input_col: str | None, output_col: str | None) -> None:
+def check_column_units(
+    input_col: str | None,
+    output_col: str | None,
+    input_unit: str | None = None,
+    output_unit: str | None = None,
+) -> None:
     """Refuse ``--input-col``/``--output-col`` names whose bracketed unit piezoid cannot convert.
+
+    A column whose unit an ``--input-unit``/``--output-unit`` names is not judged.
 
     Raises
     ------
     OptionError
         Naming the option and the unit (exit 2, before the log is read).
     """
-    for option, role, value in (
-        ("--input-col", "input", input_col),
-        ("--output-col", "output", output_col),
+    for option, role, value, override in (
+        ("--input-col", "input", input_col, input_unit),
+        ("--output-col", "output", output_col, output_unit),
     ):
+        if override is not None:
+            continue
         for name in (value or "").split(","):
             m = _UNIT_IN_NAME.search(name.strip())
             if m and m.group("unit"):
@@ -181,27 +190,23 @@ def check_log_magnitudes(log: Any) -> None:
     Parameters
     ----------
     log : piezoid.data.Log
-        A log as read (before channel selection).
+        A log as read (before channel selection), its signals already converted to V
+        and µm. A signal kept in another unit (``--input-unit``/``--output-unit`` with a
+        unit piezoid does not convert) is not judged.
 
     Raises
     ------
     DataError
-        Naming the file, the row (1 = first data row) and the column; or a column whose
-        unit piezoid cannot convert to V or µm.
+        Naming the file, the row (1 = first data row) and the column.
     """
     where = "sample" if getattr(log, "resampled", False) else "row"
-    for role, arr, scales, limit, unit in (
-        ("input", log.u, _VOLT, MAX_ABS_VOLTAGE_V, "V"),
-        ("output", log.y, _MICRON, MAX_ABS_DISPLACEMENT_UM, "um"),
+    for role, arr, limit, unit in (
+        ("input", log.u, MAX_ABS_VOLTAGE_V, "V"),
+        ("output", log.y, MAX_ABS_DISPLACEMENT_UM, "um"),
     ):
-        col_unit = log.units.get(role, unit)
-        problem = _unit_problem(role, col_unit)
-        if problem:
-            raise DataError(
-                f"{log.source}: column {_column(log.columns.get(role), 0)!r}: {problem}"
-            )
-        scale = {k.lower(): v for k, v in scales.items()}.get(col_unit.lower(), 1.0)
-        hit = _first_beyond(arr, limit / scale)
+        if log.units.get(role, unit) != unit:
+            continue
+        hit = _first_beyond(arr, limit)
         if hit is None:
             continue
         k, c = hit
@@ -209,7 +214,7 @@ def check_log_magnitudes(log: Any) -> None:
         what = "drive" if role == "input" else "displacement"
         raise DataError(
             f"{log.source}: {where} {k + 1}: column {_column(log.columns.get(role), c)!r}: "
-            f"{what} {value:.6g} {col_unit} is beyond physical sense "
+            f"{what} {value:.6g} {unit} is beyond physical sense "
             f"(|{'u' if role == 'input' else 'y'}| > {limit:g} {unit})"
         )
 
