@@ -417,7 +417,7 @@ CATALOGUE: list[dict] = [
         "id": "displacement-in-metres",
         "argv": "info bigy_m.csv",
         "exit": 1,
-        "first": P + r"bigy_m\.csv: row 1: column 'y \[m\]': displacement 2e\\+09 um is beyond "
+        "first": P + r"bigy_m\.csv: row 1: column 'y \[m\]': displacement 2e\+09 um is beyond "
         r"physical sense \(\|y\| > 1e\+09 um\)",
     },
     {
