@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import click
-
-from piezoid.errors import OutputExistsError
 
 F = Callable[..., Any]
 
@@ -70,8 +68,15 @@ def _split(value: str | None) -> str | tuple[str, ...] | None:
 
 def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
     """Call :func:`piezoid.data.read_log` with the options of :func:`log_options`."""
+    from piezoid.checks import check_column_units, check_log_magnitudes
     from piezoid.data import read_log
 
+    check_column_units(
+        opts.get("input_col"),
+        opts.get("output_col"),
+        opts.get("input_unit"),
+        opts.get("output_unit"),
+    )
     log = read_log(
         path,
         time_col=opts.get("time_col"),
@@ -84,6 +89,7 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         skip_rows=opts.get("skip_rows"),
         table=opts.get("table"),
     )
+    check_log_magnitudes(log)
     for w in log.warnings:
         click.echo(f"warning: {w}", err=True)
     channel = opts.get("channel")
@@ -91,20 +97,29 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
 
 
 def parse_range(text: str | None, option: str) -> tuple[float | None, float | None]:
-    """``A:B`` (either side may be empty) as two floats or None."""
+    """``A:B`` (either side may be empty) as two floats or None.
+
+    Raises
+    ------
+    OptionError
+        One line naming the option (exit 2): not ``A:B``, not numbers, or ``B <= A``.
+    """
+    from piezoid.errors import OptionError
+
     if text is None:
         return None, None
     parts = text.split(":")
     if len(parts) != 2:
-        raise click.BadParameter(f"expected START:END, got {text!r}", param_hint=option)
+        raise OptionError(f"{option}: expected START:END, got {text!r}")
     try:
         lo, hi = (float(p) if p.strip() else None for p in parts)
     except ValueError:
-        raise click.BadParameter(
-            f"expected numbers START:END, got {text!r}", param_hint=option
-        ) from None
+        raise OptionError(f"{option}: expected numbers START:END, got {text!r}") from None
+    for v in (lo, hi):
+        if v is not None and not math.isfinite(v):
+            raise OptionError(f"{option}: expected finite numbers, got {text!r}")
     if lo is not None and hi is not None and not hi > lo:
-        raise click.BadParameter(f"END must exceed START, got {text!r}", param_hint=option)
+        raise OptionError(f"{option}: END must exceed START, got {text!r} (an empty range)")
     return lo, hi
 
 
@@ -131,17 +146,18 @@ def json_option(f: F) -> F:
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")(f)
 
 
-def check_outputs(*paths: str | None, overwrite: bool) -> None:
-    """Refuse existing outputs (unless ``overwrite``) and missing directories, before any work."""
-    for p in paths:
-        if p is None:
-            continue
-        path = Path(p)
-        if path.exists() and not overwrite:
-            raise OutputExistsError(f"{path}: exists; pass --overwrite to replace it")
-        parent = path.parent if str(path.parent) else Path(".")
-        if not parent.is_dir():
-            raise OutputExistsError(f"{path}: directory {parent} does not exist")
+def check_outputs(
+    *paths: str | None, overwrite: bool, inputs: tuple[str | None, ...] | list[str | None] = ()
+) -> None:
+    """Plan the outputs before any work (see :mod:`piezoid.cli.outputs`).
+
+    Refuses outputs that are one file or an input (exit 2, with or without
+    ``overwrite``), existing outputs without ``overwrite``, and missing or unwritable
+    directories.
+    """
+    from piezoid.cli.outputs import plan_outputs
+
+    plan_outputs(list(paths), inputs=inputs, overwrite=overwrite)
 
 
 def echo_json(doc: Any) -> None:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.checks import unbounded_verdict
 from piezoid.design.velocity_ff import MOVE_ERROR_SHARE
 from piezoid.errors import ParameterError
 
@@ -419,11 +420,16 @@ def walking_report_document(
     bounded = all(m.get("bounded") for m in val.sine.values()) and all(
         m.get("bounded") for per in val.ptp.values() for m in per.values()
     )
+    runs: dict[str, dict[str, Any]] = {"sine": val.sine}
+    for cfg, per in val.ptp.items():
+        for move, m in per.items():
+            runs.setdefault(f"ptp {move:g} um", {})[cfg] = m
+    passed, checks = unbounded_verdict(passed, checks, runs)
     items: dict[str, Any] = {
         "plant": inputs.get("plant", ""),
         "plant type": "1 (integrator: walking drive)",
         "controllers": ", ".join(c.get("label", c["method"]) for c in controllers) or "none",
-        "best configuration (sine)": best,
+        "best configuration (sine)": best or "none (no loop was bounded)",
         "its e_rms [um]": hm.get("rmse"),
         "its e_ma [um]": hm.get("e_ma"),
         "its e_mr [%]": hm.get("e_mr"),
