@@ -184,15 +184,21 @@ def plot_rmse_bars(runs: dict[str, dict[str, dict]], references: Sequence[str]):
     fig, ax = plt.subplots(figsize=(min(12.0, max(7.0, 0.12 * len(names) * len(refs))), 4.0))
     width = 0.8 / max(len(refs), 1)
     x = np.arange(len(names))
+    positive = False
     for i, r in enumerate(refs):
         vals = [
             runs[r][n].get("rmse", np.nan) if runs[r].get(n, {}).get("bounded") else np.nan
             for n in names
         ]
+        positive = positive or any(np.isfinite(v) and v > 0 for v in vals)
         ax.bar(x + (i - (len(refs) - 1) / 2) * width, vals, width, label=r)
     ax.set_xticks(x)
     ax.set_xticklabels(names, rotation=40, ha="right", fontsize=7)
-    ax.set_yscale("log")
+    if positive:
+        ax.set_yscale("log")
+    else:
+        # no bounded loop left a finite RMSE: an empty linear axis, and say so
+        ax.text(0.5, 0.5, "no bounded loop", transform=ax.transAxes, ha="center")
     ax.set_ylabel("RMSE [um]")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=7, ncol=min(len(refs), 4))
