@@ -1,0 +1,257 @@
+"""C99 source of a controller (and its inverse-hysteresis feedforward), as text.
+
+:func:`export_c` writes one header and one source file. The interface, for the
+default prefix ``piezoid``::
+
+    typedef struct { ... } piezoid_ctl_state;     /* all state, fixed size */
+    void   piezoid_ctl_reset(piezoid_ctl_state *s);
+    double piezoid_ctl_step(piezoid_ctl_state *s, double r_um, double y_um);
+    double piezoid_ff_step(piezoid_ctl_state *s, double r_um);   /* multirate only */
+
+``piezoid_ctl_step`` is called once per feedback sample with the reference and the
+measurement [µm] and returns the saturated drive [V]; with ``single=True`` every
+``double`` is ``float``. The code follows :class:`piezoid.export.reference.ExportedLaw`
+(backward-difference reference derivatives, clipped feedforward) and uses no heap, no
+recursion, no mutable globals and nothing beyond ``<math.h>``. Several actuators get
+one file pair each with their own prefix (``piezoid_pea1_ctl_step`` ...).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from piezoid import __version__
+from piezoid.errors import ParameterError
+from piezoid.export.emit import SAT, SIGN, Lit, Part, feedback_part, inverse_part
+from piezoid.export.reference import (
+    check_exportable,
+    check_periods,
+    controller_period,
+    controller_v_range,
+    feedforward_period,
+)
+
+__all__ = ["CExport", "Source", "export_c"]
+
+_PREFIX = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+@dataclass(frozen=True)
+class Source:
+    """Where an exported artifact came from, for the header comment.
+
+    Attributes
+    ----------
+    file : str
+        File name of the artifact.
+    kind : str
+        Artifact kind (``controller``, ``hysteresis-model``).
+    name : str
+        Controller method or hysteresis model name.
+    sha256 : str
+        SHA-256 of the artifact file's bytes.
+    """
+
+    file: str
+    kind: str
+    name: str
+    sha256: str
+
+
+@dataclass(frozen=True)
+class CExport:
+    """A generated file pair.
+
+    Attributes
+    ----------
+    prefix : str
+        Prefix of every public name (``piezoid`` or ``piezoid_<axis>``).
+    header_name, source_name : str
+        File names (``<prefix>_ctl.h``, ``<prefix>_ctl.c``).
+    header, source : str
+        File contents.
+    multirate : bool
+        Whether ``<prefix>_ff_step`` exists.
+    """
+
+    prefix: str
+    header_name: str
+    source_name: str
+    header: str
+    source: str
+    multirate: bool
+
+
+def _comment_safe(text: str) -> str:
+    return text.replace("*/", "* /").replace("/*", "/ *")
+
+
+def export_c(
+    controller: dict[str, Any],
+    hysteresis: dict[str, Any] | None = None,
+    *,
+    single: bool = False,
+    prefix: str = "piezoid",
+    sources: tuple[Source, ...] = (),
+    hysteresis_where: str = "hysteresis model",
+) -> CExport:
+    """C99 header and source of a controller artifact's per-sample law.
+
+    Parameters
+    ----------
+    controller : dict
+        A loaded ``controller`` artifact (any method with a feedback law; not fhan).
+    hysteresis : dict, optional
+        A loaded ``hysteresis-model`` artifact with an inverse (PI, modified PI, an
+        inverse RDPI or an inverse TDNN), identified at the feedforward period
+        (``Ts``, or ``Ts / N`` for multirate).
+    single : bool
+        Single precision (``float``) throughout.
+    prefix : str
+        Prefix of the public names and the files; lower-case C identifier.
+    sources : tuple of Source
+        Provenance lines for the header.
+    hysteresis_where : str
+        How to name the hysteresis model in error messages (e.g. its file).
+
+    Raises
+    ------
+    ParameterError
+        A controller without a discrete law, a model without an inverse, differing
+        sample periods, a bad prefix or a non-finite constant.
+    """
+    if not _PREFIX.match(prefix):
+        raise ParameterError(f"prefix must be a lower-case C identifier, got {prefix!r}")
+    check_exportable(controller)
+    ts = controller_period(controller)
+    v_range = controller_v_range(controller)
+    method = controller["method"]
+    multirate = method == "multirate"
+    lit = Lit(single)
+    real = lit.real
+    part = Part()
+    part.consts += [lit.const("TS", ts), lit.const("VMIN", v_range[0]), lit.const("VMAX", v_range[1])]
+    part.fields += ["real r_prev;", "real rdot_prev;", "int n_ref;"]
+    part.reset += ["s->r_prev = 0;", "s->rdot_prev = 0;", "s->n_ref = 0;"]
+    part.funcs.append(SAT)
+    if method in ("smc", "backstepping"):
+        part.funcs.append(SIGN)
+    ff_dt = feedforward_period(controller)
+    if hysteresis is not None:
+        check_periods(controller, hysteresis, hysteresis_where)
+        part.add(inverse_part(hysteresis, ff_dt, lit))
+    if multirate:
+        part.fields.append("real u_ff;")
+        part.reset.append("s->u_ff = 0;")
+    part.add(feedback_part(controller, ts, v_range, lit))
+
+    state = f"{prefix}_ctl_state"
+    up = prefix.upper()
+    if hysteresis is None:
+        ff_expr = "0"
+    else:
+        ff_expr = "sat(ff_eval(s, r_um))"
+    u_ff = "s->u_ff" if multirate else ff_expr
+    reset_i = "    int i;\n" if any(re.search(r"\bi\b", line) for line in part.reset) else ""
+    funcs = [
+        f"void {prefix}_ctl_reset({state} *s)\n{{\n{reset_i}"
+        + "".join(f"    {line}\n" for line in part.reset)
+        + "}",
+        f"""{real} {prefix}_ctl_step({state} *s, {real} r_um, {real} y_um)
+{{
+    real rdot = s->n_ref >= 1 ? (r_um - s->r_prev) / TS : 0;
+    real rddot = s->n_ref >= 2 ? (rdot - s->rdot_prev) / TS : 0;
+    real u_ff = {u_ff};
+    s->r_prev = r_um;
+    s->rdot_prev = rdot;
+    if (s->n_ref < 2) ++s->n_ref;
+    return law_step(s, r_um, rdot, rddot, y_um, u_ff);
+}}""",
+    ]
+    if multirate:
+        body = (
+            "    (void)r_um;\n    s->u_ff = 0;\n"
+            if hysteresis is None
+            else f"    s->u_ff = {ff_expr};\n"
+        )
+        funcs.append(f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}    return s->u_ff;\n}}")
+
+    n_ratio = int(controller["gains"]["N"]) if multirate else 1
+    lines = [
+        f"{prefix}_ctl.h: generated by piezoid {__version__} export-c; do not edit.",
+        "",
+        f"Feedback law: {method}.",
+        *[f"Source: {s.file} ({s.kind}, {s.name}, sha256 {s.sha256})" for s in sources],
+        f"Sample period Ts = {ts:.17g} s ({1.0 / ts:.10g} Hz); call {prefix}_ctl_step once per sample.",
+    ]
+    if multirate:
+        lines.append(
+            f"Multirate: call {prefix}_ff_step {n_ratio} times per feedback sample "
+            f"(every Ts/N = {ff_dt:.17g} s) with the reference at that rate."
+        )
+    lines += [
+        "Units: reference r_um and measurement y_um in micrometres, drive in volts.",
+        f"Saturation: the drive is limited to {v_range[0]:.17g} .. {v_range[1]:.17g} V.",
+        f"Arithmetic: {real} throughout ({'IEEE 754 binary32' if single else 'IEEE 754 binary64'}).",
+        "Reference derivatives (where the law uses them): backward differences of successive",
+        "references, dr(k) = (r(k) - r(k-1)) / Ts, zero on the first sample (second derivative",
+        "zero on the first two).",
+    ]
+    if hysteresis is not None:
+        lines.append(
+            "Feedforward: the inverse hysteresis model on the reference, clipped to the saturation"
+            + (", updated by " + f"{prefix}_ff_step." if multirate else ".")
+        )
+    else:
+        lines.append("Feedforward: none (export with --hysteresis to include the inverse model).")
+    lines += [f"Note: {n}." for n in part.notes]
+    lines += ["No heap, no recursion, no mutable globals; needs only <math.h>."]
+    comment = "/*\n" + "".join(f" * {_comment_safe(x)}".rstrip() + "\n" for x in lines) + " */\n"
+    guard = f"{up}_CTL_H"
+    proto = [
+        f"void {prefix}_ctl_reset({state} *s);",
+        f"/* one feedback sample: reference and measurement [um] -> saturated drive [V] */",
+        f"{real} {prefix}_ctl_step({state} *s, {real} r_um, {real} y_um);",
+    ]
+    if multirate:
+        proto += [
+            f"/* one feedforward update at Ts/N: reference [um] -> feedforward drive [V] */",
+            f"{real} {prefix}_ff_step({state} *s, {real} r_um);",
+        ]
+    defines = [
+        f"#define {up}_TS_S {ts:.17g}",
+        f"#define {up}_VMIN_V {v_range[0]:.17g}",
+        f"#define {up}_VMAX_V {v_range[1]:.17g}",
+        f"#define {up}_FF_PER_SAMPLE {n_ratio}",
+    ]
+    fields = "".join(f"    {f}\n" for f in part.fields)
+    header = (
+        comment
+        + f"#ifndef {guard}\n#define {guard}\n\n"
+        + "\n".join(defines)
+        + "\n\n/* all controller state, fixed size; set it with the reset function before use */\n"
+        + f"typedef struct {{\n{fields}}} {state};\n\n"
+        + "\n".join(proto)
+        + f"\n\n#endif /* {guard} */\n"
+    )
+    source = (
+        f"/* {prefix}_ctl.c: generated by piezoid {__version__} export-c from the sources named "
+        f"in {prefix}_ctl.h; do not edit. */\n"
+        f'#include <math.h>\n\n#include "{prefix}_ctl.h"\n\n'
+        + "\n".join(part.consts)
+        + "\n\n"
+        + "\n\n".join(part.funcs)
+        + "\n\n"
+        + "\n\n".join(funcs)
+        + "\n"
+    )
+    header = _types(header, real, state)
+    source = _types(source, real, state)
+    return CExport(prefix, f"{prefix}_ctl.h", f"{prefix}_ctl.c", header, source, multirate)
+
+
+def _types(text: str, real: str, state: str) -> str:
+    text = re.sub(r"\breal\b", real, text)
+    return re.sub(r"\bpiezoid_ctl_state\b", state, text)

@@ -1,0 +1,528 @@
+"""C fragments of the feedback laws and the hysteresis inverses.
+
+Each emitter reads its numbers from the same objects piezoid's per-sample laws run
+(:mod:`piezoid.design.laws`, :mod:`piezoid.design.pid`, :mod:`piezoid.design.smc`,
+:mod:`piezoid.design.backstepping`, :mod:`piezoid.hysteresis`) and writes the same
+arithmetic, in the same order, as C99. A fragment is a :class:`Part`: file-scope
+constants, state-struct members, reset statements and static functions. Inside the
+generated code ``real`` stands for the arithmetic type (``double``, or ``float`` with
+``--float``) and ``s`` for the state pointer; :mod:`piezoid.export.cgen` puts the
+fragments together.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+
+__all__ = ["Part", "feedback_part", "inverse_part"]
+
+
+@dataclass
+class Part:
+    """One piece of generated C (see the module docstring)."""
+
+    consts: list[str] = field(default_factory=list)
+    fields: list[str] = field(default_factory=list)
+    reset: list[str] = field(default_factory=list)
+    funcs: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def add(self, other: Part) -> None:
+        """Append another part's pieces to this one."""
+        for name in ("consts", "fields", "reset", "funcs", "notes"):
+            getattr(self, name).extend(getattr(other, name))
+
+
+class Lit:
+    """Formats numbers as C literals: 17 significant digits, ``f`` suffix in single precision."""
+
+    def __init__(self, single: bool) -> None:
+        self.single = single
+        self.real = "float" if single else "double"
+
+    def __call__(self, v: float, what: str = "constant") -> str:
+        v = float(v)
+        if not math.isfinite(v):
+            raise ParameterError(f"{what} is {v}; a C constant must be finite")
+        text = f"{v:.17g}"
+        if not any(c in text for c in ".eEn"):
+            text += ".0"
+        return text + ("f" if self.single else "")
+
+    def const(self, name: str, v: float) -> str:
+        """``static const real NAME = v;``."""
+        return f"static const {self.real} {name} = {self(v, name)};"
+
+    def array(self, name: str, values: Sequence[float] | np.ndarray) -> str:
+        """``static const real NAME[n] = {...};`` wrapped at about 100 columns."""
+        vals = [self(v, f"{name}[{i}]") for i, v in enumerate(np.ravel(values))]
+        if not vals:
+            raise ParameterError(f"{name} is empty; C arrays need at least one element")
+        return f"static const {self.real} {name}[{len(vals)}] = {{\n{_wrap(vals)}\n}};"
+
+    def matrix(self, name: str, m: np.ndarray) -> str:
+        """``static const real NAME[r][c] = {{...}, ...};``."""
+        rows, cols = m.shape
+        body = ",\n".join(
+            "    {" + ", ".join(self(v, f"{name}[{i}][{j}]") for j, v in enumerate(row)) + "}"
+            for i, row in enumerate(m)
+        )
+        return f"static const {self.real} {name}[{rows}][{cols}] = {{\n{body}\n}};"
+
+
+def _wrap(vals: list[str], width: int = 96) -> str:
+    lines, cur = [], "   "
+    for v in vals:
+        if len(cur) + len(v) + 2 > width:
+            lines.append(cur.rstrip())
+            cur = "   "
+        cur += f" {v},"
+    lines.append(cur.rstrip().rstrip(","))
+    return "\n".join(lines)
+
+
+SAT = """static real sat(real v)
+{
+    /* min(max(v, VMIN), VMAX) */
+    real u = v < VMIN ? VMIN : v;
+    return u > VMAX ? VMAX : u;
+}"""
+
+SIGN = """static real sign_of(real v)
+{
+    return (real)((v > 0) - (v < 0));
+}"""
+
+
+# ---------------------------------------------------------------- feedback laws
+
+
+def _filter(tag: str, b: np.ndarray, a: np.ndarray, lit: Lit) -> Part:
+    """Direct form I ``a y = b e`` in powers of z^-1 (a[0] taken as 1), as design/laws.py."""
+    nb, ny = b.size, a.size - 1
+    up = tag.upper()
+    p = Part()
+    p.consts.append(lit.array(f"{up}_B", b))
+    p.fields.append(f"real {tag}_e[{nb}];")
+    p.reset.append(f"for (i = 0; i < {nb}; ++i) s->{tag}_e[i] = 0;")
+    fb = "0"
+    shift_y = ""
+    if ny:
+        p.consts.append(lit.array(f"{up}_A", a))
+        p.fields.append(f"real {tag}_y[{ny}];")
+        p.reset.append(f"for (i = 0; i < {ny}; ++i) s->{tag}_y[i] = 0;")
+        fb = "fb"
+        shift_y = (
+            f"    for (i = 0; i < {ny}; ++i) fb += {up}_A[i + 1] * s->{tag}_y[i];\n"
+            f"    out = acc - fb;\n"
+            f"    for (i = {ny} - 1; i > 0; --i) s->{tag}_y[i] = s->{tag}_y[i - 1];\n"
+            f"    s->{tag}_y[0] = out;\n"
+        )
+    else:
+        shift_y = "    out = acc;\n"
+    p.funcs.append(
+        f"/* {tag}: a y = b e, {nb} b and {ny + 1} a coefficients */\n"
+        f"static real {tag}_step(piezoid_ctl_state *s, real x)\n{{\n"
+        f"    int i;\n    real acc = 0, out;\n"
+        + ("    real fb = 0;\n" if fb == "fb" else "")
+        + f"    for (i = {nb} - 1; i > 0; --i) s->{tag}_e[i] = s->{tag}_e[i - 1];\n"
+        f"    s->{tag}_e[0] = x;\n"
+        f"    for (i = 0; i < {nb}; ++i) acc += {up}_B[i] * s->{tag}_e[i];\n" + shift_y + "    return out;\n}"
+    )
+    return p
+
+
+def _pid(gains: dict[str, float], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
+    from piezoid.design.pid import PIDLaw
+
+    law = PIDLaw(gains, ts, v_range, 0.0)
+    p = Part()
+    p.consts += [
+        lit.const("PID_KP", law.kp),
+        lit.const("PID_KI", law.ki),
+        lit.const("PID_KD", law.kd),
+        lit.const("PID_KB", law.kb),
+        lit.const("PID_TAU", law.tau),
+    ]
+    p.fields += ["real pid_i;", "real pid_d;", "real pid_e_prev;", "int pid_started;"]
+    p.reset += [
+        f"s->pid_i = {lit(law.i)};",
+        "s->pid_d = 0;",
+        "s->pid_e_prev = 0;",
+        "s->pid_started = 0;",
+    ]
+    p.funcs.append(
+        """/* PID with back-calculation: v = u_ff + Kp e + I + D, u = sat(v),
+   D filtered by Kd s / (tau s + 1) (backward Euler), I += Ts (Ki e + Kb (u - v)) */
+static real pid_step(piezoid_ctl_state *s, real r, real y, real u_ff)
+{
+    real e = r - y;
+    real de = s->pid_started ? e - s->pid_e_prev : 0;
+    real v, u;
+    s->pid_started = 1;
+    s->pid_e_prev = e;
+    s->pid_d = (PID_TAU * s->pid_d + PID_KD * de) / (PID_TAU + TS);
+    v = u_ff + PID_KP * e + s->pid_i + s->pid_d;
+    u = sat(v);
+    s->pid_i += TS * (PID_KI * e + PID_KB * (u - v));
+    return u;
+}"""
+    )
+    return p
+
+
+def _repetitive(gains: dict[str, float], lit: Lit) -> Part:
+    from piezoid.design.laws import _Repetitive
+
+    rc = _Repetitive(gains)
+    if rc.delay < 1:
+        raise ParameterError(f"RC delay N - m1 = {rc.delay} must be >= 1")
+    p = Part()
+    p.consts += [lit.const("RC_ALPHA", rc.alpha), lit.const("RC_KR", rc.kr)]
+    p.fields += [f"real rc_buf[{rc.delay}];", "int rc_k;", "real rc_q;"]
+    p.reset += [f"for (i = 0; i < {rc.delay}; ++i) s->rc_buf[i] = 0;", "s->rc_k = 0;", "s->rc_q = 0;"]
+    p.funcs.append(
+        f"""/* repetitive block kR Gf z^-(N-m1) / (1 - Gf z^-(N-m1)), Gf = (1-alpha) z / (z - alpha):
+   a ring buffer of N - m1 = {rc.delay} samples (N = {rc.n}, m1 = {rc.m1}) */
+static real rc_step(piezoid_ctl_state *s, real e)
+{{
+    real old = s->rc_buf[s->rc_k];
+    s->rc_q = RC_ALPHA * s->rc_q + (1 - RC_ALPHA) * old;
+    s->rc_buf[s->rc_k] = s->rc_q + e;
+    s->rc_k = s->rc_k + 1 == {rc.delay} ? 0 : s->rc_k + 1;
+    return RC_KR * s->rc_q;
+}}"""
+    )
+    p.notes.append(f"repetitive ring buffer of {rc.delay} samples (N = {rc.n}, m1 = {rc.m1})")
+    return p
+
+
+def _smc(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
+    from piezoid.design.smc import SMCLaw
+
+    law = SMCLaw(doc["gains"], doc["extra"]["first_order"], ts, v_range)
+    p = Part()
+    p.consts += [
+        lit.const("SMC_LAM", law.lam),
+        lit.const("SMC_ETA", law.eta),
+        lit.const("SMC_T", law.T),
+        lit.const("SMC_K", law.K),
+        lit.const("SMC_A", law.a),
+    ]
+    p.fields += ["real smc_ie;", "real smc_psi;"]
+    p.reset += ["s->smc_ie = 0;", "s->smc_psi = 0;"]
+    p.funcs.append(
+        """/* integral sliding mode: S = e + lam int(e), psi_av low-passed eta sign(S),
+   u = (T (r' + lam e) + r + T psi_av) / K */
+static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
+{
+    real e = r - y;
+    real sv;
+    (void)rddot;
+    (void)u_ff;
+    s->smc_ie += TS * e;
+    sv = e + SMC_LAM * s->smc_ie;
+    s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sign_of(sv);
+    return sat((SMC_T * (rdot + SMC_LAM * e) + r + SMC_T * s->smc_psi) / SMC_K);
+}"""
+    )
+    return p
+
+
+def _backstepping(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
+    from piezoid.design.backstepping import BacksteppingLaw
+
+    law = BacksteppingLaw(doc["gains"], doc["extra"]["second_order"], ts, v_range)
+    p = Part()
+    p.consts += [
+        lit.const("BS_K1", law.k1),
+        lit.const("BS_K2", law.k2),
+        lit.const("BS_BETA", law.beta),
+        lit.const("BS_A1", law.a1),
+        lit.const("BS_A0", law.a0),
+        lit.const("BS_DELTA", law.delta),
+        lit.const("BS_ALPHA", law.alpha),
+    ]
+    p.fields += ["real bs_x_prev;", "real bs_v_f;", "int bs_started;"]
+    p.reset += ["s->bs_x_prev = 0;", "s->bs_v_f = 0;", "s->bs_started = 0;"]
+    p.funcs.append(
+        """/* backstepping on x'' + a1 x' + a0 x = delta u: velocity by a low-passed difference,
+   e1 = x - xr, v = xr' - k1 e1, e2 = x' - v,
+   u = (a1 x' + a0 x + v' - k2 e2 - beta sign(e2)) / delta */
+static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
+{
+    real raw = s->bs_started ? (y - s->bs_x_prev) / TS : 0;
+    real xd, e1, v, e2, v_dot;
+    (void)u_ff;
+    s->bs_started = 1;
+    s->bs_x_prev = y;
+    s->bs_v_f = BS_ALPHA * s->bs_v_f + (1 - BS_ALPHA) * raw;
+    xd = s->bs_v_f;
+    e1 = y - r;
+    v = rdot - BS_K1 * e1;
+    e2 = xd - v;
+    v_dot = rddot - BS_K1 * (xd - rdot);
+    return sat((BS_A1 * xd + BS_A0 * y + v_dot - BS_K2 * e2 - BS_BETA * sign_of(e2)) / BS_DELTA);
+}"""
+    )
+    return p
+
+
+def feedback_part(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
+    """The feedback law ``law_step(s, r, rdot, rddot, y, u_ff)`` of a controller artifact."""
+    method = doc["method"]
+    p = Part()
+    if method in ("pavpf", "pvpf"):
+        blocks = doc["discrete"]["blocks"]
+        names = list(doc["continuous"])
+        if len(names) != 2:
+            raise ParameterError(f"a {method} controller needs two blocks, got {names}")
+        cd, ct = (blocks[n] for n in names)
+        p.add(_filter("cd", np.asarray(cd["b"], float), np.asarray(cd["a"], float), lit))
+        p.add(_filter("ct", np.asarray(ct["b"], float), np.asarray(ct["a"], float), lit))
+        p.funcs.append(
+            f"""/* {method}: u = sat(u_ff + {names[1]}[r - y] + {names[0]}[y]) */
+static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
+{{
+    real t = ct_step(s, r - y);
+    (void)rdot;
+    (void)rddot;
+    return sat(u_ff + t + cd_step(s, y));
+}}"""
+        )
+        return p
+    if method in ("pid", "multirate", "rc"):
+        gains = doc["extra"]["pid_gains"] if method == "rc" else doc["gains"]
+        p.add(_pid(gains, ts, v_range, lit))
+        if method == "rc":
+            p.add(_repetitive(doc["gains"], lit))
+            extra = "rc_step(s, r - y)"
+        else:
+            extra = "0"
+        p.funcs.append(
+            f"""/* {method}: the PID with {"the repetitive block" if method == "rc" else "no"} term added to u_ff */
+static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
+{{
+    real extra = {extra};
+    (void)rdot;
+    (void)rddot;
+    return pid_step(s, r, y, u_ff + extra);
+}}"""
+        )
+        return p
+    if method == "smc":
+        p.add(_smc(doc, ts, v_range, lit))
+        return p
+    if method == "backstepping":
+        p.add(_backstepping(doc, ts, v_range, lit))
+        return p
+    raise ParameterError(f"a {method} controller has no discrete feedback law to export")
+
+
+# ---------------------------------------------------------------- hysteresis inverses
+
+
+def _play_inverse(tag: str, m: Any, lit: Lit, note: str) -> Part:
+    """A PI operator ``y = sum w_i F_{r_i}[x - x_off] + y_off`` with its play states."""
+    n = m.thresholds.size
+    up = tag.upper()
+    p = Part()
+    p.consts += [
+        lit.array(f"{up}_R", m.thresholds),
+        lit.array(f"{up}_W", m.weights),
+        lit.array(f"{up}_Y0", m.initial_state),
+        lit.const(f"{up}_XOFF", m.input_offset),
+        lit.const(f"{up}_YOFF", m.output_offset),
+    ]
+    p.fields.append(f"real {tag}_st[{n}];")
+    p.reset.append(f"for (i = 0; i < {n}; ++i) s->{tag}_st[i] = {up}_Y0[i];")
+    p.funcs.append(
+        f"""/* {note}: {n} play operators, y = sum w_i F_r_i[x - x_off] + y_off */
+static real {tag}_step(piezoid_ctl_state *s, real x)
+{{
+    int i;
+    real xi = x - {up}_XOFF;
+    real acc = 0;
+    for (i = 0; i < {n}; ++i) {{
+        real lo = xi - {up}_R[i], hi = xi + {up}_R[i];
+        real v = s->{tag}_st[i];
+        v = v > lo ? v : lo;
+        v = v < hi ? v : hi;
+        s->{tag}_st[i] = v;
+        acc += v * {up}_W[i];
+    }}
+    return acc + {up}_YOFF;
+}}"""
+    )
+    return p
+
+
+def _pi(m: Any, lit: Lit) -> Part:
+    inv = m.inverse()
+    p = _play_inverse("pinv", inv, lit, "analytic inverse PI (Krejci-Kuhnen)")
+    p.funcs.append("static real ff_eval(piezoid_ctl_state *s, real r)\n{\n    return pinv_step(s, r);\n}")
+    p.notes.append(f"inverse PI: {inv.thresholds.size} play operators")
+    return p
+
+
+def _mpi(m: Any, lit: Lit) -> Part:
+    from piezoid.hysteresis.mpi import _slopes_to_weights
+
+    inv = m.hysteresis.inverse()
+    p = _play_inverse("pinv", inv, lit, "inverse of the play part H")
+    ws = _slopes_to_weights(m.dz_slopes)
+    d = m.dz_thresholds
+    nd = d.size
+    p.consts += [lit.array("DZ_D", d), lit.array("DZ_W", ws), lit.const("DZ_ZMIN", m.output_min)]
+    p.funcs.append(
+        f"""/* modified PI inverse: x = H^-1[S'[z - z_min]], S'[v] = sum ws'_j S_d'_j[v],
+   S_d[v] = max(v - d, 0) (S_0 the identity), {nd} dead zones */
+static real ff_eval(piezoid_ctl_state *s, real r)
+{{
+    int j;
+    real z = r - DZ_ZMIN;
+    real acc = 0;
+    for (j = 0; j < {nd}; ++j) {{
+        real v = DZ_D[j] == 0 ? z : (z - DZ_D[j] > 0 ? z - DZ_D[j] : 0);
+        acc += v * DZ_W[j];
+    }}
+    return pinv_step(s, acc);
+}}"""
+    )
+    p.notes.append(f"inverse modified PI: {inv.thresholds.size} play operators, {nd} dead zones")
+    return p
+
+
+def _rdpi(m: Any, dt: float, lit: Lit) -> Part:
+    n = m.thresholds.size
+    p = Part()
+    p.consts += [
+        lit.array("RD_R", m.thresholds),
+        lit.array("RD_D", m.d),
+        lit.array("RD_Y0", m.initial_state),
+        lit.const("RD_C0", m.c0),
+        lit.const("RD_C1", m.c1),
+        lit.const("RD_C2", m.c2),
+        lit.const("RD_C3", m.c3),
+        lit.const("RD_C4", m.c4),
+        lit.const("RD_DT", dt),
+    ]
+    p.fields += [f"real rd_st[{n}];", "real rd_prev;", "int rd_started;"]
+    p.reset += [
+        f"for (i = 0; i < {n}; ++i) s->rd_st[i] = RD_Y0[i];",
+        "s->rd_prev = 0;",
+        "s->rd_started = 0;",
+    ]
+    fabs = "fabsf" if lit.single else "fabs"
+    p.funcs.append(
+        f"""/* rate-dependent PI inverse (Zhu et al., Actuators 2024): rate |x'| from successive
+   references, F = max(x - c3|x'| - r, min(x + c4|x'| + r, F)),
+   u = c1 x^3 + c2 x + sum d_i F_i + c0; {n} operators */
+static real ff_eval(piezoid_ctl_state *s, real x)
+{{
+    int i;
+    real rate = s->rd_started ? {fabs}(x - s->rd_prev) / RD_DT : 0;
+    real acc = 0;
+    s->rd_started = 1;
+    s->rd_prev = x;
+    for (i = 0; i < {n}; ++i) {{
+        real lo = x - RD_C3 * rate - RD_R[i];
+        real hi = x + RD_C4 * rate + RD_R[i];
+        real v = s->rd_st[i];
+        v = v > lo ? v : lo;
+        v = v < hi ? v : hi;
+        s->rd_st[i] = v;
+        acc += v * RD_D[i];
+    }}
+    return RD_C1 * (x * x * x) + RD_C2 * x + acc + RD_C0;
+}}"""
+    )
+    p.notes.append(f"inverse rate-dependent PI: {n} operators, rate over {dt:.17g} s")
+    return p
+
+
+def _tdnn(m: Any, lit: Lit) -> Part:
+    nd = m.delays + 1
+    nm = m.memory_thresholds.size
+    hidden, inputs = m.w1.shape
+    tanh = "tanhf" if lit.single else "tanh"
+    p = Part()
+    p.consts += [
+        lit.matrix("NN_W1", m.w1),
+        lit.array("NN_B1", m.b1),
+        lit.array("NN_W2", m.w2),
+        lit.const("NN_B2", m.b2),
+        lit.const("NN_XLO", m.x_range[0]),
+        lit.const("NN_XHI", m.x_range[1]),
+        lit.const("NN_YLO", m.y_range[0]),
+        lit.const("NN_YHI", m.y_range[1]),
+    ]
+    p.fields += [f"real nn_buf[{nd}];", "int nn_started;"]
+    p.reset += [f"for (i = 0; i < {nd}; ++i) s->nn_buf[i] = 0;", "s->nn_started = 0;"]
+    mem_init = mem_step = ""
+    if nm:
+        p.consts.append(lit.array("NN_MR", m.memory_thresholds))
+        p.fields.append(f"real nn_mem[{nm}];")
+        p.reset.append(f"for (i = 0; i < {nm}; ++i) s->nn_mem[i] = 0;")
+        mem_init = f"        for (i = 0; i < {nm}; ++i) s->nn_mem[i] = xs;\n"
+        mem_step = (
+            f"    for (i = 0; i < {nm}; ++i) {{\n"
+            f"        real lo = xs - NN_MR[i], hi = xs + NN_MR[i];\n"
+            f"        real v = s->nn_mem[i];\n"
+            f"        v = v > lo ? v : lo;\n"
+            f"        v = v < hi ? v : hi;\n"
+            f"        s->nn_mem[i] = v;\n"
+            f"        z[{nd} + i] = v;\n"
+            f"    }}\n"
+        )
+    p.funcs.append(
+        f"""/* TDNN inverse (forward pass): inputs scaled to [-1, 1] as mapminmax, a delay line of
+   {nd} samples{f" and {nm} play-operator memories" if nm else ""}, {hidden} tanh neurons, linear output */
+static real ff_eval(piezoid_ctl_state *s, real x)
+{{
+    int i, j;
+    real xs = 2 * (x - NN_XLO) / (NN_XHI - NN_XLO) - 1;
+    real z[{inputs}];
+    real out = 0;
+    if (!s->nn_started) {{
+        s->nn_started = 1;
+        for (i = 0; i < {nd}; ++i) s->nn_buf[i] = xs;
+{mem_init}    }}
+    for (i = {nd} - 1; i > 0; --i) s->nn_buf[i] = s->nn_buf[i - 1];
+    s->nn_buf[0] = xs;
+    for (i = 0; i < {nd}; ++i) z[i] = s->nn_buf[i];
+{mem_step}    for (j = 0; j < {hidden}; ++j) {{
+        real a = 0;
+        for (i = 0; i < {inputs}; ++i) a += NN_W1[j][i] * z[i];
+        out += {tanh}(a + NN_B1[j]) * NN_W2[j];
+    }}
+    return (out + NN_B2 + 1) * (real)0.5 * (NN_YHI - NN_YLO) + NN_YLO;
+}}"""
+    )
+    p.notes.append(
+        f"inverse TDNN: {m.delays} delays, {nm} memory operators, {hidden} tanh neurons"
+    )
+    return p
+
+
+def inverse_part(doc: dict[str, Any], dt: float, lit: Lit) -> Part:
+    """The inverse-hysteresis feedforward ``ff_eval(s, r_um) -> V`` (not clipped)."""
+    from piezoid.export.reference import inverse_model
+
+    name, m = inverse_model(doc)
+    if name == "pi":
+        return _pi(m, lit)
+    if name == "mpi":
+        return _mpi(m, lit)
+    if name == "rdpi":
+        return _rdpi(m, dt, lit)
+    if name == "tdnn":
+        return _tdnn(m, lit)
+    raise ParameterError(f"no C form for a {name} hysteresis model")

@@ -1,0 +1,189 @@
+"""The exported controller's contract, run by piezoid's own per-sample laws.
+
+The C code that :mod:`piezoid.export.cgen` writes takes one reference and one
+measurement per feedback sample. This module gives the same contract in Python, built
+from piezoid's own laws (:func:`piezoid.design.laws.controller_law` and the per-sample
+hysteresis inverses), so the generated C can be checked against it sample by sample:
+
+* the reference's first and second derivatives come from backward differences of
+  successive references, ``ṙ(k) = (r(k) - r(k-1)) / Ts`` and
+  ``r̈(k) = (ṙ(k) - ṙ(k-1)) / Ts`` (zero until the samples they need exist). A
+  deployed law only knows past references; the offline simulation's central
+  differences are not causal;
+* the inverse-hysteresis feedforward runs on the reference and is clipped to the
+  amplifier range, ``u_ff = sat(H⁻¹[r])``, then enters the law as ``u_ff``;
+* for a multirate controller the feedforward runs on its own at ``Ts / N``
+  (:meth:`ExportedLaw.ff_step`, called N times per feedback sample) and the feedback
+  sample uses the latest feedforward value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from piezoid.errors import ParameterError
+
+__all__ = [
+    "ExportedLaw",
+    "controller_period",
+    "controller_v_range",
+    "feedforward_period",
+    "inverse_model",
+    "inverse_stepper",
+    "model_period",
+]
+
+#: Methods whose controller artifact is not a feedback law.
+NOT_A_LAW = ("fhan",)
+#: Relative tolerance on equal sample periods (artifact periods pass through JSON and sums).
+PERIOD_RTOL = 1e-6
+#: Amplifier range a controller artifact without one was designed for [V].
+DEFAULT_V_RANGE = (0.0, 150.0)
+
+
+def controller_period(doc: dict[str, Any]) -> float:
+    """The feedback sample period ``Ts`` of a controller artifact [s]."""
+    try:
+        ts = float(doc["discrete"]["ts"])
+    except (KeyError, TypeError, ValueError):
+        raise ParameterError("controller has no discrete form (discrete.ts is missing)") from None
+    if not (np.isfinite(ts) and ts > 0):
+        raise ParameterError(f"controller sample period discrete.ts must be > 0, got {ts}")
+    return ts
+
+
+def controller_v_range(doc: dict[str, Any]) -> tuple[float, float]:
+    """The amplifier range the controller was designed for [V] (0-150 V when not stored)."""
+    lo, hi = (float(v) for v in doc.get("extra", {}).get("v_range", DEFAULT_V_RANGE))
+    if not hi > lo:
+        raise ParameterError(f"controller amplifier range must have vmax > vmin, got {lo}:{hi}")
+    return lo, hi
+
+
+def feedforward_period(doc: dict[str, Any]) -> float:
+    """Period the feedforward runs at: ``Ts``, or ``Ts / N`` for a multirate controller [s]."""
+    ts = controller_period(doc)
+    if doc["method"] == "multirate":
+        return ts / int(doc["gains"]["N"])
+    return ts
+
+
+def model_period(doc: dict[str, Any]) -> float | None:
+    """Sample period of the log a hysteresis model was identified on [s], if recorded."""
+    dt = doc.get("provenance", {}).get("dt_s")
+    return None if dt is None else float(dt)
+
+
+def inverse_model(doc: dict[str, Any]) -> tuple[str, Any]:
+    """``(model name, object)`` of a hysteresis artifact's inverse direction (µm -> V).
+
+    PI and modified PI give their forward model (the inverse is analytic); RDPI and
+    TDNN give the inverse model they were identified as. A forward-only model is refused.
+    """
+    from piezoid.hysteresis.fitting import model_from_artifact
+
+    name = doc.get("model")
+    pred = model_from_artifact(doc, "inverse")
+    return name, getattr(pred, "model", pred)
+
+
+def inverse_stepper(doc: dict[str, Any], dt: float) -> Callable[[float], float]:
+    """Per-sample inverse ``step(r_um) -> u_V`` (not clipped) of a hysteresis artifact."""
+    from piezoid.hysteresis.stepper import stepper
+
+    name, m = inverse_model(doc)
+    if name == "pi":
+        return stepper(m.inverse(), dt)
+    if name == "mpi":
+        h_inv = stepper(m.hysteresis.inverse(), dt)
+        return lambda z: h_inv(float(m.s_prime(np.array([z]))[0]))
+    return stepper(m, dt)
+
+
+def check_periods(controller: dict[str, Any], hysteresis: dict[str, Any], where: str) -> None:
+    """Refuse a hysteresis model identified at another period than the feedforward runs at.
+
+    A rate-independent model (PI, modified PI) under a multirate controller may also
+    come from a log at the feedback period ``Ts``.
+    """
+    ff = feedforward_period(controller)
+    dt = model_period(hysteresis)
+    if dt is None:
+        raise ParameterError(f"{where}: the hysteresis model records no sample period (dt_s)")
+    allowed = [ff]
+    if controller["method"] == "multirate" and hysteresis.get("model") in ("pi", "mpi"):
+        allowed.append(controller_period(controller))
+    if not any(abs(dt - p) <= PERIOD_RTOL * p for p in allowed):
+        what = "Ts/N" if controller["method"] == "multirate" else "Ts"
+        raise ParameterError(
+            f"{where}: sample period {dt:.6g} s of the hysteresis model differs from the "
+            f"controller's feedforward period {what} = {ff:.6g} s; identify the model on a log "
+            "sampled at that period"
+        )
+
+
+def check_exportable(controller: dict[str, Any]) -> None:
+    """Refuse a controller artifact that has no per-sample feedback law."""
+    method = controller.get("method")
+    if method in NOT_A_LAW:
+        raise ParameterError(
+            f"a {method} controller is a reference shaper, not a feedback law; there is no "
+            "discrete law to export"
+        )
+    controller_period(controller)
+
+
+@dataclass
+class ExportedLaw:
+    """The exported controller's contract in Python (see the module docstring)."""
+
+    controller: dict[str, Any]
+    hysteresis: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        check_exportable(self.controller)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial state (as ``piezoid_ctl_reset``)."""
+        from piezoid.design.laws import controller_law
+
+        self.ts = controller_period(self.controller)
+        self.v_range = controller_v_range(self.controller)
+        self.law = controller_law(self.controller, self.ts, self.v_range)
+        self.inv = (
+            None
+            if self.hysteresis is None
+            else inverse_stepper(self.hysteresis, feedforward_period(self.controller))
+        )
+        self.multirate = self.controller["method"] == "multirate"
+        self.n = 0
+        self.r_prev = 0.0
+        self.rdot_prev = 0.0
+        self.u_ff = 0.0
+
+    def _ff(self, r: float) -> float:
+        if self.inv is None:
+            return 0.0
+        lo, hi = self.v_range
+        return min(max(self.inv(r), lo), hi)
+
+    def ff_step(self, r_um: float) -> float:
+        """Multirate only: one feedforward update at ``Ts / N``; the clipped drive [V]."""
+        if not self.multirate:
+            raise ParameterError("ff_step exists for multirate controllers only")
+        self.u_ff = self._ff(r_um)
+        return self.u_ff
+
+    def step(self, r_um: float, y_um: float) -> float:
+        """One feedback sample: reference and measurement [µm] -> saturated drive [V]."""
+        rdot = (r_um - self.r_prev) / self.ts if self.n >= 1 else 0.0
+        rddot = (rdot - self.rdot_prev) / self.ts if self.n >= 2 else 0.0
+        self.r_prev, self.rdot_prev = r_um, rdot
+        self.n = min(self.n + 1, 2)
+        u_ff = self.u_ff if self.multirate else self._ff(r_um)
+        return float(self.law(r_um, rdot, rddot, y_um, u_ff))
