@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "design-controller": ("design_controller", "design_controller_cmd"),
     "validate": ("validate", "validate_cmd"),
     "pipeline": ("pipeline", "pipeline_cmd"),
+    "export-c": ("export_c", "export_c_cmd"),
 }
 
 

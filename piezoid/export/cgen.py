@@ -130,9 +130,14 @@ def export_c(
     method = controller["method"]
     multirate = method == "multirate"
     lit = Lit(single)
+    dbl = Lit(False)
     real = lit.real
     part = Part()
-    part.consts += [lit.const("TS", ts), lit.const("VMIN", v_range[0]), lit.const("VMAX", v_range[1])]
+    part.consts += [
+        lit.const("TS", ts),
+        lit.const("VMIN", v_range[0]),
+        lit.const("VMAX", v_range[1]),
+    ]
     part.fields += ["real r_prev;", "real rdot_prev;", "int n_ref;"]
     part.reset += ["s->r_prev = 0;", "s->rdot_prev = 0;", "s->n_ref = 0;"]
     part.funcs.append(SAT)
@@ -176,7 +181,9 @@ def export_c(
             if hysteresis is None
             else f"    s->u_ff = {ff_expr};\n"
         )
-        funcs.append(f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}    return s->u_ff;\n}}")
+        funcs.append(
+            f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}    return s->u_ff;\n}}"
+        )
 
     n_ratio = int(controller["gains"]["N"]) if multirate else 1
     lines = [
@@ -184,7 +191,8 @@ def export_c(
         "",
         f"Feedback law: {method}.",
         *[f"Source: {s.file} ({s.kind}, {s.name}, sha256 {s.sha256})" for s in sources],
-        f"Sample period Ts = {ts:.17g} s ({1.0 / ts:.10g} Hz); call {prefix}_ctl_step once per sample.",
+        f"Sample period Ts = {ts:.17g} s ({1.0 / ts:.10g} Hz); "
+        f"call {prefix}_ctl_step once per sample.",
     ]
     if multirate:
         lines.append(
@@ -193,8 +201,8 @@ def export_c(
         )
     lines += [
         "Units: reference r_um and measurement y_um in micrometres, drive in volts.",
-        f"Saturation: the drive is limited to {v_range[0]:.17g} .. {v_range[1]:.17g} V.",
-        f"Arithmetic: {real} throughout ({'IEEE 754 binary32' if single else 'IEEE 754 binary64'}).",
+        f"Saturation: the drive is limited to {dbl(v_range[0])} .. {dbl(v_range[1])} V.",
+        f"Arithmetic: {real} throughout (IEEE 754 binary{32 if single else 64}).",
         "Reference derivatives (where the law uses them): backward differences of successive",
         "references, dr(k) = (r(k) - r(k-1)) / Ts, zero on the first sample (second derivative",
         "zero on the first two).",
@@ -212,18 +220,18 @@ def export_c(
     guard = f"{up}_CTL_H"
     proto = [
         f"void {prefix}_ctl_reset({state} *s);",
-        f"/* one feedback sample: reference and measurement [um] -> saturated drive [V] */",
+        "/* one feedback sample: reference and measurement [um] -> saturated drive [V] */",
         f"{real} {prefix}_ctl_step({state} *s, {real} r_um, {real} y_um);",
     ]
     if multirate:
         proto += [
-            f"/* one feedforward update at Ts/N: reference [um] -> feedforward drive [V] */",
+            "/* one feedforward update at Ts/N: reference [um] -> feedforward drive [V] */",
             f"{real} {prefix}_ff_step({state} *s, {real} r_um);",
         ]
     defines = [
-        f"#define {up}_TS_S {ts:.17g}",
-        f"#define {up}_VMIN_V {v_range[0]:.17g}",
-        f"#define {up}_VMAX_V {v_range[1]:.17g}",
+        f"#define {up}_TS_S {dbl(ts)}",
+        f"#define {up}_VMIN_V {dbl(v_range[0])}",
+        f"#define {up}_VMAX_V {dbl(v_range[1])}",
         f"#define {up}_FF_PER_SAMPLE {n_ratio}",
     ]
     fields = "".join(f"    {f}\n" for f in part.fields)

@@ -134,7 +134,9 @@ def _filter(tag: str, b: np.ndarray, a: np.ndarray, lit: Lit) -> Part:
         + ("    real fb = 0;\n" if fb == "fb" else "")
         + f"    for (i = {nb} - 1; i > 0; --i) s->{tag}_e[i] = s->{tag}_e[i - 1];\n"
         f"    s->{tag}_e[0] = x;\n"
-        f"    for (i = 0; i < {nb}; ++i) acc += {up}_B[i] * s->{tag}_e[i];\n" + shift_y + "    return out;\n}"
+        f"    for (i = 0; i < {nb}; ++i) acc += {up}_B[i] * s->{tag}_e[i];\n"
+        + shift_y
+        + "    return out;\n}"
     )
     return p
 
@@ -187,10 +189,15 @@ def _repetitive(gains: dict[str, float], lit: Lit) -> Part:
     p = Part()
     p.consts += [lit.const("RC_ALPHA", rc.alpha), lit.const("RC_KR", rc.kr)]
     p.fields += [f"real rc_buf[{rc.delay}];", "int rc_k;", "real rc_q;"]
-    p.reset += [f"for (i = 0; i < {rc.delay}; ++i) s->rc_buf[i] = 0;", "s->rc_k = 0;", "s->rc_q = 0;"]
+    p.reset += [
+        f"for (i = 0; i < {rc.delay}; ++i) s->rc_buf[i] = 0;",
+        "s->rc_k = 0;",
+        "s->rc_q = 0;",
+    ]
     p.funcs.append(
-        f"""/* repetitive block kR Gf z^-(N-m1) / (1 - Gf z^-(N-m1)), Gf = (1-alpha) z / (z - alpha):
-   a ring buffer of N - m1 = {rc.delay} samples (N = {rc.n}, m1 = {rc.m1}) */
+        f"""/* repetitive block kR Gf z^-(N-m1) / (1 - Gf z^-(N-m1)),
+   Gf = (1-alpha) z / (z - alpha): a ring buffer of N - m1 = {rc.delay} samples
+   (N = {rc.n}, m1 = {rc.m1}) */
 static real rc_step(piezoid_ctl_state *s, real e)
 {{
     real old = s->rc_buf[s->rc_k];
@@ -304,10 +311,12 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
         if method == "rc":
             p.add(_repetitive(doc["gains"], lit))
             extra = "rc_step(s, r - y)"
+            what = "the repetitive block's output"
         else:
             extra = "0"
+            what = "nothing"
         p.funcs.append(
-            f"""/* {method}: the PID with {"the repetitive block" if method == "rc" else "no"} term added to u_ff */
+            f"""/* {method}: the PID, {what} added to u_ff */
 static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
 {{
     real extra = {extra};
@@ -367,7 +376,9 @@ static real {tag}_step(piezoid_ctl_state *s, real x)
 def _pi(m: Any, lit: Lit) -> Part:
     inv = m.inverse()
     p = _play_inverse("pinv", inv, lit, "analytic inverse PI (Krejci-Kuhnen)")
-    p.funcs.append("static real ff_eval(piezoid_ctl_state *s, real r)\n{\n    return pinv_step(s, r);\n}")
+    p.funcs.append(
+        "static real ff_eval(piezoid_ctl_state *s, real r)\n{\n    return pinv_step(s, r);\n}"
+    )
     p.notes.append(f"inverse PI: {inv.thresholds.size} play operators")
     return p
 
@@ -467,6 +478,7 @@ def _tdnn(m: Any, lit: Lit) -> Part:
     p.fields += [f"real nn_buf[{nd}];", "int nn_started;"]
     p.reset += [f"for (i = 0; i < {nd}; ++i) s->nn_buf[i] = 0;", "s->nn_started = 0;"]
     mem_init = mem_step = ""
+    mem_note = f" and {nm} play-operator memories" if nm else ""
     if nm:
         p.consts.append(lit.array("NN_MR", m.memory_thresholds))
         p.fields.append(f"real nn_mem[{nm}];")
@@ -484,7 +496,7 @@ def _tdnn(m: Any, lit: Lit) -> Part:
         )
     p.funcs.append(
         f"""/* TDNN inverse (forward pass): inputs scaled to [-1, 1] as mapminmax, a delay line of
-   {nd} samples{f" and {nm} play-operator memories" if nm else ""}, {hidden} tanh neurons, linear output */
+   {nd} samples{mem_note}, {hidden} tanh neurons, linear output */
 static real ff_eval(piezoid_ctl_state *s, real x)
 {{
     int i, j;
@@ -506,9 +518,7 @@ static real ff_eval(piezoid_ctl_state *s, real x)
     return (out + NN_B2 + 1) * (real)0.5 * (NN_YHI - NN_YLO) + NN_YLO;
 }}"""
     )
-    p.notes.append(
-        f"inverse TDNN: {m.delays} delays, {nm} memory operators, {hidden} tanh neurons"
-    )
+    p.notes.append(f"inverse TDNN: {m.delays} delays, {nm} memory operators, {hidden} tanh neurons")
     return p
 
 

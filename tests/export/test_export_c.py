@@ -1,0 +1,150 @@
+"""The exported C law against piezoid's own per-sample law, for every method and inverse.
+
+One executable per precision holds every (method, hysteresis inverse) pair as its own
+prefixed file pair (the multi-axis form); one long run drives all of them. The Python
+side is :class:`piezoid.export.ExportedLaw`, which runs the laws of
+:mod:`piezoid.design.laws` and the inverses' per-sample steppers themselves, so a change
+of any law shows up here.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from conftest import DATASETS
+from export_harness import build, compiler, hysteresis_models, reference_and_measurement, run
+
+from piezoid.artifacts import make_artifact
+from piezoid.data import read_log
+from piezoid.design.api import controller_body, design_method
+from piezoid.export import ExportedLaw, export_c
+from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+
+TS = 2e-4
+METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "multirate")
+INVERSES = (None, "pi", "mpi", "rdpi", "tdnn")
+#: Double precision: the C code does the same operations in the same order; what is left
+#: is the summation order of dot products (numpy's vs a loop), ~1e-16 of the largest term.
+ATOL_DOUBLE = 1e-9
+#: Single precision: float rounding (6e-8 relative) of 150 V drives and of integrator
+#: states over thousands of samples stays well below a millivolt.
+ATOL_FLOAT = 1e-3
+N_SAMPLES = 1600
+
+
+@pytest.fixture(scope="module")
+def controllers():
+    log = read_log(DATASETS / "stack-a" / "stepped_sine.csv")
+    plant = make_artifact(
+        "plant-model", plant_body(fit_plant(frf_from_log(log, "stepped-sine"), 2, 3))
+    )
+    out = {}
+    for m in METHODS:
+        # RC at a 50 ms reference period (N = 250) and multirate with N = 4 keep it quick
+        d = design_method(plant, m, TS, period_s=0.05, multirate_n=4)
+        out[m] = make_artifact("controller", controller_body(d, plant, TS, "tustin"))
+    return out
+
+
+def _cases(controllers):
+    for m in METHODS:
+        ctl = controllers[m]
+        ff_dt = TS / ctl["gains"]["N"] if m == "multirate" else TS
+        models = hysteresis_models(ff_dt)
+        for h in INVERSES:
+            yield m, h, ctl, (None if h is None else models[h])
+
+
+def _commands_and_reference(controllers, single: bool):
+    r, y = reference_and_measurement(N_SAMPLES)
+    if single:  # what a single-precision target receives from its ADC
+        r, y = r.astype(np.float32).astype(float), y.astype(np.float32).astype(float)
+    lines, expected, labels = [], [], []
+    for a, (m, h, ctl, hyst) in enumerate(_cases(controllers)):
+        law = ExportedLaw(ctl, hyst)
+        lines.append(f"R {a}")
+        n_ff = int(ctl["gains"]["N"]) if m == "multirate" else 0
+        for k in range(r.size):
+            if n_ff:
+                # the reference between samples, at the feedforward rate
+                r0 = r[k - 1] if k else r[0]
+                for j in range(1, n_ff + 1):
+                    rf = r0 + (r[k] - r0) * j / n_ff
+                    if single:
+                        rf = float(np.float32(rf))
+                    lines.append(f"F {a} {rf:.17g}")
+                    expected.append(law.ff_step(rf))
+                    labels.append((m, h, "ff"))
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+            labels.append((m, h, "u"))
+        # a reset gives the same run again: replay the first 100 samples
+        lines.append(f"R {a}")
+        law.reset()
+        for k in range(100):
+            if n_ff:
+                lines.append(f"F {a} {r[k]:.17g}")
+                expected.append(law.ff_step(r[k]))
+                labels.append((m, h, "ff"))
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+            labels.append((m, h, "u"))
+    return "\n".join(lines) + "\n", np.array(expected), labels
+
+
+@pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
+def test_exported_law_equals_piezoids_law(controllers, tmp_path, single):
+    compiler()
+    exports = [
+        export_c(ctl, hyst, single=single, prefix=f"piezoid_{m}_{h or 'fb'}")
+        for m, h, ctl, hyst in _cases(controllers)
+    ]
+    exe = build(exports, tmp_path, "drive")
+    commands, expected, labels = _commands_and_reference(controllers, single)
+    got = run(exe, commands)
+    assert got.shape == expected.shape
+    atol = ATOL_FLOAT if single else ATOL_DOUBLE
+    err = np.abs(got - expected)
+    worst: dict[tuple, float] = {}
+    for lab, e in zip(labels, err, strict=True):
+        worst[lab[:2]] = max(worst.get(lab[:2], 0.0), float(e))
+    bad = {k: v for k, v in worst.items() if not v <= atol}
+    assert not bad, f"max |C - Python| [V] above {atol:g}: {bad}"
+    # the run exercised the saturation at both ends and the feedforward
+    u = expected[[lab[2] == "u" for lab in labels]]
+    assert np.any(u == 0.0) and np.any(u == 150.0)
+    assert len(worst) == len(METHODS) * len(INVERSES)
+
+
+def test_feedforward_changes_the_drive(controllers):
+    """The inverse really enters the exported contract (not a zero feedforward)."""
+    models = hysteresis_models(TS)
+    r, y = reference_and_measurement(300)
+    a, b = ExportedLaw(controllers["pid"]), ExportedLaw(controllers["pid"], models["pi"])
+    ua = np.array([a.step(ri, yi) for ri, yi in zip(r, y, strict=True)])
+    ub = np.array([b.step(ri, yi) for ri, yi in zip(r, y, strict=True)])
+    assert np.max(np.abs(ua - ub)) > 1.0
+
+
+def test_header_states_sources_period_units_and_limits(controllers):
+    from piezoid.export import Source
+
+    ctl = copy.deepcopy(controllers["rc"])
+    e = export_c(
+        ctl,
+        hysteresis_models(TS)["rdpi"],
+        sources=(Source("ctl.json", "controller", "rc", "ab" * 32),),
+    )
+    h = e.header
+    assert "ctl.json (controller, rc, sha256 " + "ab" * 32 in h
+    assert "Ts = 0.00020000000000000001 s" in h or "Ts = 0.00019999999999999998 s" in h
+    assert "micrometres" in h and "volts" in h and "0.0 .. 150.0 V" in h
+    assert "ring buffer of 250 samples" in h
+    assert "real rc_buf[250];" not in h and "double rc_buf[250];" in h
+    # constants with 17 significant digits
+    alpha = ctl["gains"]["alpha"]
+    assert f"RC_ALPHA = {alpha:.17g}" in e.source
+    for banned in ("malloc", "static double s_", "#include <stdlib.h>", "#include <stdio.h>"):
+        assert banned not in e.source
