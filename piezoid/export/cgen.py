@@ -146,11 +146,17 @@ def export_c(
     ff_dt = feedforward_period(controller)
     if hysteresis is not None:
         check_periods(controller, hysteresis, hysteresis_where)
-        part.add(inverse_part(hysteresis, ff_dt, lit))
+        try:
+            part.add(inverse_part(hysteresis, ff_dt, lit))
+        except (KeyError, TypeError) as exc:
+            raise ParameterError(f"{hysteresis_where}: parameters incomplete ({exc})") from None
     if multirate:
         part.fields.append("real u_ff;")
         part.reset.append("s->u_ff = 0;")
-    part.add(feedback_part(controller, ts, v_range, lit))
+    try:
+        part.add(feedback_part(controller, ts, v_range, lit))
+    except (KeyError, TypeError) as exc:
+        raise ParameterError(f"the {method} controller lacks {exc}") from None
 
     state = f"{prefix}_ctl_state"
     up = prefix.upper()

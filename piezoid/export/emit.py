@@ -282,9 +282,47 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     return p
 
 
+#: Gains each exported law reads (or may carry as a design record). A gain outside this
+#: list belongs to a law this exporter does not know: refuse rather than drop it.
+KNOWN_GAINS: dict[str, frozenset[str]] = {
+    "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step"}),
+    "multirate": frozenset({"kp", "ki", "kd", "kb", "tau_f", "N"}),
+    "rc": frozenset({"N", "m1", "m2", "alpha", "kR"}),
+    "smc": frozenset({"lam", "eta", "tau"}),
+    "backstepping": frozenset({"k1", "k2", "beta", "m_over_kd"}),
+}
+#: Parameters of each hysteresis model that the C inverse implements.
+KNOWN_PARAMS: dict[str, frozenset[str]] = {
+    "pi": frozenset({"thresholds", "weights", "initial_state", "input_offset", "output_offset"}),
+    "mpi": frozenset({"play", "deadzone_inverse", "deadzone_forward", "output_min"}),
+    "rdpi": frozenset({"c0", "c1", "c2", "c3", "c4", "d", "thresholds", "initial_state"}),
+    "tdnn": frozenset(
+        {"delays", "hidden", "w1", "b1", "w2", "b2", "x_range", "y_range", "memory_thresholds"}
+    ),
+}
+
+
+def _unknown(mapping: dict[str, Any], known: frozenset[str]) -> list[str]:
+    """Keys outside ``known`` that carry something (None, 0 and empty values are absent terms)."""
+    return sorted(k for k, v in mapping.items() if k not in known and v not in (None, 0, [], {}))
+
+
+def _refuse_unknown(mapping: dict[str, Any], known: frozenset[str], what: str) -> None:
+    extra = _unknown(mapping, known)
+    if extra:
+        raise ParameterError(
+            f"{what} has {', '.join(extra)}, which the C export does not implement; "
+            "refusing rather than exporting a different law"
+        )
+
+
 def feedback_part(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
     """The feedback law ``law_step(s, r, rdot, rddot, y, u_ff)`` of a controller artifact."""
     method = doc["method"]
+    if method in KNOWN_GAINS:
+        _refuse_unknown(doc["gains"], KNOWN_GAINS[method], f"the {method} controller's gains")
+    if method == "rc":
+        _refuse_unknown(doc["extra"]["pid_gains"], KNOWN_GAINS["pid"], "the rc controller's PID")
     p = Part()
     if method in ("pavpf", "pvpf"):
         blocks = doc["discrete"]["blocks"]
@@ -527,6 +565,11 @@ def inverse_part(doc: dict[str, Any], dt: float, lit: Lit) -> Part:
     from piezoid.export.reference import inverse_model
 
     name, m = inverse_model(doc)
+    if name in KNOWN_PARAMS:
+        params = doc["params"]
+        if name == "mpi":
+            _refuse_unknown(params.get("play", {}), KNOWN_PARAMS["pi"], "the mpi model's play part")
+        _refuse_unknown(params, KNOWN_PARAMS[name], f"the {name} hysteresis model")
     if name == "pi":
         return _pi(m, lit)
     if name == "mpi":

@@ -10,6 +10,7 @@ of any law shows up here.
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -146,5 +147,39 @@ def test_header_states_sources_period_units_and_limits(controllers):
     # constants with 17 significant digits
     alpha = ctl["gains"]["alpha"]
     assert f"RC_ALPHA = {alpha:.17g}" in e.source
-    for banned in ("malloc", "static double s_", "#include <stdlib.h>", "#include <stdio.h>"):
-        assert banned not in e.source
+    # no heap, no library beyond <math.h>, no mutable file-scope variables
+    assert "malloc" not in e.source and "free(" not in e.source
+    assert re.findall(r"#include <([^>]+)>", e.source + e.header) == ["math.h"]
+    file_scope = [ln for ln in e.source.splitlines() if re.match(r"[a-z]", ln) and "(" not in ln]
+    assert file_scope and all(ln.startswith("static const ") for ln in file_scope), file_scope
+
+
+@pytest.mark.parametrize(
+    ("what", "message"),
+    [
+        ("gain", "backstepping controller's gains has ki, which the C export does not implement"),
+        ("param", "the pi hysteresis model has creep, which the C export does not implement"),
+        ("blocks", "the pavpf controller lacks 'blocks'"),
+        ("nan", "is nan; a C constant must be finite"),
+    ],
+)
+def test_laws_it_does_not_know_are_refused(controllers, what, message):
+    """A gain or model term the generator does not implement is refused, not dropped."""
+    from piezoid.errors import ParameterError
+
+    hyst = None
+    if what == "gain":
+        ctl = copy.deepcopy(controllers["backstepping"])
+        ctl["gains"]["ki"] = 12.0
+    elif what == "param":
+        ctl = controllers["pid"]
+        hyst = hysteresis_models(TS)["pi"]
+        hyst["params"]["creep"] = {"tau_s": [0.1, 1.0], "weights": [0.01, 0.02]}
+    elif what == "blocks":
+        ctl = copy.deepcopy(controllers["pavpf"])
+        del ctl["discrete"]["blocks"]
+    else:
+        ctl = copy.deepcopy(controllers["smc"])
+        ctl["gains"]["eta"] = float("nan")
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        export_c(ctl, hyst)
