@@ -293,7 +293,10 @@ KNOWN_GAINS: dict[str, frozenset[str]] = {
 }
 #: Parameters of each hysteresis model that the C inverse implements.
 KNOWN_PARAMS: dict[str, frozenset[str]] = {
-    "pi": frozenset({"thresholds", "weights", "initial_state", "input_offset", "output_offset"}),
+    # "inverse" is the analytic inverse's parameters, stored for reference by fit-hysteresis
+    "pi": frozenset(
+        {"thresholds", "weights", "initial_state", "input_offset", "output_offset", "inverse"}
+    ),
     "mpi": frozenset({"play", "deadzone_inverse", "deadzone_forward", "output_min"}),
     "rdpi": frozenset({"c0", "c1", "c2", "c3", "c4", "d", "thresholds", "initial_state"}),
     "tdnn": frozenset(

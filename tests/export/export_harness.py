@@ -91,7 +91,10 @@ def hysteresis_models(dt: float) -> dict[str, dict]:
         memory_thresholds=np.array([0.0, 0.3, 0.6]),
     )
     return {
-        "pi": hysteresis_doc("pi", "forward", pi.to_params(), dt),
+        # as fit-hysteresis stores a PI model: with its analytic inverse for reference
+        "pi": hysteresis_doc(
+            "pi", "forward", {**pi.to_params(), "inverse": pi.inverse().to_params()}, dt
+        ),
         "mpi": hysteresis_doc("mpi", "forward", mpi.to_params(), dt),
         "rdpi": hysteresis_doc("rdpi", "inverse", rdpi.to_params(), dt),
         "tdnn": hysteresis_doc("tdnn", "inverse", tdnn.to_params(), dt),

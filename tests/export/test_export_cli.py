@@ -163,6 +163,24 @@ def test_header_names_the_sources_by_sha256(files, tmp_path):
     assert r.exit_code == 0 and "smc" in (out / "piezoid_ctl.h").read_text()
 
 
+def test_fitted_pi_artifact_exports_and_compiles(files, tmp_path):
+    """A PI model as fit-hysteresis writes it (not hand-made) goes through export-c."""
+    cc = compiler()
+    model = tmp_path / "pi.json"
+    r = invoke(
+        "fit-hysteresis", DATASETS / "stack-a" / "sine_10hz.csv", "--model", "pi", "-o", model
+    )
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "c"
+    r = invoke("export-c", files["pvpf.PEA1"], "--hysteresis", model, "--float", "-o", out)
+    assert r.exit_code == 0, r.output
+    proc = subprocess.run(
+        [cc, *CFLAGS, "-c", "-o", str(tmp_path / "x.o"), str(out / "piezoid_ctl.c")],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+
+
 def _with_dt(path: Path, dt: float, tmp_path: Path) -> Path:
     doc = json.loads(path.read_text())
     doc["provenance"]["dt_s"] = dt
