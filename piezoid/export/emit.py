@@ -326,6 +326,13 @@ def feedback_part(doc: dict[str, Any], ts: float, v_range: tuple[float, float], 
         _refuse_unknown(doc["gains"], KNOWN_GAINS[method], f"the {method} controller's gains")
     if method == "rc":
         _refuse_unknown(doc["extra"]["pid_gains"], KNOWN_GAINS["pid"], "the rc controller's PID")
+    if method in ("pid", "multirate", "rc"):
+        blocks = sorted(set(doc.get("discrete", {}).get("blocks", {})) - {"C"})
+        if blocks:
+            raise ParameterError(
+                f"the {method} controller has the discrete block(s) {', '.join(blocks)}, which "
+                "the C export does not implement; refusing rather than exporting a different law"
+            )
     p = Part()
     if method in ("pavpf", "pvpf"):
         blocks = doc["discrete"]["blocks"]

@@ -161,6 +161,7 @@ def test_header_states_sources_period_units_and_limits(controllers):
         ("param", "the pi hysteresis model has creep, which the C export does not implement"),
         ("blocks", "the pavpf controller lacks 'blocks'"),
         ("nan", "is nan; a C constant must be finite"),
+        ("sensor", "the pid controller has the discrete block(s) H, which the C export"),
     ],
 )
 def test_laws_it_does_not_know_are_refused(controllers, what, message):
@@ -178,6 +179,9 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
     elif what == "blocks":
         ctl = copy.deepcopy(controllers["pavpf"])
         del ctl["discrete"]["blocks"]
+    elif what == "sensor":
+        ctl = copy.deepcopy(controllers["pid"])
+        ctl["discrete"]["blocks"]["H"] = {"b": [0.5, 0.5], "a": [1.0, 0.0]}
     else:
         ctl = copy.deepcopy(controllers["smc"])
         ctl["gains"]["eta"] = float("nan")
