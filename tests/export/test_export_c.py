@@ -111,6 +111,7 @@ def test_exported_law_equals_piezoids_law(controllers, tmp_path, single):
     worst: dict[tuple, float] = {}
     for lab, e in zip(labels, err, strict=True):
         worst[lab[:2]] = max(worst.get(lab[:2], 0.0), float(e))
+    print(f"max |C - Python| [V], {'float' if single else 'double'}: {max(worst.values()):.3g}")
     bad = {k: v for k, v in worst.items() if not v <= atol}
     assert not bad, f"max |C - Python| [V] above {atol:g}: {bad}"
     # the run exercised the saturation at both ends and the feedforward
