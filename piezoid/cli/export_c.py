@@ -19,6 +19,29 @@ def _label(doc: dict[str, Any], k: int) -> str:
     return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_") or f"axis{k + 1}"
 
 
+def _channel_files(
+    controllers: tuple[str, ...], hysteresis: tuple[str, ...]
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """``NAME.json`` -> every ``NAME.<channel>.json`` beside it; hysteresis paths alike."""
+    from piezoid.cli.channels import per_channel_path
+    from piezoid.errors import ParameterError
+
+    if len(controllers) != 1 or len(hysteresis) > 1:
+        raise ParameterError("--channel all takes one CONTROLLER.json and at most one --hysteresis")
+    base = Path(controllers[0])
+    suffix = base.suffix or ".json"
+    found = sorted(base.parent.glob(f"{base.stem}.*{suffix}"))
+    chans = [p.name[len(base.stem) + 1 : -len(suffix)] for p in found]
+    chans = [c for c in chans if c and "." not in c]
+    if not chans:
+        raise ParameterError(
+            f"{base}: --channel all found no {base.stem}.<channel>{suffix} beside it"
+        )
+    ctl = tuple(per_channel_path(str(base), c) for c in chans)
+    hyst = tuple(per_channel_path(hysteresis[0], c) for c in chans) if hysteresis else ()
+    return ctl, hyst
+
+
 @click.command("export-c")
 @click.argument(
     "controller_paths",
@@ -35,6 +58,12 @@ def _label(doc: dict[str, Any], k: int) -> str:
     help="Hysteresis model whose inverse is the feedforward (PI, MPI, inverse RDPI or TDNN); "
     "repeat once per controller, in the same order.",
 )
+@click.option(
+    "--channel",
+    type=click.Choice(["all"]),
+    help="all: CONTROLLER.json is the name given to design-controller for several plants; "
+    "export every NAME.<channel>.json beside it (and --hysteresis H.json as H.<channel>.json).",
+)
 @click.option("--float", "single", is_flag=True, help="Single precision (float) throughout.")
 @click.option(
     "-o",
@@ -49,6 +78,7 @@ def _label(doc: dict[str, Any], k: int) -> str:
 def export_c_cmd(
     controller_paths: tuple[str, ...],
     hysteresis_paths: tuple[str, ...],
+    channel: str | None,
     single: bool,
     out_dir: str,
     overwrite: bool,
@@ -68,6 +98,8 @@ def export_c_cmd(
     from piezoid.errors import OutputExistsError, ParameterError
     from piezoid.export import Source, export_c
 
+    if channel == "all":
+        controller_paths, hysteresis_paths = _channel_files(controller_paths, hysteresis_paths)
     if hysteresis_paths and len(hysteresis_paths) != len(controller_paths):
         raise ParameterError(
             f"--hysteresis given {len(hysteresis_paths)} times for {len(controller_paths)} "

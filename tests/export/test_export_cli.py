@@ -144,6 +144,29 @@ int main(void)
     assert not np.allclose(u[:, 0], u[:, 1])  # and they are different laws
 
 
+def test_channel_all_finds_the_per_channel_files(files, tmp_path):
+    import shutil
+
+    for chan in ("PEA1", "PEA2"):
+        shutil.copy(files[f"pvpf.{chan}"], tmp_path / f"c.{chan}.json")
+        shutil.copy(files["rdpi"], tmp_path / f"h.{chan}.json")
+    (tmp_path / "c.json.bak").write_text("not an artifact")  # not a channel file
+    out = tmp_path / "out"
+    r = invoke(
+        "export-c", tmp_path / "c.json", "--channel", "all", "--hysteresis", tmp_path / "h.json",
+        "-o", out, "--json",
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    rows = json.loads(r.stdout)["exports"]
+    assert [Path(e["hysteresis"]).name for e in rows] == ["h.PEA1.json", "h.PEA2.json"]
+    assert sorted(p.name for p in out.iterdir())[::2] == [
+        "piezoid_pea1_ctl.c",
+        "piezoid_pea2_ctl.c",
+    ]
+    r = invoke("export-c", tmp_path / "none.json", "--channel", "all", "-o", out)
+    assert r.exit_code == 1 and "found no none.<channel>.json" in r.output
+
+
 def test_header_names_the_sources_by_sha256(files, tmp_path):
     import hashlib
 
