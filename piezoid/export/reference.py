@@ -107,15 +107,17 @@ def inverse_stepper(doc: dict[str, Any], dt: float) -> Callable[[float], float]:
 def check_periods(controller: dict[str, Any], hysteresis: dict[str, Any], where: str) -> None:
     """Refuse a hysteresis model identified at another period than the feedforward runs at.
 
-    A rate-independent model (PI, modified PI) under a multirate controller may also
-    come from a log at the feedback period ``Ts``.
+    Under a multirate controller a PI, modified PI or RDPI model may also come from a
+    log at the feedback period ``Ts``: the first two are rate-independent and the RDPI's
+    rate is in µm/s whatever period it is differenced over. A TDNN's delay line counts
+    samples, so its period must match.
     """
     ff = feedforward_period(controller)
     dt = model_period(hysteresis)
     if dt is None:
         raise ParameterError(f"{where}: the hysteresis model records no sample period (dt_s)")
     allowed = [ff]
-    if controller["method"] == "multirate" and hysteresis.get("model") in ("pi", "mpi"):
+    if controller["method"] == "multirate" and hysteresis.get("model") in ("pi", "mpi", "rdpi"):
         allowed.append(controller_period(controller))
     if not any(abs(dt - p) <= PERIOD_RTOL * p for p in allowed):
         what = "Ts/N" if controller["method"] == "multirate" else "Ts"

@@ -188,3 +188,24 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
         ctl["gains"]["eta"] = float("nan")
     with pytest.raises(ParameterError, match=re.escape(message)):
         export_c(ctl, hyst)
+
+
+def test_multirate_feedforward_periods(controllers):
+    """Multirate: the feedforward runs at Ts/N; PI, MPI and RDPI models may come from a log
+    at Ts (rate-independent, or a rate in um/s), a TDNN's delay line must match Ts/N."""
+    from piezoid.errors import ParameterError
+
+    ctl = controllers["multirate"]
+    at_ts = hysteresis_models(TS)
+    for name in ("pi", "mpi", "rdpi"):
+        e = export_c(ctl, at_ts[name])
+        assert e.multirate and "piezoid_ff_step" in e.header
+    with pytest.raises(
+        ParameterError, match=r"differs from the controller's feedforward period Ts/N"
+    ):
+        export_c(ctl, at_ts["tdnn"])
+    fast = hysteresis_models(TS / ctl["gains"]["N"])
+    assert export_c(ctl, fast["tdnn"]).multirate
+    # a single-rate controller takes no model from another period
+    with pytest.raises(ParameterError, match=r"feedforward period Ts = 0.0002 s"):
+        export_c(controllers["pid"], fast["pi"])
