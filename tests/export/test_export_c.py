@@ -176,7 +176,7 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
     elif what == "param":
         ctl = controllers["pid"]
         hyst = hysteresis_models(TS)["pi"]
-        hyst["params"]["creep"] = {"tau_s": [0.1, 1.0], "weights": [0.01, 0.02]}
+        hyst["params"]["creep"] = {"time_constants_s": [0.1, 1.0], "weights": [0.01, 0.02]}
     elif what == "blocks":
         ctl = copy.deepcopy(controllers["pavpf"])
         del ctl["discrete"]["blocks"]
