@@ -282,10 +282,54 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     return p
 
 
+def _pid_family(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
+    """PID, multirate and RC, with what type-1 (walking) designs add, as design/laws.py:
+    the sensor low-pass H on y and a copy on r, the velocity and acceleration
+    feedforward ``kf r' + ka r''``, and for a type-1 plant the RC in series with the PID."""
+    method = doc["method"]
+    gains = doc["extra"]["pid_gains"] if method == "rc" else doc["gains"]
+    p = Part()
+    p.add(_pid(gains, ts, v_range, lit))
+    h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
+    kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
+    in_series = doc.get("extra", {}).get("plant_type") == 1
+    body = []
+    if h_blk is not None:
+        b, a = np.asarray(h_blk["b"], float), np.asarray(h_blk["a"], float)
+        p.add(_filter("hy", b, a, lit))
+        p.add(_filter("hr", b, a, lit))
+        body += ["y = hy_step(s, y);", "r = hr_step(s, r);"]
+    if method == "rc":
+        p.add(_repetitive(doc["gains"], lit))
+        body.append("extra = rc_step(s, r - y);")
+    if kf or ka:
+        p.consts += [lit.const("FF_KF", kf), lit.const("FF_KA", ka)]
+        body.append("u_ff = u_ff + FF_KF * rdot + FF_KA * rddot;")
+    else:
+        body += ["(void)rdot;", "(void)rddot;"]
+    if in_series:
+        body.append("return pid_step(s, r + extra, y, u_ff);")
+    else:
+        body.append("return pid_step(s, r, y, u_ff + extra);")
+    parts = [
+        "the PID",
+        "a sensor low-pass H on y and r" if h_blk is not None else "",
+        "velocity and acceleration feedforward" if kf or ka else "",
+        ("the RC in series" if in_series else "the RC output added") if method == "rc" else "",
+    ]
+    lines = "".join(f"    {x}\n" for x in body)
+    p.funcs.append(
+        f"/* {method}: {', '.join(x for x in parts if x)} */\n"
+        "static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, "
+        f"real u_ff)\n{{\n    real extra = 0;\n{lines}}}"
+    )
+    return p
+
+
 #: Gains each exported law reads (or may carry as a design record). A gain outside this
 #: list belongs to a law this exporter does not know: refuse rather than drop it.
 KNOWN_GAINS: dict[str, frozenset[str]] = {
-    "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step"}),
+    "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step", "kf", "ka"}),
     "multirate": frozenset({"kp", "ki", "kd", "kb", "tau_f", "N"}),
     "rc": frozenset({"N", "m1", "m2", "alpha", "kR"}),
     "smc": frozenset({"lam", "eta", "tau"}),
@@ -327,7 +371,7 @@ def feedback_part(doc: dict[str, Any], ts: float, v_range: tuple[float, float], 
     if method == "rc":
         _refuse_unknown(doc["extra"]["pid_gains"], KNOWN_GAINS["pid"], "the rc controller's PID")
     if method in ("pid", "multirate", "rc"):
-        blocks = sorted(set(doc.get("discrete", {}).get("blocks", {})) - {"C"})
+        blocks = sorted(set(doc.get("discrete", {}).get("blocks", {})) - {"C", "H"})
         if blocks:
             raise ParameterError(
                 f"the {method} controller has the discrete block(s) {', '.join(blocks)}, which "
@@ -354,26 +398,7 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
         )
         return p
     if method in ("pid", "multirate", "rc"):
-        gains = doc["extra"]["pid_gains"] if method == "rc" else doc["gains"]
-        p.add(_pid(gains, ts, v_range, lit))
-        if method == "rc":
-            p.add(_repetitive(doc["gains"], lit))
-            extra = "rc_step(s, r - y)"
-            what = "the repetitive block's output"
-        else:
-            extra = "0"
-            what = "nothing"
-        p.funcs.append(
-            f"""/* {method}: the PID, {what} added to u_ff */
-static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
-{{
-    real extra = {extra};
-    (void)rdot;
-    (void)rddot;
-    return pid_step(s, r, y, u_ff + extra);
-}}"""
-        )
-        return p
+        return _pid_family(doc, ts, v_range, lit)
     if method == "smc":
         p.add(_smc(doc, ts, v_range, lit))
         return p

@@ -10,6 +10,7 @@ of any law shows up here.
 from __future__ import annotations
 
 import copy
+import json
 import re
 
 import numpy as np
@@ -162,7 +163,7 @@ def test_header_states_sources_period_units_and_limits(controllers):
         ("param", "the pi hysteresis model has creep, which the C export does not implement"),
         ("blocks", "the pavpf controller lacks 'blocks'"),
         ("nan", "is nan; a C constant must be finite"),
-        ("sensor", "the pid controller has the discrete block(s) H, which the C export"),
+        ("sensor", "the pid controller has the discrete block(s) G, which the C export"),
     ],
 )
 def test_laws_it_does_not_know_are_refused(controllers, what, message):
@@ -182,7 +183,7 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
         del ctl["discrete"]["blocks"]
     elif what == "sensor":
         ctl = copy.deepcopy(controllers["pid"])
-        ctl["discrete"]["blocks"]["H"] = {"b": [0.5, 0.5], "a": [1.0, 0.0]}
+        ctl["discrete"]["blocks"]["G"] = {"b": [0.5, 0.5], "a": [1.0, 0.0]}
     else:
         ctl = copy.deepcopy(controllers["smc"])
         ctl["gains"]["eta"] = float("nan")
@@ -209,3 +210,44 @@ def test_multirate_feedforward_periods(controllers):
     # a single-rate controller takes no model from another period
     with pytest.raises(ParameterError, match=r"feedforward period Ts = 0.0002 s"):
         export_c(controllers["pid"], fast["pi"])
+
+
+def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
+    """A walking (type-1) stage's PID: velocity and acceleration feedforward, and the sensor
+    low-pass H on y and r when the design has one, as piezoid's law runs them."""
+    from click.testing import CliRunner
+
+    from piezoid.cli.main import cli
+
+    compiler()
+    plant, ctl_path = tmp_path / "plant.json", tmp_path / "pid.json"
+    for args in (
+        ["fit-plant", str(DATASETS / "walking" / "stepped_sine.csv"), "-o", str(plant)],
+        ["design-controller", str(plant), "--method", "pid", "--vmin", "-10", "--vmax", "10",
+         "-o", str(ctl_path)],
+    ):  # fmt: skip
+        res = CliRunner().invoke(cli, args)
+        assert res.exit_code == 0, res.output
+    ctl = json.loads(ctl_path.read_text())
+    assert ctl["gains"]["kf"] != 0 and ctl["extra"]["plant_type"] == 1
+    with_h = copy.deepcopy(ctl)  # a first-order sensor low-pass of our own
+    with_h["discrete"]["blocks"]["H"] = {"b": [0.2, 0.2], "a": [1.0, -0.6]}
+    r, y = reference_and_measurement(1500, seed=5)
+    r, y = r / 8 - 4, y / 8 - 4  # about -5..8 um around the walking stage's zero
+    for single in (False, True):
+        if single:
+            r, y = r.astype(np.float32).astype(float), y.astype(np.float32).astype(float)
+        exports = [
+            export_c(c, single=single, prefix=f"piezoid_t{i}") for i, c in enumerate((ctl, with_h))
+        ]
+        exe = build(exports, tmp_path / f"b{int(single)}", "drive")
+        lines, want = [], []
+        for a, c in enumerate((ctl, with_h)):
+            law = ExportedLaw(c)
+            lines.append(f"R {a}")
+            for rk, yk in zip(r, y, strict=True):
+                lines.append(f"C {a} {rk:.17g} {yk:.17g}")
+                want.append(law.step(rk, yk))
+        got = run(exe, "\n".join(lines) + "\n")
+        np.testing.assert_allclose(got, want, rtol=0, atol=ATOL_FLOAT if single else ATOL_DOUBLE)
+        assert min(want) == -10.0 and max(want) == 10.0  # both rails reached
