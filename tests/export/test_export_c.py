@@ -220,11 +220,14 @@ def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
     from piezoid.cli.main import cli
 
     compiler()
-    plant, ctl_path = tmp_path / "plant.json", tmp_path / "pid.json"
+    plant, ctl_path, rc_path = (tmp_path / f for f in ("plant.json", "pid.json", "rc.json"))
+    rng = ["--vmin", "-10", "--vmax", "10"]
     for args in (
         ["fit-plant", str(DATASETS / "walking" / "stepped_sine.csv"), "-o", str(plant)],
-        ["design-controller", str(plant), "--method", "pid", "--vmin", "-10", "--vmax", "10",
-         "-o", str(ctl_path)],
+        ["design-controller", str(plant), "--method", "pid", *rng, "-o", str(ctl_path)],
+        # the RC in series with the PID and the design's own sensor low-pass, N = 1000
+        ["design-controller", str(plant), "--method", "rc", "--period", "0.1", *rng,
+         "--sensor-lowpass", "100", "-o", str(rc_path)],
     ):  # fmt: skip
         res = CliRunner().invoke(cli, args)
         assert res.exit_code == 0, res.output
@@ -232,17 +235,20 @@ def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
     assert ctl["gains"]["kf"] != 0 and ctl["extra"]["plant_type"] == 1
     with_h = copy.deepcopy(ctl)  # a first-order sensor low-pass of our own
     with_h["discrete"]["blocks"]["H"] = {"b": [0.2, 0.2], "a": [1.0, -0.6]}
-    r, y = reference_and_measurement(1500, seed=5)
+    rc = json.loads(rc_path.read_text())
+    assert "H" in rc["discrete"]["blocks"] and rc["gains"]["N"] == 1000
+    r, y = reference_and_measurement(2500, seed=5)
     r, y = r / 8 - 4, y / 8 - 4  # about -5..8 um around the walking stage's zero
     for single in (False, True):
         if single:
             r, y = r.astype(np.float32).astype(float), y.astype(np.float32).astype(float)
         exports = [
-            export_c(c, single=single, prefix=f"piezoid_t{i}") for i, c in enumerate((ctl, with_h))
+            export_c(c, single=single, prefix=f"piezoid_t{i}")
+            for i, c in enumerate((ctl, with_h, rc))
         ]
         exe = build(exports, tmp_path / f"b{int(single)}", "drive")
         lines, want = [], []
-        for a, c in enumerate((ctl, with_h)):
+        for a, c in enumerate((ctl, with_h, rc)):
             law = ExportedLaw(c)
             lines.append(f"R {a}")
             for rk, yk in zip(r, y, strict=True):
