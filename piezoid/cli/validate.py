@@ -64,6 +64,11 @@ def json_path(html_path: str) -> str:
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
 @click.option(
+    "--feedback-ts",
+    type=float,
+    help="Slower feedback period [s] of the multirate comparison (default 5 x the plant's Ts).",
+)
+@click.option(
     "--ptp",
     help="Point-to-point moves [um], comma-separated, shaped by fhan (type-1 plants; "
     "default 1,10,100,300).",
@@ -133,6 +138,7 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         noise_rms=opts["noise"],
         seed=opts["seed"],
         criteria=criteria,
+        feedback_ts=opts["feedback_ts"],
     )
     _finish(ctx, opts, doc, html_text, out_json)
 

@@ -70,6 +70,10 @@ class RDPIModel:
         Which way the model was identified (sets the sign of d).
     creep : CreepBank, optional
         Creep lags of the input added to the output (None: no creep).
+    max_rate : float or None
+        Input rates |x'| above this (unit of x per s) are clamped to it in the rate terms:
+        the range the model was identified on (set for fitted inverse models, so a step
+        in the reference does not throw the operators' states).
     """
 
     c0: float
@@ -82,11 +86,14 @@ class RDPIModel:
     initial_state: np.ndarray
     direction: str = "forward"
     creep: CreepBank | None = None
+    max_rate: float | None = None
 
     def predict(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Model output for input ``x`` sampled at period ``dt`` [s]."""
         x = np.asarray(x, dtype=np.float64).ravel()
-        f, _ = rate_play(x, self.thresholds, self.c3, self.c4, dt, self.initial_state)
+        f, _ = rate_play(
+            x, self.thresholds, self.c3, self.c4, dt, self.initial_state, max_rate=self.max_rate
+        )
         out = self.c1 * x**3 + self.c2 * x + f @ self.d + self.c0
         if self.creep is not None:
             out = out + self.creep.predict(x, dt)
@@ -103,6 +110,7 @@ class RDPIModel:
             "c4": self.c4,
             "thresholds": self.thresholds.tolist(),
             "initial_state": self.initial_state.tolist(),
+            **({"max_rate": self.max_rate} if self.max_rate is not None else {}),
         }
         if self.creep is not None:
             out["creep"] = self.creep.to_params()
@@ -127,6 +135,7 @@ class RDPIModel:
                 y0,
                 direction,
                 creep,
+                float(p["max_rate"]) if p.get("max_rate") is not None else None,
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise ParameterError(f"RDPI parameters are incomplete or malformed: {exc}") from None
@@ -311,5 +320,7 @@ def fit_rdpi(
         initial_state=np.zeros(n_op),
         direction=direction,
         creep=CreepBank(taus, theta[2 + n_op : 2 + n_op + taus.size]) if taus.size else None,
+        # the inverse is run on references (steps): clamp its rate to what it was fitted on
+        max_rate=float(max_rate) if direction == "inverse" else None,
     )
     return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))
