@@ -151,10 +151,12 @@ def export_c(
         except (KeyError, TypeError) as exc:
             raise ParameterError(f"{hysteresis_where}: parameters incomplete ({exc})") from None
     if multirate:
-        part.fields.append("real u_ff;")
-        part.reset.append("s->u_ff = 0;")
+        part.fields += ["real u_ff;", "real u_fb;"]
+        part.reset += ["s->u_ff = 0;", "s->u_fb = 0;"]
     try:
-        part.add(feedback_part(controller, ts, v_range, lit))
+        part.add(
+            feedback_part(controller, ts, v_range, lit, with_feedforward=hysteresis is not None)
+        )
     except (KeyError, TypeError) as exc:
         raise ParameterError(f"the {method} controller lacks {exc}") from None
 
@@ -165,6 +167,13 @@ def export_c(
     else:
         ff_expr = "sat(ff_eval(s, r_um))"
     u_ff = "s->u_ff" if multirate else ff_expr
+    if multirate:  # the feedback part is held between feedback samples
+        ctl_tail = (
+            "    {\n        real u = law_step(s, r_um, rdot, rddot, y_um, u_ff);\n"
+            "        s->u_fb = u - u_ff;\n        return u;\n    }"
+        )
+    else:
+        ctl_tail = "    return law_step(s, r_um, rdot, rddot, y_um, u_ff);"
     reset_i = "    int i;\n" if any(re.search(r"\bi\b", line) for line in part.reset) else ""
     funcs = [
         f"void {prefix}_ctl_reset({state} *s)\n{{\n{reset_i}"
@@ -178,7 +187,7 @@ def export_c(
     s->r_prev = r_um;
     s->rdot_prev = rdot;
     if (s->n_ref < 2) ++s->n_ref;
-    return law_step(s, r_um, rdot, rddot, y_um, u_ff);
+{ctl_tail}
 }}""",
     ]
     if multirate:
@@ -188,7 +197,8 @@ def export_c(
             else f"    s->u_ff = {ff_expr};\n"
         )
         funcs.append(
-            f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}    return s->u_ff;\n}}"
+            f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}"
+            "    return sat(s->u_ff + s->u_fb);\n}"
         )
 
     n_ratio = int(controller["gains"]["N"]) if multirate else 1
@@ -201,10 +211,13 @@ def export_c(
         f"call {prefix}_ctl_step once per sample.",
     ]
     if multirate:
-        lines.append(
-            f"Multirate: call {prefix}_ff_step {n_ratio} times per feedback sample "
-            f"(every Ts/N = {ff_dt:.17g} s) with the reference at that rate."
-        )
+        lines += [
+            f"Multirate (Zareinejad et al. 2009): the feedforward runs N = {n_ratio} times per",
+            f"feedback sample (every Ts/N = {ff_dt:.17g} s), the feedback part is held over Ts.",
+            f"At a feedback instant call {prefix}_ff_step(r) and then {prefix}_ctl_step(r, y) and",
+            f"apply the latter; at the N - 1 fast instants between, apply {prefix}_ff_step(r),",
+            "which returns sat(u_ff + u_fb held).",
+        ]
     lines += [
         "Units: reference r_um and measurement y_um in micrometres, drive in volts.",
         f"Saturation: the drive is limited to {dbl(v_range[0])} .. {dbl(v_range[1])} V.",
@@ -216,7 +229,7 @@ def export_c(
     if hysteresis is not None:
         lines.append(
             "Feedforward: the inverse hysteresis model on the reference, clipped to the saturation"
-            + (", updated by " + f"{prefix}_ff_step." if multirate else ".")
+            + (f", updated by {prefix}_ff_step." if multirate else ".")
         )
     else:
         lines.append("Feedforward: none (export with --hysteresis to include the inverse model).")
@@ -231,7 +244,7 @@ def export_c(
     ]
     if multirate:
         proto += [
-            "/* one feedforward update at Ts/N: reference [um] -> feedforward drive [V] */",
+            "/* one fast step at Ts/N: reference [um] -> drive [V], the feedback part held */",
             f"{real} {prefix}_ff_step({state} *s, {real} r_um);",
         ]
     defines = [

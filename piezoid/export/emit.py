@@ -184,100 +184,166 @@ def _repetitive(gains: dict[str, float], lit: Lit) -> Part:
     from piezoid.design.laws import _Repetitive
 
     rc = _Repetitive(gains)
-    if rc.delay < 1:
-        raise ParameterError(f"RC delay N - m1 = {rc.delay} must be >= 1")
-    p = Part()
-    p.consts += [lit.const("RC_ALPHA", rc.alpha), lit.const("RC_KR", rc.kr)]
-    p.fields += [f"real rc_buf[{rc.delay}];", "int rc_k;", "real rc_q;"]
-    p.reset += [
-        f"for (i = 0; i < {rc.delay}; ++i) s->rc_buf[i] = 0;",
-        "s->rc_k = 0;",
-        "s->rc_q = 0;",
+    n, m, p_ord, size = rc.n, rc.m, rc.p, rc.size
+    ntap = len(rc.taps)
+    part = Part()
+    part.consts += [lit.const("RC_KR", rc.kr)]
+    if ntap:
+        part.consts.append(lit.array("RC_TAPS", rc.taps))
+        q_code = f"""        int i, idx = s->rc_ib;
+        real val = 0;
+        for (i = 0; i < {ntap}; ++i) {{
+            if (s->rc_k + {m - n - p_ord} + i >= 0) val += RC_TAPS[i] * s->rc_x[idx];
+            idx = idx + 1 == {size} ? 0 : idx + 1;
+        }}
+        s->rc_qa = val;"""
+        what = f"zero-phase binomial low-pass of order {p_ord}"
+    else:
+        part.consts.append(lit.const("RC_ALPHA", rc.alpha))
+        q_code = f"""        real old = s->rc_k + {m - n} >= 0 ? s->rc_x[s->rc_ib] : 0;
+        s->rc_qa = RC_ALPHA * s->rc_qa + (1 - RC_ALPHA) * old;"""
+        what = "first-order filter Gf = (1-alpha) / (1 - alpha z^-1)"
+    part.fields += [
+        f"real rc_x[{size}];",
+        f"real rc_q[{n}];",
+        "real rc_qa;",
+        "int rc_k;",
+        "int rc_ix;",
+        "int rc_iq;",
+        "int rc_ij;",
+        "int rc_ib;",
     ]
-    p.funcs.append(
-        f"""/* repetitive block kR Gf z^-(N-m1) / (1 - Gf z^-(N-m1)),
-   Gf = (1-alpha) z / (z - alpha): a ring buffer of N - m1 = {rc.delay} samples
-   (N = {rc.n}, m1 = {rc.m1}) */
+    part.reset += [
+        f"for (i = 0; i < {size}; ++i) s->rc_x[i] = 0;",
+        f"for (i = 0; i < {n}; ++i) s->rc_q[i] = 0;",
+        "s->rc_qa = 0;",
+        "s->rc_k = 0;",
+        "s->rc_ix = 0;",
+        "s->rc_iq = 0;",
+        f"s->rc_ij = {m % n};",
+        f"s->rc_ib = {(m - n - p_ord) % size};",
+    ]
+    before = "    rc_ahead(s);\n" if m == 0 else ""
+    after = "    rc_ahead(s);\n" if m > 0 else ""
+    part.funcs.append(
+        f"""/* repetitive control: internal model of period N = {n} with lead m = {m} and a
+   {what}; ring buffers of the memory input x = q + e ({size} samples) and of q ({n}) */
+static void rc_ahead(piezoid_ctl_state *s)
+{{
+    {{
+{q_code}
+    }}
+    s->rc_q[s->rc_ij] = s->rc_qa;
+}}
+
 static real rc_step(piezoid_ctl_state *s, real e)
 {{
-    real old = s->rc_buf[s->rc_k];
-    s->rc_q = RC_ALPHA * s->rc_q + (1 - RC_ALPHA) * old;
-    s->rc_buf[s->rc_k] = s->rc_q + e;
-    s->rc_k = s->rc_k + 1 == {rc.delay} ? 0 : s->rc_k + 1;
-    return RC_KR * s->rc_q;
+{before}    s->rc_x[s->rc_ix] = s->rc_q[s->rc_iq] + e;
+{after}    if (s->rc_k < {size}) ++s->rc_k;
+    s->rc_ix = s->rc_ix + 1 == {size} ? 0 : s->rc_ix + 1;
+    s->rc_iq = s->rc_iq + 1 == {n} ? 0 : s->rc_iq + 1;
+    s->rc_ij = s->rc_ij + 1 == {n} ? 0 : s->rc_ij + 1;
+    s->rc_ib = s->rc_ib + 1 == {size} ? 0 : s->rc_ib + 1;
+    return RC_KR * s->rc_qa;
 }}"""
     )
-    p.notes.append(f"repetitive ring buffer of {rc.delay} samples (N = {rc.n}, m1 = {rc.m1})")
-    return p
+    part.notes.append(f"repetitive ring buffers of {size} and {n} samples (N = {n}, lead {m})")
+    return part
 
 
-def _smc(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
-    from piezoid.design.smc import SMCLaw
+def _smc(
+    doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit, with_ff: bool
+) -> Part:
+    from piezoid.design.laws import SMCLaw
 
     law = SMCLaw(doc["gains"], doc["extra"]["first_order"], ts, v_range)
     p = Part()
     p.consts += [
         lit.const("SMC_LAM", law.lam),
         lit.const("SMC_ETA", law.eta),
+        lit.const("SMC_PHI", law.phi),
         lit.const("SMC_T", law.T),
         lit.const("SMC_K", law.K),
         lit.const("SMC_A", law.a),
     ]
     p.fields += ["real smc_ie;", "real smc_psi;"]
     p.reset += ["s->smc_ie = 0;", "s->smc_psi = 0;"]
+    base = "u_ff" if with_ff else "r / SMC_K"
+    unused = "" if with_ff else "\n    (void)u_ff;"
+    fabs = "fabsf" if lit.single else "fabs"
     p.funcs.append(
-        """/* integral sliding mode: S = e + lam int(e), psi_av low-passed eta sign(S),
-   u = (T (r' + lam e) + r + T psi_av) / K */
+        f"""/* integral sliding mode with a boundary layer phi and conditional integration:
+   S = e + lam int(e), psi low-passed eta sat(S / phi) (sign(S) for phi = 0),
+   u = sat({base} + T (r' + lam e + psi) / K); the integral holds while the output
+   saturates or while integrating would push a saturated switch further out */
 static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
-{
+{{
     real e = r - y;
-    real sv;
-    (void)rddot;
-    (void)u_ff;
-    s->smc_ie += TS * e;
-    sv = e + SMC_LAM * s->smc_ie;
-    s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sign_of(sv);
-    return sat((SMC_T * (rdot + SMC_LAM * e) + r + SMC_T * s->smc_psi) / SMC_K);
-}"""
+    real ie_prev = s->smc_ie;
+    real sv = e + SMC_LAM * (ie_prev + TS * e);
+    real lim = {fabs}(e + SMC_LAM * ie_prev);
+    real sw, u, out;
+    (void)rddot;{unused}
+    if (lim < SMC_PHI) lim = SMC_PHI;
+    if ({fabs}(sv) <= lim)
+        s->smc_ie = ie_prev + TS * e;
+    else
+        sv = e + SMC_LAM * ie_prev;
+    sw = sv * sv >= SMC_PHI * SMC_PHI ? sign_of(sv) : sv / SMC_PHI;
+    s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
+    u = {base} + SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K;
+    out = sat(u);
+    if (out != u) s->smc_ie = ie_prev;
+    return out;
+}}"""
     )
     return p
 
 
-def _backstepping(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
-    from piezoid.design.backstepping import BacksteppingLaw
+def _backstepping(
+    doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit, with_ff: bool
+) -> Part:
+    from piezoid.design.laws import BacksteppingLaw
 
     law = BacksteppingLaw(doc["gains"], doc["extra"]["second_order"], ts, v_range)
     p = Part()
     p.consts += [
         lit.const("BS_K1", law.k1),
         lit.const("BS_K2", law.k2),
+        lit.const("BS_KI", law.ki),
         lit.const("BS_BETA", law.beta),
         lit.const("BS_A1", law.a1),
         lit.const("BS_A0", law.a0),
         lit.const("BS_DELTA", law.delta),
         lit.const("BS_ALPHA", law.alpha),
     ]
-    p.fields += ["real bs_x_prev;", "real bs_v_f;", "int bs_started;"]
-    p.reset += ["s->bs_x_prev = 0;", "s->bs_v_f = 0;", "s->bs_started = 0;"]
+    p.fields += ["real bs_x_prev;", "real bs_xd;", "real bs_z;", "int bs_started;"]
+    p.reset += ["s->bs_x_prev = 0;", "s->bs_xd = 0;", "s->bs_z = 0;", "s->bs_started = 0;"]
+    u = "w - r * BS_A0 / BS_DELTA + u_ff" if with_ff else "w"
+    unused = "" if with_ff else "\n    (void)u_ff;"
     p.funcs.append(
-        """/* backstepping on x'' + a1 x' + a0 x = delta u: velocity by a low-passed difference,
-   e1 = x - xr, v = xr' - k1 e1, e2 = x' - v,
-   u = (a1 x' + a0 x + v' - k2 e2 - beta sign(e2)) / delta */
+        f"""/* backstepping with integral action on x'' + a1 x' + a0 x = delta u: velocity by a
+   low-passed difference, e1 = x - xr, z += Ts e1, v = xr' - k1 e1 - ki z, e2 = x' - v,
+   w = (a1 x' + a0 x + v' - k2 e2 - beta sign(e2)) / delta, u = sat({u});
+   the integral holds while the output saturates */
 static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
-{
+{{
     real raw = s->bs_started ? (y - s->bs_x_prev) / TS : 0;
-    real xd, e1, v, e2, v_dot;
-    (void)u_ff;
+    real e1, v, e2, v_dot, w, u, out;{unused}
     s->bs_started = 1;
     s->bs_x_prev = y;
-    s->bs_v_f = BS_ALPHA * s->bs_v_f + (1 - BS_ALPHA) * raw;
-    xd = s->bs_v_f;
+    s->bs_xd = BS_ALPHA * s->bs_xd + (1 - BS_ALPHA) * raw;
     e1 = y - r;
-    v = rdot - BS_K1 * e1;
-    e2 = xd - v;
-    v_dot = rddot - BS_K1 * (xd - rdot);
-    return sat((BS_A1 * xd + BS_A0 * y + v_dot - BS_K2 * e2 - BS_BETA * sign_of(e2)) / BS_DELTA);
-}"""
+    s->bs_z += TS * e1;
+    v = rdot - BS_K1 * e1 - BS_KI * s->bs_z;
+    e2 = s->bs_xd - v;
+    v_dot = rddot - BS_K1 * (s->bs_xd - rdot) - BS_KI * e1;
+    w = (BS_A1 * s->bs_xd + BS_A0 * y + v_dot - BS_K2 * e2 - BS_BETA * sign_of(e2)) / BS_DELTA;
+    u = {u};
+    out = sat(u);
+    if (out != u) s->bs_z -= TS * e1;
+    return out;
+}}"""
     )
     return p
 
@@ -285,14 +351,13 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
 def _pid_family(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
     """PID, multirate and RC, with what type-1 (walking) designs add, as design/laws.py:
     the sensor low-pass H on y and a copy on r, the velocity and acceleration
-    feedforward ``kf r' + ka r''``, and for a type-1 plant the RC in series with the PID."""
+    feedforward ``kf r' + ka r''``; the RC (plug-in) corrects the PID's reference."""
     method = doc["method"]
     gains = doc["extra"]["pid_gains"] if method == "rc" else doc["gains"]
     p = Part()
     p.add(_pid(gains, ts, v_range, lit))
     h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
     kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
-    in_series = doc.get("extra", {}).get("plant_type") == 1
     body = []
     if h_blk is not None:
         b, a = np.asarray(h_blk["b"], float), np.asarray(h_blk["a"], float)
@@ -307,15 +372,12 @@ def _pid_family(doc: dict[str, Any], ts: float, v_range: tuple[float, float], li
         body.append("u_ff = u_ff + FF_KF * rdot + FF_KA * rddot;")
     else:
         body += ["(void)rdot;", "(void)rddot;"]
-    if in_series:
-        body.append("return pid_step(s, r + extra, y, u_ff);")
-    else:
-        body.append("return pid_step(s, r, y, u_ff + extra);")
+    body.append("return pid_step(s, r + extra, y, u_ff);")
     parts = [
         "the PID",
         "a sensor low-pass H on y and r" if h_blk is not None else "",
         "velocity and acceleration feedforward" if kf or ka else "",
-        ("the RC in series" if in_series else "the RC output added") if method == "rc" else "",
+        "the RC output correcting the PID's reference" if method == "rc" else "",
     ]
     lines = "".join(f"    {x}\n" for x in body)
     p.funcs.append(
@@ -331,9 +393,9 @@ def _pid_family(doc: dict[str, Any], ts: float, v_range: tuple[float, float], li
 KNOWN_GAINS: dict[str, frozenset[str]] = {
     "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step", "kf", "ka"}),
     "multirate": frozenset({"kp", "ki", "kd", "kb", "tau_f", "N"}),
-    "rc": frozenset({"N", "m1", "m2", "alpha", "kR"}),
-    "smc": frozenset({"lam", "eta", "tau"}),
-    "backstepping": frozenset({"k1", "k2", "beta", "m_over_kd"}),
+    "rc": frozenset({"N", "m1", "m2", "alpha", "kR", "q_order"}),
+    "smc": frozenset({"lam", "eta", "tau", "phi"}),
+    "backstepping": frozenset({"k1", "k2", "ki", "beta", "m_over_kd"}),
 }
 #: Parameters of each hysteresis model that the C inverse implements.
 KNOWN_PARAMS: dict[str, frozenset[str]] = {
@@ -363,8 +425,20 @@ def _refuse_unknown(mapping: dict[str, Any], known: frozenset[str], what: str) -
         )
 
 
-def feedback_part(doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit) -> Part:
-    """The feedback law ``law_step(s, r, rdot, rddot, y, u_ff)`` of a controller artifact."""
+def feedback_part(
+    doc: dict[str, Any],
+    ts: float,
+    v_range: tuple[float, float],
+    lit: Lit,
+    *,
+    with_feedforward: bool = False,
+) -> Part:
+    """The feedback law ``law_step(s, r, rdot, rddot, y, u_ff)`` of a controller artifact.
+
+    ``with_feedforward``: an inverse-hysteresis feedforward is exported too; SMC and
+    backstepping then use it in place of their model's static inverse, as
+    :func:`piezoid.design.laws.controller_law` does.
+    """
     method = doc["method"]
     if method in KNOWN_GAINS:
         _refuse_unknown(doc["gains"], KNOWN_GAINS[method], f"the {method} controller's gains")
@@ -400,10 +474,10 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     if method in ("pid", "multirate", "rc"):
         return _pid_family(doc, ts, v_range, lit)
     if method == "smc":
-        p.add(_smc(doc, ts, v_range, lit))
+        p.add(_smc(doc, ts, v_range, lit, with_feedforward))
         return p
     if method == "backstepping":
-        p.add(_backstepping(doc, ts, v_range, lit))
+        p.add(_backstepping(doc, ts, v_range, lit, with_feedforward))
         return p
     raise ParameterError(f"a {method} controller has no discrete feedback law to export")
 

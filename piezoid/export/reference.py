@@ -12,9 +12,11 @@ hysteresis inverses), so the generated C can be checked against it sample by sam
   differences are not causal;
 * the inverse-hysteresis feedforward runs on the reference and is clipped to the
   amplifier range, ``u_ff = sat(H⁻¹[r])``, then enters the law as ``u_ff``;
-* for a multirate controller the feedforward runs on its own at ``Ts / N``
-  (:meth:`ExportedLaw.ff_step`, called N times per feedback sample) and the feedback
-  sample uses the latest feedforward value.
+* for a multirate controller (with a feedforward) the loop runs as
+  :func:`piezoid.validate.loop.simulate_loop` runs it: the feedforward at ``Ts / N``
+  (:meth:`ExportedLaw.ff_step`, N calls per feedback sample), the feedback law at
+  ``Ts`` on the feedforward of its instant, and the feedback part ``u - u_ff`` held
+  in between, so every fast step drives ``sat(u_ff + u_fb)``.
 """
 
 from __future__ import annotations
@@ -156,7 +158,9 @@ class ExportedLaw:
 
         self.ts = controller_period(self.controller)
         self.v_range = controller_v_range(self.controller)
-        self.law = controller_law(self.controller, self.ts, self.v_range)
+        self.law = controller_law(
+            self.controller, self.ts, self.v_range, with_feedforward=self.hysteresis is not None
+        )
         self.inv = (
             None
             if self.hysteresis is None
@@ -167,6 +171,7 @@ class ExportedLaw:
         self.r_prev = 0.0
         self.rdot_prev = 0.0
         self.u_ff = 0.0
+        self.u_fb = 0.0
 
     def _ff(self, r: float) -> float:
         if self.inv is None:
@@ -175,11 +180,12 @@ class ExportedLaw:
         return min(max(self.inv(r), lo), hi)
 
     def ff_step(self, r_um: float) -> float:
-        """Multirate only: one feedforward update at ``Ts / N``; the clipped drive [V]."""
+        """Multirate only: one fast step at ``Ts / N``; ``sat(u_ff + u_fb held)`` [V]."""
         if not self.multirate:
             raise ParameterError("ff_step exists for multirate controllers only")
         self.u_ff = self._ff(r_um)
-        return self.u_ff
+        lo, hi = self.v_range
+        return min(max(self.u_ff + self.u_fb, lo), hi)
 
     def step(self, r_um: float, y_um: float) -> float:
         """One feedback sample: reference and measurement [µm] -> saturated drive [V]."""
@@ -188,4 +194,6 @@ class ExportedLaw:
         self.r_prev, self.rdot_prev = r_um, rdot
         self.n = min(self.n + 1, 2)
         u_ff = self.u_ff if self.multirate else self._ff(r_um)
-        return float(self.law(r_um, rdot, rddot, y_um, u_ff))
+        u = float(self.law(r_um, rdot, rddot, y_um, u_ff))
+        self.u_fb = u - u_ff
+        return u

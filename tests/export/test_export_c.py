@@ -69,19 +69,22 @@ def _commands_and_reference(controllers, single: bool):
         lines.append(f"R {a}")
         n_ff = int(ctl["gains"]["N"]) if m == "multirate" else 0
         for k in range(r.size):
-            if n_ff:
-                # the reference between samples, at the feedforward rate
-                r0 = r[k - 1] if k else r[0]
-                for j in range(1, n_ff + 1):
-                    rf = r0 + (r[k] - r0) * j / n_ff
-                    if single:
-                        rf = float(np.float32(rf))
-                    lines.append(f"F {a} {rf:.17g}")
-                    expected.append(law.ff_step(rf))
-                    labels.append((m, h, "ff"))
+            if n_ff:  # the fast step at the feedback instant comes first
+                lines.append(f"F {a} {r[k]:.17g}")
+                expected.append(law.ff_step(r[k]))
+                labels.append((m, h, "ff"))
             lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
             expected.append(law.step(r[k], y[k]))
             labels.append((m, h, "u"))
+            # the fast steps between feedback samples, on the reference interpolated
+            r1 = r[k + 1] if k + 1 < r.size else r[k]
+            for j in range(1, n_ff):
+                rf = r[k] + (r1 - r[k]) * j / n_ff
+                if single:
+                    rf = float(np.float32(rf))
+                lines.append(f"F {a} {rf:.17g}")
+                expected.append(law.ff_step(rf))
+                labels.append((m, h, "ff"))
         # a reset gives the same run again: replay the first 100 samples
         lines.append(f"R {a}")
         law.reset()
@@ -144,11 +147,11 @@ def test_header_states_sources_period_units_and_limits(controllers):
     assert "ctl.json (controller, rc, sha256 " + "ab" * 32 in h
     assert "Ts = 0.00020000000000000001 s" in h or "Ts = 0.00019999999999999998 s" in h
     assert "micrometres" in h and "volts" in h and "0.0 .. 150.0 V" in h
-    assert "ring buffer of 250 samples" in h
-    assert "real rc_buf[250];" not in h and "double rc_buf[250];" in h
+    assert "repetitive ring buffers of" in h and "(N = 250," in h
+    assert "real rc_q[250];" not in h and "double rc_q[250];" in h  # statically sized
     # constants with 17 significant digits
-    alpha = ctl["gains"]["alpha"]
-    assert f"RC_ALPHA = {alpha:.17g}" in e.source
+    kr = ctl["gains"]["kR"]
+    assert f"RC_KR = {kr:.17g}" in e.source
     # no heap, no library beyond <math.h>, no mutable file-scope variables
     assert "malloc" not in e.source and "free(" not in e.source
     assert re.findall(r"#include <([^>]+)>", e.source + e.header) == ["math.h"]
@@ -159,7 +162,7 @@ def test_header_states_sources_period_units_and_limits(controllers):
 @pytest.mark.parametrize(
     ("what", "message"),
     [
-        ("gain", "backstepping controller's gains has ki, which the C export does not implement"),
+        ("gain", "backstepping controller's gains has kz, which the C export does not implement"),
         ("param", "the pi hysteresis model has creep, which the C export does not implement"),
         ("blocks", "the pavpf controller lacks 'blocks'"),
         ("nan", "is nan; a C constant must be finite"),
@@ -173,7 +176,7 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
     hyst = None
     if what == "gain":
         ctl = copy.deepcopy(controllers["backstepping"])
-        ctl["gains"]["ki"] = 12.0
+        ctl["gains"]["kz"] = 12.0
     elif what == "param":
         ctl = controllers["pid"]
         hyst = hysteresis_models(TS)["pi"]
