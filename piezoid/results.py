@@ -41,6 +41,7 @@ def hysteresis_artifact(
     train_range: tuple[float | None, float | None] = (None, None),
     *,
     uncertainty: dict[str, Any] | None = None,
+    warnings: list[str] | None = None,
 ) -> dict[str, Any]:
     """The ``hysteresis-model`` artifact of a fit.
 
@@ -64,6 +65,8 @@ def hysteresis_artifact(
         Bootstrap intervals
         (:func:`~piezoid.hysteresis.bootstrap.bootstrap_hysteresis`), stored as the
         artifact's ``uncertainty``.
+    warnings : list of str, optional
+        Reasons a poor fit was kept (``--accept-poor-fit``), stored as ``warnings``.
     """
     from piezoid.artifacts import make_artifact
     from piezoid.hysteresis.fitting import evaluate
@@ -84,6 +87,7 @@ def hysteresis_artifact(
         "params": fit.params,
         "metrics": {"train": fit.train, "validation": validation},
         "fit": fit.info,
+        "warnings": list(warnings or []),
         "units": {
             "input": train.units["input" if fwd else "output"],
             "output": train.units["output" if fwd else "input"],
@@ -103,6 +107,7 @@ def plant_artifact(
     band_hz: tuple[float | None, float | None] = (None, None),
     extra: dict[str, Any] | None = None,
     uncertainty: dict[str, Any] | None = None,
+    warnings: list[str] | None = None,
 ) -> dict[str, Any]:
     """The ``plant-model`` artifact of a plant fit.
 
@@ -122,12 +127,16 @@ def plant_artifact(
     uncertainty : dict, optional
         Bootstrap intervals (:func:`~piezoid.plant.bootstrap.bootstrap_plant`), stored
         as the artifact's ``uncertainty``.
+    warnings : list of str, optional
+        Reasons a poor fit was kept (``--accept-poor-fit``), added to ``warnings``.
     """
     from piezoid.artifacts import make_artifact
     from piezoid.plant.identify import plant_body
 
     body = plant_body(pf)
     body["method"] = method
+    if warnings:
+        body["warnings"] = [*body.get("warnings", []), *warnings]
     if uncertainty is not None:
         body["uncertainty"] = uncertainty
     prov = {**provenance, "method": method, "weights": weights, "band_hz": list(band_hz)}

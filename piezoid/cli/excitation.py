@@ -264,7 +264,9 @@ def _write_plan(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: flo
     items = identification_plan(fs, limits, quick=bool(opts["quick"]), dense=dense)
     paths = [out / f"{it.stem}.drive.csv" for it in items] + [out / "plan.json"]
     if out.is_dir():
-        check_outputs(*[str(p) for p in paths], overwrite=bool(opts["overwrite"]))
+        check_outputs(
+            *[str(p) for p in paths], overwrite=bool(opts["overwrite"]), inputs=[opts["refine"]]
+        )
     elif not out.parent.is_dir() and str(out.parent):
         raise OutputExistsError(f"{out}: directory {out.parent} does not exist")
     drives = []

@@ -147,6 +147,11 @@ def inverse_path(path: str) -> str:
     "visited its minimum and maximum, so the unknown initial state no longer matters).",
 )
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write loop plots (PNG).")
+@click.option(
+    "--accept-poor-fit",
+    is_flag=True,
+    help="Write the artifact (reason in its warnings) even when the training R² is below 0.5.",
+)
 @log_options
 @jobs_option
 @output_option()
@@ -168,8 +173,18 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             outs["inverse"] = inverse_path(base)
         return outs
 
+    from piezoid.checks import check_positive
+
+    for key, name in (("operators", "--operators"), ("deadzones", "--deadzones")):
+        check_positive(opts[key], name)
+    for key, name in (("delays", "--delays"), ("hidden", "--hidden"), ("epochs", "--epochs")):
+        check_positive(opts[key], name)
+    check_positive(opts["smooth"], "--smooth", allow_zero=True)
+    inputs = [log_path, *opts["validate_paths"]]
     if not all_channels:
-        check_outputs(*outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"])
+        check_outputs(
+            *outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"], inputs=inputs
+        )
     t0, t1 = parse_range(opts["train_range"], "--train-range")
 
     from piezoid.artifacts import save_artifact
@@ -183,6 +198,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             *[p for ch in channels for p in outputs_for(ch).values()],
             opts["plot"],
             overwrite=opts["overwrite"],
+            inputs=inputs,
         )
     held_all = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
 
@@ -213,6 +229,16 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                 progress=_progress() if opts["model"] == "tdnn" else None,
                 creep=opts["creep"],
             )
+            from piezoid.checks import hysteresis_fit_problems
+
+            poor = hysteresis_fit_problems(fit.train)
+            if poor and not opts["accept_poor_fit"]:
+                from piezoid.errors import PoorFitError
+
+                raise PoorFitError(
+                    f"{train.source}: {direction} {fit.model_name}: {'; '.join(poor)}; "
+                    "nothing written (--accept-poor-fit keeps it)"
+                )
             creep_warning = fit.info.get("creep", {}).get("warning")
             if creep_warning and direction == directions[0]:
                 note(ctx, f"warning: {train.source}: {creep_warning}")
@@ -246,7 +272,13 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                 if opts["model"] in ("pi", "mpi"):
                     boot["uncertainty"] = uncertainty
             body = hysteresis_artifact(
-                fit, train, held_out, validation, (t0, t1), uncertainty=uncertainty
+                fit,
+                train,
+                held_out,
+                validation,
+                (t0, t1),
+                uncertainty=uncertainty,
+                warnings=poor,
             )
             docs.append((outputs[direction], body))
             fits.append(fit)

@@ -55,7 +55,11 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
     initial state is unknown: the printed error is scored from where the input has
     visited its minimum and maximum (see --score-all), or from the start with --history.
     """
-    check_outputs(opts["output"], overwrite=opts["overwrite"])
+    check_outputs(
+        opts["output"],
+        overwrite=opts["overwrite"],
+        inputs=[model_path, log_path, *([opts["history_path"]] if opts["history_path"] else [])],
+    )
     import numpy as np
 
     from piezoid.artifacts import load_artifact

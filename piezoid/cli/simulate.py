@@ -227,7 +227,9 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
         raise click.UsageError(f"--drive takes the signal from the file; drop {flags}")
     if opts["allow_jitter"] and opts["drive"] is None:
         raise click.UsageError("--allow-jitter applies to --drive only")
-    check_outputs(str(out), overwrite=bool(opts["overwrite"]))
+    check_outputs(
+        str(out), overwrite=bool(opts["overwrite"]), inputs=[opts["stage"], opts["drive"]]
+    )
 
     if opts["drive"] is not None:
         from piezoid.excitation import check_drive, read_drive

@@ -64,6 +64,11 @@ def json_path(html_path: str) -> str:
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
 @click.option(
+    "--feedback-ts",
+    type=float,
+    help="Slower feedback period [s] of the multirate comparison (default 5 x the plant's Ts).",
+)
+@click.option(
     "--ptp",
     help="Point-to-point moves [um], comma-separated, shaped by fhan (type-1 plants; "
     "default 1,10,100,300).",
@@ -97,9 +102,32 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
     A plant with an integrator (a walking stage) is run as identified, without
     hysteresis: feedback, feedback + velocity feedforward and + RC, on point-to-point
     moves shaped by fhan (--ptp, --settle-band) and on a 2.5 Hz, 50 um sine.
+
+    Exit code 3 when an acceptance criterion fails or when any loop is unbounded (with
+    or without criteria).
     """
+    from piezoid.errors import OptionError
+
+    if Path(opts["output"]).suffix.lower() not in (".html", ".htm"):
+        raise OptionError(
+            f"-o {opts['output']}: the report is HTML; name an .html file "
+            "(the JSON report is written beside it)"
+        )
     out_json = json_path(opts["output"])
-    check_outputs(opts["output"], out_json, overwrite=opts["overwrite"])
+    stage_file = opts["stage"] if opts["stage"] and Path(opts["stage"]).is_file() else None
+    check_outputs(
+        opts["output"],
+        out_json,
+        overwrite=opts["overwrite"],
+        inputs=[
+            *opts["plant_paths"],
+            *opts["controller_paths"],
+            *opts["hysteresis_paths"],
+            opts["pose_path"],
+            opts["reference_path"],
+            stage_file,
+        ],
+    )
     from piezoid.validate.run import run_pose_report, run_report
 
     criteria = {
@@ -133,6 +161,7 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         noise_rms=opts["noise"],
         seed=opts["seed"],
         criteria=criteria,
+        feedback_ts=opts["feedback_ts"],
     )
     _finish(ctx, opts, doc, html_text, out_json)
 

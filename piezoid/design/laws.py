@@ -5,6 +5,14 @@ becomes ``law(r, rdot, rddot, y, u_ff) -> u``: PAVPF and PVPF run their stored
 difference equations, PID (and multirate) its back-calculation law, RC the PID with the
 repetitive block added, SMC and backstepping their own nonlinear laws. The output is
 saturated to the amplifier range.
+
+Every law adds the inverse-hysteresis feedforward ``u_ff`` [V]: ``u = sat(u_ff + u_fb)``.
+The model-based laws (SMC, backstepping) contain a static inverse of their own linear
+model, ``r / K`` (K the model's DC gain [µm/V]); with a feedforward
+(``with_feedforward=True``) that term is replaced by ``u_ff``, as seed 001 puts the
+inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and seed 004 its
+inverse network in front of backstepping. Each law is a small state machine (a class
+whose ``__call__`` is one sample) so it can be written out for a target as it stands.
 """
 
 from __future__ import annotations
@@ -16,7 +24,11 @@ import numpy as np
 
 from piezoid.errors import ParameterError
 
-__all__ = ["controller_law"]
+__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law", "rc_filter_taps"]
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0 else (-1.0 if x < 0 else 0.0)
 
 
 class _Filter:
@@ -38,28 +50,184 @@ class _Filter:
         return out
 
 
+def rc_filter_taps(order: int) -> list[float]:
+    """Zero-phase binomial low-pass ``((z^-1 + 2 + z) / 4)^order`` as 2 order + 1 taps."""
+    taps = np.ones(1)
+    for _ in range(order):
+        taps = np.convolve(taps, [0.25, 0.5, 0.25])
+    return [float(v) for v in taps]
+
+
 class _Repetitive:
-    """``kR Gf z^(-N+m1+m2) / (1 - Gf z^(-N+m1))`` on the error, with a ring buffer."""
+    """``kR Q z^(-N+m) / (1 - Q z^(-N))`` on the error: an internal model of period N.
+
+    Q is the paper's ``Gf = (1-alpha) / (1 - alpha z^-1)`` or, with a gain ``q_order`` = p,
+    the zero-phase low-pass ``((z^-1 + 2 + z)/4)^p`` (its p samples of look-ahead come
+    from the memory, a period back). The lead m < N is realised by running the memory m
+    samples ahead. State: ring buffers of the memory input x = q + e and of q. Per sample k::
+
+        q[k+m] = Q{x}[k+m-N]                  (alpha q[k+m-1] + (1-alpha) x[k+m-N] for Gf)
+        x[k] = q[k] + e[k]
+        u_rc = kR q[k+m]
+    """
 
     def __init__(self, g: dict[str, float]) -> None:
-        self.n, self.m1, self.kr, self.alpha = int(g["N"]), int(g["m1"]), g["kR"], g["alpha"]
-        self.delay = self.n - self.m1
-        self.buf = np.zeros(self.delay)
+        self.n, self.kr = int(g["N"]), g["kR"]
+        self.alpha = g.get("alpha", 0.0)
+        p = int(g.get("q_order", 0))
+        self.taps = rc_filter_taps(p) if p > 0 else []
+        self.p = p
+        self.m = min(max(int(g["m1"]), 0), self.n - 1 - p)
+        self.size = self.n + 2 * p + 1
+        self.x = [0.0] * self.size
+        self.q = [0.0] * self.n
+        self.q_ahead = 0.0
         self.k = 0
-        self.q = 0.0
+
+    def _ahead(self) -> None:
+        j = self.k + self.m  # the memory sample computed now, used m samples later
+        base = j - self.n
+        if self.taps:
+            val = 0.0
+            for i, c in enumerate(self.taps):
+                idx = base - self.p + i
+                if idx >= 0:
+                    val += c * self.x[idx % self.size]
+            self.q_ahead = val
+        else:
+            old = self.x[base % self.size] if base >= 0 else 0.0
+            self.q_ahead = self.alpha * self.q_ahead + (1 - self.alpha) * old
+        self.q[j % self.n] = self.q_ahead
 
     def __call__(self, e: float) -> float:
-        old = self.buf[self.k % self.delay]  # (q + e) from N - m1 samples ago
-        self.q = self.alpha * self.q + (1 - self.alpha) * old
-        self.buf[self.k % self.delay] = self.q + e
-        self.k += 1
-        return self.kr * self.q
+        k = self.k
+        if self.m == 0:
+            self._ahead()
+        self.x[k % self.size] = self.q[k % self.n] + e
+        if self.m > 0:
+            self._ahead()
+        self.k = k + 1
+        return self.kr * self.q_ahead
+
+
+class SMCLaw:
+    """Discrete integral sliding-mode law (seed 001) on the first-order model K / (T s + 1).
+
+    State: the error integral ``ie`` and the averaged switching term ``psi``. Per sample::
+
+        e = r - y;  ie += Ts e;  S = e + lam ie
+        psi = a psi + (1 - a) eta sat(S / phi)     (a = exp(-Ts / tau); sign(S) if phi = 0)
+        u_fb = T (rdot + lam e + psi) / K
+        u = sat(u_ff + u_fb)      with a feedforward, else sat(r / K + u_fb)
+
+    The integral is not updated while the output saturates, nor while the switch is
+    saturated (|S| > phi) and integrating would push S further out (conditional
+    integration: no wind-up against the amplifier's rails or the switching bound eta).
+    """
+
+    def __init__(
+        self, g: dict[str, float], first: dict[str, float], ts: float, v_range: tuple[float, float]
+    ):
+        self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
+        self.phi = g.get("phi", 0.0)
+        self.T, self.K, self.ts = first["T"], first["K"], ts
+        self.lo, self.hi = v_range
+        self.ie = 0.0
+        self.psi = 0.0
+        self.a = float(np.exp(-ts / self.tau))
+
+    def __call__(self, r: float, rdot: float, y: float, u_ff: float | None = None) -> float:
+        e = r - y
+        ie_prev = self.ie
+        s = e + self.lam * (ie_prev + self.ts * e)
+        if abs(s) <= max(self.phi, abs(e + self.lam * ie_prev)):
+            self.ie = ie_prev + self.ts * e
+        else:  # the switch is saturated and integrating would push S further out
+            s = e + self.lam * ie_prev
+        sw = _sign(s) if s * s >= self.phi * self.phi else s / self.phi
+        self.psi = self.a * self.psi + (1 - self.a) * self.eta * sw
+        u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K
+        u = (r / self.K if u_ff is None else u_ff) + u_fb
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.ie = ie_prev
+        return sat
+
+
+class BacksteppingLaw:
+    """Discrete backstepping law with integral action on the second-order model (seed 004).
+
+    Model ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2), DC gain
+    K = delta / a0. State: the previous measurement, the filtered velocity ``xd`` and the
+    error integral ``z``. Per sample::
+
+        xd = alpha xd + (1 - alpha) (x - x_prev) / Ts
+        e1 = x - r;  z += Ts e1
+        v = rdot - k1 e1 - ki z;          vdot = rddot - k1 (xd - rdot) - ki e1
+        e2 = xd - v
+        w = (a1 xd + a0 x + vdot - k2 e2 - beta sign(e2)) / delta
+        u = sat(w - r / K + u_ff)  with a feedforward, else sat(w)
+
+    While the output saturates the integral is not updated (conditional integration).
+    """
+
+    def __init__(
+        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
+    ):
+        self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
+        self.ki = g.get("ki", 0.0)
+        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
+        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
+        self.x_prev: float | None = None
+        self.xd = 0.0
+        self.z = 0.0
+        self.alpha = float(np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts)))
+
+    def __call__(
+        self, xr: float, xr_dot: float, xr_ddot: float, x: float, u_ff: float | None = None
+    ) -> float:
+        raw = 0.0 if self.x_prev is None else (x - self.x_prev) / self.ts
+        self.x_prev = x
+        self.xd = self.alpha * self.xd + (1 - self.alpha) * raw
+        e1 = x - xr
+        self.z += self.ts * e1
+        v = xr_dot - self.k1 * e1 - self.ki * self.z
+        e2 = self.xd - v
+        v_dot = xr_ddot - self.k1 * (self.xd - xr_dot) - self.ki * e1
+        w = (
+            self.a1 * self.xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * _sign(e2)
+        ) / self.delta
+        u = w if u_ff is None else w - xr * self.a0 / self.delta + u_ff
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.z -= self.ts * e1
+        return sat
 
 
 def controller_law(
-    doc: dict[str, Any], ts: float, v_range: tuple[float, float]
+    doc: dict[str, Any],
+    ts: float,
+    v_range: tuple[float, float],
+    *,
+    with_feedforward: bool = False,
+    period_samples: int | None = None,
 ) -> Callable[..., float]:
-    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact."""
+    """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact.
+
+    Parameters
+    ----------
+    doc : dict
+        A ``controller`` artifact (or body).
+    ts : float
+        Period at which the law is called [s].
+    v_range : (float, float)
+        Amplifier range [V].
+    with_feedforward : bool
+        Whether ``u_ff`` is an inverse-hysteresis feedforward; the model-based laws then
+        use it in place of their own static model inverse (see the module docstring).
+    period_samples : int, optional
+        Repetitive control: the reference's period in samples (N); default the design's.
+    """
     method = doc["method"]
     g = doc["gains"]
     lo, hi = v_range
@@ -77,35 +245,31 @@ def controller_law(
 
         gains = doc["extra"]["pid_gains"] if method == "rc" else g
         pid = PIDLaw(gains, ts, v_range, 0.0)
-        rc = _Repetitive(g) if method == "rc" else None
+        rc = _Repetitive({**g, "N": period_samples or g["N"]}) if method == "rc" else None
         # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
         # followed reference gives no error), velocity and acceleration feedforward
-        # kf ṙ + ka r̈, and the RC in series with the PID, u = C (e + G_RC e), as the RC
-        # bound assumes
+        # kf ṙ + ka r̈. The RC is plugged in at the feedback loop's reference,
+        # u = C (e + G_RC e), the loop its stability bound |Q (1 - kR z^m1 T)| < 1 is for
         h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
         sensor = _Filter(**h_blk) if h_blk is not None else None
         matched = _Filter(**h_blk) if h_blk is not None else None
         kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
-        rc_in_series = doc.get("extra", {}).get("plant_type") == 1
 
         def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
             if sensor is not None:
                 y, r = sensor(y), matched(r)
             extra = rc(r - y) if rc is not None else 0.0
-            u_ff = u_ff + kf * rdot + ka * rddot
-            if rc_in_series:
-                return pid(r + extra, y, u_ff)
-            return pid(r, y, u_ff + extra)
+            return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
 
         return law_pid
     if method == "smc":
-        from piezoid.design.smc import SMCLaw
-
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
     if method == "backstepping":
-        from piezoid.design.backstepping import BacksteppingLaw
-
         bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
     raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")

@@ -15,22 +15,75 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.checks import unbounded_verdict
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.validate.loop import LoopResult, simulate_loop
 
 __all__ = ["Validation", "references", "render_html", "run_validation", "step_metrics"]
 
-#: Controllers whose law adds the inverse-hysteresis feedforward (the model-based laws
-#: SMC and backstepping carry their own feedforward).
-FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate")
+#: Controllers whose law adds the inverse-hysteresis feedforward (SMC and backstepping
+#: replace their own static model inverse by it).
+FF_COMPATIBLE = ("pavpf", "pvpf", "pid", "rc", "multirate", "smc", "backstepping")
+
+#: Periods [s] of the periodic references that run :data:`N_PERIODS` periods and are
+#: scored over the last two (the slower ones, 1 Hz and the 1 s multi-frequency profile,
+#: run about one period, scored after the first tenth: ten periods of them would
+#: multiply the validation's time).
+PERIODS = {
+    "triangle_5hz": 0.2,
+    "sine_5hz": 0.2,
+    "sine_10hz": 0.1,
+    "sine_15hz": 1 / 15,
+    "sine_20hz": 0.05,
+}
+N_PERIODS = 10
+#: References run only for the configurations of the paper table they serve (time).
+REF_CONFIGS = {
+    "triangle_1hz": ("pid", "pid + feedforward", "backstepping", "backstepping + feedforward"),
+    "sine_15hz": ("feedforward only", "pid + feedforward", "smc", "smc + feedforward"),
+}
+#: References the multirate row runs on: its plant runs N times faster, so it is
+#: simulated where it shows (the triangle, a 10 Hz sine, the step).
+MULTIRATE_REFS = ("triangle_5hz", "sine_10hz", "step")
+#: Periods [s] of the slower periodic references (RC's N on them; not run ten times).
+SLOW_PERIODS = {"sine_1hz": 1.0, "triangle_1hz": 1.0, "multi": 1.0}
 
 
-def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
+def step_shaping_accel(plant: tuple[list[float], list[float]], move_um: float) -> float | None:
+    """Acceleration limit a [µm/s²] of the tracking differentiator for a step of move_um.
+
+    The time-optimal move (accelerate, then brake, each for half the move) is given
+    pulses one period of the plant's least-damped resonance long, so the two pulses
+    leave (nearly) no residual vibration: ``a = move / T_m²``. None without a resonance.
+    """
+    poles = np.roots(np.asarray(plant[1], dtype=float))
+    osc = poles[np.abs(poles.imag) > 1e-9]
+    if osc.size == 0 or move_um <= 0:
+        return None
+    p = osc[np.argmin(-osc.real / np.abs(osc))]  # the least damped pair
+    t_m = 2 * np.pi / abs(p.imag)
+    return float(move_um / t_m**2)
+
+
+def shape_step(r: np.ndarray, ts: float, a: float) -> np.ndarray:
+    """A step reference run through the tracking differentiator fhan (seed 002, Eq. 12-13)."""
+    from piezoid.design.fhan import td_profile
+
+    x, _ = td_profile(r, a, ts, x0=float(r[0]))
+    return x
+
+
+def references(
+    ts: float, low: float, high: float, *, step_accel: float | None = None
+) -> dict[str, np.ndarray]:
     """The standard references [µm] between ``low`` and ``high``.
 
     ``step`` (from 20 % to 60 % of the range at 0.02 s), ``triangle_5hz`` (the full range,
     as seed 000's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (seed 001), and a multi-frequency
-    profile (1 + 5 + 10 Hz). Periodic references start at their minimum.
+    profile (1 + 5 + 10 Hz). Periodic references start at their minimum; those in
+    :data:`PERIODS` run :data:`N_PERIODS` periods (repetitive control needs them to learn).
+    With ``step_accel`` [µm/s²] the step is shaped by the tracking differentiator
+    (:func:`shape_step`) and the raw one is kept as ``step_unshaped``.
     """
     span = high - low
 
@@ -40,10 +93,15 @@ def references(ts: float, low: float, high: float) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     t = tvec(0.25)
     out["step"] = np.where(t >= 0.02, low + 0.6 * span, low + 0.2 * span)
-    t = tvec(0.6)
+    if step_accel is not None:
+        out["step_unshaped"] = out["step"]
+        out["step"] = shape_step(out["step"], ts, step_accel)
+    t = tvec(N_PERIODS * PERIODS["triangle_5hz"])
     out["triangle_5hz"] = low + span * (1 - np.abs(2 * ((5 * t) % 1) - 1))
-    for f, d in ((1, 1.2), (5, 0.6), (10, 0.4), (20, 0.3)):
-        t = tvec(d)
+    t = tvec(1.2)
+    out["triangle_1hz"] = low + span * (1 - np.abs(2 * (t % 1) - 1))
+    for f in (1, 5, 10, 15, 20):
+        t = tvec(N_PERIODS * PERIODS.get(f"sine_{f}hz", 0.12))
         out[f"sine_{f}hz"] = low + 0.5 * span * (1 - np.cos(2 * np.pi * f * t))
     t = tvec(1.2)
     multi = (
@@ -77,12 +135,16 @@ def step_metrics(
 
 @dataclass
 class Validation:
-    """All runs of a validation: ``runs[reference][configuration] -> metrics``."""
+    """All runs of a validation: ``runs[reference][configuration] -> metrics``.
+
+    ``multirate`` holds the slower-feedback comparison (seed 003 Fig. 5), if any.
+    """
 
     runs: dict[str, dict[str, dict[str, Any]]]
     traces: dict[str, dict[str, LoopResult]]
     config_names: list[str]
     notes: list[str]
+    multirate: dict[str, Any] | None = None
 
 
 def run_validation(
@@ -98,11 +160,13 @@ def run_validation(
     band_um: float = 0.05,
     seed: int = 0,
     channel: int = 0,
+    feedback_ts: float | None = None,
     delay_s: float = 0.0,
 ) -> Validation:
     """Run every configuration on every reference (see the module docstring).
 
-    ``delay_s`` is the plant's dead time [s], simulated in every loop.
+    ``feedback_ts`` [s] is the slower feedback period of the multirate comparison
+    (default 5 Ts); ``delay_s`` is the plant's dead time [s], simulated in every loop.
     """
     configs: list[tuple[str, Any, dict[str, Any] | None]] = []
     if feedforward is not None:
@@ -110,7 +174,8 @@ def run_validation(
     for c in controllers:
         if c["method"] == "fhan":
             continue
-        configs.append((c["method"], None, c))
+        if c["method"] != "multirate":  # without a feedforward it is the PID, row for row
+            configs.append((c["method"], None, c))
         if feedforward is not None and c["method"] in FF_COMPATIBLE:
             configs.append((f"{c['method']} + feedforward", feedforward, c))
     notes = []
@@ -129,16 +194,42 @@ def run_validation(
         )
     else:
         notes.append("loops closed on the identified linear plant (no hysteresis model given)")
+    notes.append(
+        f"{', '.join(k for k in PERIODS if k in refs)} run {N_PERIODS} periods and are scored "
+        "over the last two (rmse_first_two_periods: the first two); repetitive control's N is "
+        "the reference's period; other references are scored after their first tenth"
+    )
+    notes.append(
+        "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
+        "own static model inverse (u = u_ff + u_fb)"
+    )
+    notes.append(
+        "multirate + feedforward runs on "
+        + ", ".join(MULTIRATE_REFS)
+        + " (plant and feedforward at Ts/N); "
+        + "; ".join(f"{k} only for {', '.join(v)}" for k, v in REF_CONFIGS.items())
+    )
     runs: dict[str, dict[str, dict[str, Any]]] = {}
     traces: dict[str, dict[str, LoopResult]] = {}
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
-        skip = max(1, r.size // 10) if rname != "step" else 0
+        period = round(PERIODS[rname] / ts) if rname in PERIODS else None
+        rc_n = period
+        if period is not None and r.size >= 4 * period:
+            skip = r.size - 2 * period  # the last two periods
+        else:
+            period = None
+            rc_n = round(SLOW_PERIODS[rname] / ts) if rname in SLOW_PERIODS else None
+            skip = max(1, r.size // 10) if not rname.startswith("step") else 0
         base = None
-        if rname != "step":
+        if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range
             base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel)
         for name, ff, ctl in configs:
+            if rname in REF_CONFIGS and name not in REF_CONFIGS[rname]:
+                continue
+            if name == "multirate + feedforward" and rname not in MULTIRATE_REFS:
+                continue
             res = simulate_loop(
                 r,
                 ts,
@@ -150,21 +241,95 @@ def run_validation(
                 seed=seed,
                 stage=stage,
                 channel=channel,
+                period_samples=rc_n,
                 delay_s=delay_s,
             )
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
             if res.bounded:
                 m.update(tracking_metrics(r[skip:], res.y[skip:], res.u[skip:]))
-                if rname == "step":
+                if period is not None:
+                    e2 = r[: 2 * period] - res.y[: 2 * period]
+                    m["rmse_first_two_periods"] = float(np.sqrt(np.mean(e2**2)))
+                if rname.startswith("step"):
                     m.update(step_metrics(res.t, r, res.y, band_um))
                 else:
+                    half = 0.5 * float(np.ptp(r[skip:]))
+                    if half > 0:
+                        m["e_ma_pct_amplitude"] = 100.0 * m["e_ma"] / half
                     w = loop_width(r[skip:], res.y[skip:])
                     m["loop_width_pct"] = 100.0 * w / max(float(np.ptp(res.y[skip:])), 1e-300)
                     if base:
                         m["loop_width_reduction_pct"] = 100.0 * (1.0 - m["loop_width_pct"] / base)
             runs[rname][name] = m
-    return Validation(runs, traces, [c[0] for c in configs], notes)
+    mr = None
+    mctl = next((c for c in controllers if c["method"] == "multirate"), None)
+    if mctl is not None and feedforward is not None and "triangle_5hz" in refs:
+        mr = _multirate_comparison(
+            plant,
+            ts,
+            mctl,
+            hysteresis,
+            feedforward,
+            refs["triangle_5hz"],
+            stage,
+            noise_rms,
+            seed,
+            channel,
+            feedback_ts,
+            delay_s,
+        )
+    return Validation(runs, traces, [c[0] for c in configs], notes, mr)
+
+
+def _multirate_comparison(
+    plant,
+    ts,
+    mctl,
+    hysteresis,
+    feedforward,
+    r,
+    stage,
+    noise_rms,
+    seed,
+    channel,
+    feedback_ts,
+    delay_s=0.0,
+) -> dict[str, Any]:
+    """PID + feedforward at a slower feedback period, single-rate against multirate.
+
+    Single rate: feedback and feedforward both sampled at T_fb. Multirate: the feedback at
+    T_fb, the feedforward at T_fb / N with N = T_fb / Ts (the plant always at Ts), the
+    benefit seed 003 shows in its Fig. 5. Scored over the last two periods of the triangle.
+    """
+    t_fb = feedback_ts if feedback_ts else 5 * ts
+    n = max(round(t_fb / ts), 1)
+    t_fb = n * ts
+    r_slow = r[::n]
+    skip = r_slow.size - 2 * max(round(PERIODS["triangle_5hz"] / t_fb), 1)
+    rows = {}
+    for name, ctl in (
+        ("pid + feedforward (single rate)", {**mctl, "method": "pid"}),
+        ("multirate + feedforward", {**mctl, "gains": {**mctl["gains"], "N": n}}),
+    ):
+        res = simulate_loop(
+            r_slow,
+            t_fb,
+            plant,
+            hysteresis=hysteresis,
+            feedforward=feedforward,
+            controller=ctl,
+            noise_rms=noise_rms,
+            seed=seed,
+            stage=stage,
+            channel=channel,
+            delay_s=delay_s,
+        )
+        m: dict[str, Any] = {"bounded": res.bounded}
+        if res.bounded:
+            m.update(tracking_metrics(r_slow[skip:], res.y[skip:], res.u[skip:]))
+        rows[name] = m
+    return {"feedback_ts": t_fb, "N": n, "reference": "triangle_5hz", "runs": rows}
 
 
 @dataclass(frozen=True)
@@ -203,6 +368,8 @@ def _fmt(v: Any) -> str:
         return "-"
     if isinstance(v, bool):
         return "yes" if v else "NO"
+    if isinstance(v, float) and not np.isfinite(v):
+        return "n/a"
     if isinstance(v, float):
         return f"{v:.4g}"
     return html.escape(str(v))
@@ -211,7 +378,9 @@ def _fmt(v: Any) -> str:
 def _table(headers: list[str], rows: list[list[Any]]) -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
     body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+    return (
+        f"<div class='tbl'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>"
+    )
 
 
 def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
@@ -221,6 +390,7 @@ def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
         "<title>piezoid validation report</title>",
         "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}"
+        ".tbl{overflow-x:auto;max-width:100%}"
         "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
         "text-align:right}th{background:#eee}.pass{color:#070}.fail{color:#b00}img{max-width:100%}"
         "</style></head><body>",
@@ -318,6 +488,75 @@ def acceptance(
     return checks, bool(passed)
 
 
+#: Seed 000 (Zhu et al., Actuators 2024) Table 6, PEA1 on the 5 Hz triangle, RMSE [µm].
+ZHU2024_TABLE6 = {"feedforward only": 0.88, "pavpf": 0.57, "pavpf + feedforward": 0.16}
+
+
+def paper_tables(runs: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The seed papers' own tables, computed on this stage.
+
+    * Integral sliding mode with and without the inverse model: max error as % of the
+      amplitude at 1, 5, 10, 15 Hz (the inverse-PI + ISMC paper, Table 1).
+    * Del Rio et al., Micromachines 2025, Table 6: IAE, RMSE, RRMSE, IAU of PID and
+      backstepping on the 1 and 5 Hz triangles and sines.
+    * Zhu et al., Actuators 2024, Table 6: RMSE of feedforward, PAVPF and both on the
+      5 Hz triangle, beside the paper's values (their bench, not this stage).
+    """
+    out = []
+    freqs = [f for f in (1, 5, 10, 15) if f"sine_{f}hz" in runs]
+    rows = []
+    for name in ("smc", "smc + feedforward"):
+        row: list[Any] = [name]
+        for f in freqs:
+            m = runs[f"sine_{f}hz"].get(name, {})
+            row.append(m.get("e_ma_pct_amplitude") if m.get("bounded") else None)
+        rows.append(row)
+    if freqs:
+        out.append(
+            {
+                "title": "integral sliding mode, max error [% of amplitude] (as the inverse-PI "
+                "+ ISMC paper's Table 1)",
+                "headers": ["configuration", *[f"{f} Hz" for f in freqs]],
+                "rows": rows,
+            }
+        )
+    refs = [r for r in ("triangle_1hz", "triangle_5hz", "sine_1hz", "sine_5hz") if r in runs]
+    rows = []
+    for ref in refs:
+        for name in ("pid", "pid + feedforward", "backstepping", "backstepping + feedforward"):
+            m = runs[ref].get(name)
+            if m is None:
+                continue
+            ok = m.get("bounded")
+            rows.append(
+                [ref, name, *[m.get(k) if ok else None for k in ("IAE", "rmse", "RRMSE", "IAU")]]
+            )
+    if rows:
+        out.append(
+            {
+                "title": "PID and backstepping (as del Rio et al., Micromachines 2025, Table 6)",
+                "headers": ["reference", "configuration", "IAE", "RMSE [um]", "RRMSE", "IAU"],
+                "rows": rows,
+            }
+        )
+    tri = runs.get("triangle_5hz", {})
+    rows = [
+        [name, tri[name].get("rmse") if tri[name].get("bounded") else None, paper]
+        for name, paper in ZHU2024_TABLE6.items()
+        if name in tri
+    ]
+    if rows:
+        out.append(
+            {
+                "title": "feedforward, PAVPF and both on the 5 Hz triangle (as Zhu et al., "
+                "Actuators 2024, Table 6)",
+                "headers": ["configuration", "RMSE [um] here", "RMSE [um] paper (PEA1)"],
+                "rows": rows,
+            }
+        )
+    return out
+
+
 def report_document(
     val: Validation,
     *,
@@ -331,12 +570,13 @@ def report_document(
     best, hm = headline(val)
     checks, passed = acceptance(criteria, hm, SINGLE_AXIS_METRICS, f"'{best}' on triangle_5hz")
     bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
+    passed, checks = unbounded_verdict(passed, checks, val.runs)
     items = {
         "plant": inputs.get("plant", ""),
         "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
         or "none",
         "controllers": ", ".join(c["method"] for c in controllers) or "none",
-        "best configuration (triangle 5 Hz)": best,
+        "best configuration (triangle 5 Hz)": best or "none (no loop was bounded)",
         "its RMSE [um]": hm.get("rmse"),
         "its max error [um]": hm.get("e_ma"),
         "its e_mr": hm.get("e_mr"),
@@ -385,8 +625,8 @@ def report_document(
     for rname, runs in val.runs.items():
         extra = (
             ["overshoot_pct", "settling_time_s"]
-            if rname == "step"
-            else ["loop_width_pct", "loop_width_reduction_pct"]
+            if rname.startswith("step")
+            else ["loop_width_pct", "loop_width_reduction_pct", "rmse_first_two_periods"]
         )
         rows = [
             [name, m.get("bounded")] + [m.get(k) for k in cols + extra] for name, m in runs.items()
@@ -394,6 +634,23 @@ def report_document(
         loop_tables.append(
             {"title": rname, "headers": ["configuration", "bounded", *cols, *extra], "rows": rows}
         )
+    if val.multirate is not None:
+        mr = val.multirate
+        loop_tables.append(
+            {
+                "title": (
+                    f"multirate (seed 003): feedback at {1e3 * mr['feedback_ts']:.3g} ms, "
+                    f"feedforward at {1e3 * mr['feedback_ts'] / mr['N']:.3g} ms (N = {mr['N']}), "
+                    "triangle 5 Hz, last two periods"
+                ),
+                "headers": ["configuration", "bounded", "rmse", "e_ma", "IAE"],
+                "rows": [
+                    [k, m.get("bounded"), m.get("rmse"), m.get("e_ma"), m.get("IAE")]
+                    for k, m in mr["runs"].items()
+                ],
+            }
+        )
+    loop_tables.extend(paper_tables(val.runs))
     bw_rows = [
         [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
         for c in controllers
@@ -472,10 +729,11 @@ def report_document(
                     },
                 ],
                 "notes": val.notes,
-                "images": ["step_responses.png", "tracking.png"],
+                "images": ["rmse_bars.png", "step_responses.png", "tracking.png"],
             },
         },
         "runs": val.runs,
+        "multirate": val.multirate,
     }
     _add_interval_tables(out["sections"], plant_doc, controllers, hysteresis_docs)
     return out

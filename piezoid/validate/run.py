@@ -20,8 +20,12 @@ def run_report(
     noise_rms: float,
     seed: int,
     criteria: dict[str, float],
+    feedback_ts: float | None = None,
 ) -> tuple[dict[str, Any], str]:
-    """Run a validation from artifact files; returns the report artifact and its HTML."""
+    """Run a validation from artifact files; returns the report artifact and its HTML.
+
+    ``feedback_ts`` [s]: the slower feedback period of the multirate comparison.
+    """
     from piezoid.artifacts import load_artifact
 
     return report_from_documents(
@@ -38,6 +42,7 @@ def run_report(
         noise_rms=noise_rms,
         seed=seed,
         criteria=criteria,
+        feedback_ts=feedback_ts,
     )
 
 
@@ -52,9 +57,13 @@ def report_from_documents(
     noise_rms: float,
     seed: int,
     criteria: dict[str, float],
+    feedback_ts: float | None = None,
 ) -> tuple[dict[str, Any], str]:
     """:func:`run_report` on loaded artifacts; ``names`` gives the file names to record
-    (``plant``: str, ``controllers`` and ``hysteresis``: lists)."""
+    (``plant``: str, ``controllers`` and ``hysteresis``: lists). ``feedback_ts`` [s]: the
+    slower feedback period of the multirate comparison."""
+    import numpy as np
+
     from piezoid.artifacts import make_artifact
     from piezoid.data import read_reference
     from piezoid.hysteresis.fitting import model_from_artifact
@@ -83,6 +92,10 @@ def report_from_documents(
                 f"controller {c['method']} was discretised at {c['discrete']['ts']:g} s, "
                 f"the plant at {ts:g} s"
             )
+    if feedback_ts is not None and not (np.isfinite(feedback_ts) and feedback_ts >= ts):
+        raise ParameterError(
+            f"--feedback-ts must be at least the plant's sample period {ts:g} s, got {feedback_ts}"
+        )
     st = None
     if stage:
         from piezoid.stage import load_stage
@@ -92,9 +105,14 @@ def report_from_documents(
     from piezoid.plant.identify import plant_delay
 
     dc = plant[0][-1] / plant[1][-1]
-    low = 0.05 * dc * 150.0
+    # 10 % of the stroke at the bottom: below it the inverse drive of a hysteretic stack
+    # reaches the amplifier's 0 V on the descending branch, an error no controller removes
+    low = 0.10 * dc * 150.0
     high = 0.45 * dc * 150.0
-    refs = references(ts, low, high)
+    from piezoid.validate.report import step_shaping_accel
+
+    accel = step_shaping_accel(plant, 0.4 * (high - low))
+    refs = references(ts, low, high, step_accel=accel)
     if reference_path:
         ref = read_reference(reference_path)
         if abs(ref.dt - ts) > 1e-6 * ts:
@@ -112,6 +130,7 @@ def report_from_documents(
         stage=st,
         noise_rms=noise_rms,
         seed=seed,
+        feedback_ts=feedback_ts,
         delay_s=plant_delay(plant_doc),
     )
     body = report_document(

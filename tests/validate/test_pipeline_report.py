@@ -65,6 +65,7 @@ def test_report_html_has_every_section_and_image(out):
         "bode.png",
         "pole_map.png",
         "step_responses.png",
+        "rmse_bars.png",
         "tracking.png",
     }
     assert not re.search(r"(src|href)=['\"]https?:", (out / "report.html").read_text())
@@ -153,3 +154,49 @@ def test_stage_stepper_matches_simulate():
         y.append(b.output())
     # same equations; simulate's creep lags run one sample behind (documented): < 0.01 um
     np.testing.assert_allclose(np.array(y)[:-1], ref[1:], rtol=0, atol=0.01)
+
+
+def test_backstepping_with_feedforward_beats_pid_with_feedforward(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    for ref in ("triangle_5hz", "sine_1hz", "sine_5hz"):
+        bs = runs[ref]["backstepping + feedforward"]["rmse"]
+        pid = runs[ref]["pid + feedforward"]["rmse"]
+        # seed 004's ordering (backstepping + inverse model well below PID)
+        assert bs <= 0.9 * pid, (ref, bs, pid)
+
+
+def test_periodic_references_scored_over_the_last_two_periods(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    m = runs["triangle_5hz"]["pid + feedforward"]
+    assert "rmse_first_two_periods" in m  # the start-up figure is reported beside it
+    assert "rmse_first_two_periods" not in runs["step"]["pid + feedforward"]
+
+
+def test_stack_a_figures_of_issue_13(out):
+    doc = load_artifact(out / "report.json")
+    runs = doc["runs"]
+    tri = runs["triangle_5hz"]
+    # repetitive control learns the periodic triangle (scored over its last two periods)
+    assert tri["rc + feedforward"]["rmse"] <= 0.5 * tri["pid + feedforward"]["rmse"]
+    # the multirate row is simulated at Ts/N, not a copy of PID's
+    assert tri["multirate + feedforward"]["rmse"] != tri["pid + feedforward"]["rmse"]
+    assert "multirate" not in tri  # without a feedforward it would be the PID row again
+    # and at a slower feedback rate the fast feedforward pays off (seed 003 Fig. 5)
+    mr = doc["multirate"]["runs"]
+    assert mr["multirate + feedforward"]["rmse"] < mr["pid + feedforward (single rate)"]["rmse"]
+    # the fhan-shaped step: no ringing with PAVPF, and the feedforward alone lands on it
+    step = runs["step"]
+    assert step["pavpf + feedforward"]["overshoot_pct"] <= 10.0
+    assert step["feedforward only"]["rmse"] <= 2.0
+    # the unshaped step is kept for comparison and rings far more
+    assert runs["step_unshaped"]["pavpf + feedforward"]["overshoot_pct"] > 20.0
+
+
+def test_feedback_ts_below_the_sample_period_is_refused(out, tmp_path):
+    target = tmp_path / "r.html"
+    args = ["validate", "--plant", str(out / "plant.json")]
+    args += ["--controller", str(out / "controller.multirate.json")]
+    r = CliRunner().invoke(cli, [*args, "--feedback-ts", "1e-5", "-o", str(target)])
+    assert r.exit_code != 0
+    assert "--feedback-ts must be at least the plant's sample period" in r.output
+    assert "Traceback" not in r.output and not target.exists()

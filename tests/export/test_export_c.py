@@ -1,0 +1,262 @@
+"""The exported C law against piezoid's own per-sample law, for every method and inverse.
+
+One executable per precision holds every (method, hysteresis inverse) pair as its own
+prefixed file pair (the multi-axis form); one long run drives all of them. The Python
+side is :class:`piezoid.export.ExportedLaw`, which runs the laws of
+:mod:`piezoid.design.laws` and the inverses' per-sample steppers themselves, so a change
+of any law shows up here.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+
+import numpy as np
+import pytest
+from conftest import DATASETS
+from export_harness import build, compiler, hysteresis_models, reference_and_measurement, run
+
+from piezoid.artifacts import make_artifact
+from piezoid.data import read_log
+from piezoid.design.api import controller_body, design_method
+from piezoid.export import ExportedLaw, export_c
+from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+
+TS = 2e-4
+METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "multirate")
+INVERSES = (None, "pi", "mpi", "rdpi", "tdnn")
+#: Double precision: the C code does the same operations in the same order; what is left
+#: is the summation order of dot products (numpy's vs a loop), ~1e-16 of the largest term.
+ATOL_DOUBLE = 1e-9
+#: Single precision: float rounding (6e-8 relative) of 150 V drives and of integrator
+#: states over thousands of samples stays well below a millivolt.
+ATOL_FLOAT = 1e-3
+N_SAMPLES = 1600
+
+
+@pytest.fixture(scope="module")
+def controllers():
+    log = read_log(DATASETS / "stack-a" / "stepped_sine.csv")
+    plant = make_artifact(
+        "plant-model", plant_body(fit_plant(frf_from_log(log, "stepped-sine"), 2, 3))
+    )
+    out = {}
+    for m in METHODS:
+        # RC at a 50 ms reference period (N = 250) and multirate with N = 4 keep it quick
+        d = design_method(plant, m, TS, period_s=0.05, multirate_n=4)
+        out[m] = make_artifact("controller", controller_body(d, plant, TS, "tustin"))
+    return out
+
+
+def _cases(controllers):
+    for m in METHODS:
+        ctl = controllers[m]
+        ff_dt = TS / ctl["gains"]["N"] if m == "multirate" else TS
+        models = hysteresis_models(ff_dt)
+        for h in INVERSES:
+            yield m, h, ctl, (None if h is None else models[h])
+
+
+def _commands_and_reference(controllers, single: bool):
+    r, y = reference_and_measurement(N_SAMPLES)
+    if single:  # what a single-precision target receives from its ADC
+        r, y = r.astype(np.float32).astype(float), y.astype(np.float32).astype(float)
+    lines, expected, labels = [], [], []
+    for a, (m, h, ctl, hyst) in enumerate(_cases(controllers)):
+        law = ExportedLaw(ctl, hyst)
+        lines.append(f"R {a}")
+        n_ff = int(ctl["gains"]["N"]) if m == "multirate" else 0
+        for k in range(r.size):
+            if n_ff:  # the fast step at the feedback instant comes first
+                lines.append(f"F {a} {r[k]:.17g}")
+                expected.append(law.ff_step(r[k]))
+                labels.append((m, h, "ff"))
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+            labels.append((m, h, "u"))
+            # the fast steps between feedback samples, on the reference interpolated
+            r1 = r[k + 1] if k + 1 < r.size else r[k]
+            for j in range(1, n_ff):
+                rf = r[k] + (r1 - r[k]) * j / n_ff
+                if single:
+                    rf = float(np.float32(rf))
+                lines.append(f"F {a} {rf:.17g}")
+                expected.append(law.ff_step(rf))
+                labels.append((m, h, "ff"))
+        # a reset gives the same run again: replay the first 100 samples
+        lines.append(f"R {a}")
+        law.reset()
+        for k in range(100):
+            if n_ff:
+                lines.append(f"F {a} {r[k]:.17g}")
+                expected.append(law.ff_step(r[k]))
+                labels.append((m, h, "ff"))
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+            labels.append((m, h, "u"))
+    return "\n".join(lines) + "\n", np.array(expected), labels
+
+
+@pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
+def test_exported_law_equals_piezoids_law(controllers, tmp_path, single):
+    compiler()
+    exports = [
+        export_c(ctl, hyst, single=single, prefix=f"piezoid_{m}_{h or 'fb'}")
+        for m, h, ctl, hyst in _cases(controllers)
+    ]
+    exe = build(exports, tmp_path, "drive")
+    commands, expected, labels = _commands_and_reference(controllers, single)
+    got = run(exe, commands)
+    assert got.shape == expected.shape
+    atol = ATOL_FLOAT if single else ATOL_DOUBLE
+    err = np.abs(got - expected)
+    worst: dict[tuple, float] = {}
+    for lab, e in zip(labels, err, strict=True):
+        worst[lab[:2]] = max(worst.get(lab[:2], 0.0), float(e))
+    print(f"max |C - Python| [V], {'float' if single else 'double'}: {max(worst.values()):.3g}")
+    bad = {k: v for k, v in worst.items() if not v <= atol}
+    assert not bad, f"max |C - Python| [V] above {atol:g}: {bad}"
+    # the run exercised the saturation at both ends and the feedforward
+    u = expected[[lab[2] == "u" for lab in labels]]
+    assert np.any(u == 0.0) and np.any(u == 150.0)
+    assert len(worst) == len(METHODS) * len(INVERSES)
+
+
+def test_feedforward_changes_the_drive(controllers):
+    """The inverse really enters the exported contract (not a zero feedforward)."""
+    models = hysteresis_models(TS)
+    r, y = reference_and_measurement(300)
+    a, b = ExportedLaw(controllers["pid"]), ExportedLaw(controllers["pid"], models["pi"])
+    ua = np.array([a.step(ri, yi) for ri, yi in zip(r, y, strict=True)])
+    ub = np.array([b.step(ri, yi) for ri, yi in zip(r, y, strict=True)])
+    assert np.max(np.abs(ua - ub)) > 1.0
+
+
+def test_header_states_sources_period_units_and_limits(controllers):
+    from piezoid.export import Source
+
+    ctl = copy.deepcopy(controllers["rc"])
+    e = export_c(
+        ctl,
+        hysteresis_models(TS)["rdpi"],
+        sources=(Source("ctl.json", "controller", "rc", "ab" * 32),),
+    )
+    h = e.header
+    assert "ctl.json (controller, rc, sha256 " + "ab" * 32 in h
+    assert "Ts = 0.00020000000000000001 s" in h or "Ts = 0.00019999999999999998 s" in h
+    assert "micrometres" in h and "volts" in h and "0.0 .. 150.0 V" in h
+    assert "repetitive ring buffers of" in h and "(N = 250," in h
+    assert "real rc_q[250];" not in h and "double rc_q[250];" in h  # statically sized
+    # constants with 17 significant digits
+    kr = ctl["gains"]["kR"]
+    assert f"RC_KR = {kr:.17g}" in e.source
+    # no heap, no library beyond <math.h>, no mutable file-scope variables
+    assert "malloc" not in e.source and "free(" not in e.source
+    assert re.findall(r"#include <([^>]+)>", e.source + e.header) == ["math.h"]
+    file_scope = [ln for ln in e.source.splitlines() if re.match(r"[a-z]", ln) and "(" not in ln]
+    assert file_scope and all(ln.startswith("static const ") for ln in file_scope), file_scope
+
+
+@pytest.mark.parametrize(
+    ("what", "message"),
+    [
+        ("gain", "backstepping controller's gains has kz, which the C export does not implement"),
+        ("param", "the pi hysteresis model has creep, which the C export does not implement"),
+        ("blocks", "the pavpf controller lacks 'blocks'"),
+        ("nan", "is nan; a C constant must be finite"),
+        ("sensor", "the pid controller has the discrete block(s) G, which the C export"),
+    ],
+)
+def test_laws_it_does_not_know_are_refused(controllers, what, message):
+    """A gain or model term the generator does not implement is refused, not dropped."""
+    from piezoid.errors import ParameterError
+
+    hyst = None
+    if what == "gain":
+        ctl = copy.deepcopy(controllers["backstepping"])
+        ctl["gains"]["kz"] = 12.0
+    elif what == "param":
+        ctl = controllers["pid"]
+        hyst = hysteresis_models(TS)["pi"]
+        hyst["params"]["creep"] = {"time_constants_s": [0.1, 1.0], "weights": [0.01, 0.02]}
+    elif what == "blocks":
+        ctl = copy.deepcopy(controllers["pavpf"])
+        del ctl["discrete"]["blocks"]
+    elif what == "sensor":
+        ctl = copy.deepcopy(controllers["pid"])
+        ctl["discrete"]["blocks"]["G"] = {"b": [0.5, 0.5], "a": [1.0, 0.0]}
+    else:
+        ctl = copy.deepcopy(controllers["smc"])
+        ctl["gains"]["eta"] = float("nan")
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        export_c(ctl, hyst)
+
+
+def test_multirate_feedforward_periods(controllers):
+    """Multirate: the feedforward runs at Ts/N; PI, MPI and RDPI models may come from a log
+    at Ts (rate-independent, or a rate in um/s), a TDNN's delay line must match Ts/N."""
+    from piezoid.errors import ParameterError
+
+    ctl = controllers["multirate"]
+    at_ts = hysteresis_models(TS)
+    for name in ("pi", "mpi", "rdpi"):
+        e = export_c(ctl, at_ts[name])
+        assert e.multirate and "piezoid_ff_step" in e.header
+    with pytest.raises(
+        ParameterError, match=r"differs from the controller's feedforward period Ts/N"
+    ):
+        export_c(ctl, at_ts["tdnn"])
+    fast = hysteresis_models(TS / ctl["gains"]["N"])
+    assert export_c(ctl, fast["tdnn"]).multirate
+    # a single-rate controller takes no model from another period
+    with pytest.raises(ParameterError, match=r"feedforward period Ts = 0.0002 s"):
+        export_c(controllers["pid"], fast["pi"])
+
+
+def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
+    """A walking (type-1) stage's PID: velocity and acceleration feedforward, and the sensor
+    low-pass H on y and r when the design has one, as piezoid's law runs them."""
+    from click.testing import CliRunner
+
+    from piezoid.cli.main import cli
+
+    compiler()
+    plant, ctl_path, rc_path = (tmp_path / f for f in ("plant.json", "pid.json", "rc.json"))
+    rng = ["--vmin", "-10", "--vmax", "10"]
+    for args in (
+        ["fit-plant", str(DATASETS / "walking" / "stepped_sine.csv"), "-o", str(plant)],
+        ["design-controller", str(plant), "--method", "pid", *rng, "-o", str(ctl_path)],
+        # the RC in series with the PID and the design's own sensor low-pass, N = 1000
+        ["design-controller", str(plant), "--method", "rc", "--period", "0.1", *rng,
+         "--sensor-lowpass", "100", "-o", str(rc_path)],
+    ):  # fmt: skip
+        res = CliRunner().invoke(cli, args)
+        assert res.exit_code == 0, res.output
+    ctl = json.loads(ctl_path.read_text())
+    assert ctl["gains"]["kf"] != 0 and ctl["extra"]["plant_type"] == 1
+    with_h = copy.deepcopy(ctl)  # a first-order sensor low-pass of our own
+    with_h["discrete"]["blocks"]["H"] = {"b": [0.2, 0.2], "a": [1.0, -0.6]}
+    rc = json.loads(rc_path.read_text())
+    assert "H" in rc["discrete"]["blocks"] and rc["gains"]["N"] == 1000
+    r, y = reference_and_measurement(2500, seed=5)
+    r, y = r / 8 - 4, y / 8 - 4  # about -5..8 um around the walking stage's zero
+    for single in (False, True):
+        if single:
+            r, y = r.astype(np.float32).astype(float), y.astype(np.float32).astype(float)
+        exports = [
+            export_c(c, single=single, prefix=f"piezoid_t{i}")
+            for i, c in enumerate((ctl, with_h, rc))
+        ]
+        exe = build(exports, tmp_path / f"b{int(single)}", "drive")
+        lines, want = [], []
+        for a, c in enumerate((ctl, with_h, rc)):
+            law = ExportedLaw(c)
+            lines.append(f"R {a}")
+            for rk, yk in zip(r, y, strict=True):
+                lines.append(f"C {a} {rk:.17g} {yk:.17g}")
+                want.append(law.step(rk, yk))
+        got = run(exe, "\n".join(lines) + "\n")
+        np.testing.assert_allclose(got, want, rtol=0, atol=ATOL_FLOAT if single else ATOL_DOUBLE)
+        assert min(want) == -10.0 and max(want) == 10.0  # both rails reached
