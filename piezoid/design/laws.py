@@ -113,15 +113,21 @@ class _Repetitive:
 class SMCLaw:
     """Discrete integral sliding-mode law (seed 001) on the first-order model K / (T s + 1).
 
-    State: the error integral ``ie`` and the averaged switching term ``psi``. Per sample::
+    State: the error integral ``ie`` of the sliding variable, the averaged switching term
+    ``psi`` and the integral term ``ui`` [V]. Per sample::
 
         e = r - y;  ie += Ts e;  S = e + lam ie
         psi = a psi + (1 - a) eta sat(S / phi)     (a = exp(-Ts / tau); sign(S) if phi = 0)
-        u_fb = T (rdot + lam e + psi) / K
+        ui += Ts ki e
+        u_fb = T (rdot + lam e + psi) / K + ui
         u = sat(u_ff + u_fb)      with a feedforward, else sat(r / K + u_fb)
 
-    The integral is not updated while the output saturates, nor while the switch is
-    saturated (|S| > phi) and integrating would push S further out (conditional
+    ``ki`` [V/(µm s)] is an integral term of its own beside the sliding-mode law: in seed
+    001's law the only integral action is the averaged switch acting on ``lam ie``, tied
+    to the proportional gain ``T lam / K``, and on a lightly damped plant that tie leaves
+    almost none (``ki = 0`` is seed 001's law). ``ie`` is not updated while the output
+    saturates, nor while the switch is saturated (|S| > phi) and integrating would push S
+    further out; ``ui`` is not updated while the output saturates (conditional
     integration: no wind-up against the amplifier's rails or the switching bound eta).
     """
 
@@ -130,9 +136,11 @@ class SMCLaw:
     ):
         self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
         self.phi = g.get("phi", 0.0)
+        self.ki = g.get("ki", 0.0)
         self.T, self.K, self.ts = first["T"], first["K"], ts
         self.lo, self.hi = v_range
         self.ie = 0.0
+        self.ui = 0.0
         self.psi = 0.0
         self.a = float(np.exp(-ts / self.tau))
 
@@ -146,11 +154,13 @@ class SMCLaw:
             s = e + self.lam * ie_prev
         sw = _sign(s) if s * s >= self.phi * self.phi else s / self.phi
         self.psi = self.a * self.psi + (1 - self.a) * self.eta * sw
-        u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K
+        ui_prev = self.ui
+        self.ui = ui_prev + self.ts * self.ki * e
+        u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K + self.ui
         u = (r / self.K if u_ff is None else u_ff) + u_fb
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
-            self.ie = ie_prev
+            self.ie, self.ui = ie_prev, ui_prev
         return sat
 
 

@@ -1,14 +1,22 @@
 """Integral sliding-mode control on the first-order model (seed 001).
 
 Model ``ẏ = -y/T + K u/T + φ``; sliding variable ``S = e + λ ∫e`` (e = y_d - y);
-law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K`` with the switching term
+law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K + k_i ∫e`` with the switching term
 ``ψ = η sat(S/φ_b)`` averaged by ``τ ψ̇_av + ψ_av = ψ`` (the low-pass that removes
 chattering; the boundary layer φ_b keeps sensor noise from toggling the switch). With an
 inverse-hysteresis feedforward the law's static inverse ``y_d / K`` is replaced by it
 (:mod:`piezoid.design.laws`). λ, η and φ_b are chosen among a few candidates by
 simulated tracking on the full plant (:mod:`piezoid.design.tracking`), not capped from
 the reduced model; the candidates whose linear part (inside the layer) does not close a
-stable loop on the full plant are left out. Seed 001: λ = 550, η = 20, τ = 1.8 ms.
+stable loop on the full plant with PID's margins are left out. Seed 001: λ = 550, η = 20,
+τ = 1.8 ms.
+
+The integral term ``k_i ∫e`` is an addition of ours: in seed 001's law the only integral
+action is the averaged switch acting on ``λ ∫e``, tied to the proportional gain ``T λ / K``
+through λ; on a lightly damped plant keeping that loop stable leaves almost no integral
+action (about 1/60 of PID's on stack-a), so creep and the feedforward's error stay. k_i is
+set apart: for each (λ, η, φ_b, τ) the largest k_i with which the linear part keeps 6 dB
+and 45° on the full plant is found by bisection, and 0.7 and 1 times it are candidates.
 """
 
 from __future__ import annotations
@@ -20,17 +28,21 @@ import numpy as np
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import sine_test
 from piezoid.design.laws import SMCLaw
+from piezoid.design.pid import MIN_GAIN_MARGIN_DB, MIN_PHASE_MARGIN_DEG
 from piezoid.errors import FitError
 
 __all__ = ["SMCLaw", "design_smc", "disturbance_bound"]
 
 #: Candidate λT (seed 001: λT = 550 x 2.28 ms = 1.25) and η / max|φ|.
-LAMBDA_GRID = (0.03, 0.1)
-ETA_GRID = (0.01, 0.03)
+LAMBDA_GRID = (0.003, 0.01, 0.03)
+ETA_GRID = (0.003,)
 #: Candidate averaging time constants τ / T.
-TAU_GRID = (30.0, 100.0)
+TAU_GRID = (30.0,)
+#: Candidate integral gains, as fractions of the largest with which the linear part keeps
+#: PID's margins (6 dB, 45 deg) on the full plant.
+KI_FRACTIONS = (0.7, 1.0)
 #: Candidate boundary-layer widths φ / stroke of the switching term (0: the pure sign).
-PHI_GRID = (0.01,)
+PHI_GRID = (0.03, 0.1)
 
 
 def disturbance_bound(
@@ -50,12 +62,15 @@ def _smc_doc(first: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
     return {"method": "smc", "gains": g, "extra": {"first_order": first}}
 
 
-def _gains(lam: float, eta: float, phi: float, ts: float, tau: float) -> dict[str, float]:
+def _gains(
+    lam: float, eta: float, phi: float, ts: float, tau: float, ki: float
+) -> dict[str, float]:
     return {
         "lam": float(lam),
         "eta": float(eta),
         "tau": float(max(tau, 2 * ts)),
         "phi": float(phi),
+        "ki": float(ki),
     }
 
 
@@ -64,18 +79,46 @@ def _linear_stable(
 ) -> bool:
     """The law's linear part inside the boundary layer closes a stable loop on the full plant.
 
-    Inside the layer the law is ``(T/K) [lam e + (eta/phi)(e + lam int e) / (tau s + 1)]``;
-    the loop with the full plant must be stable at 1 and 1.5 times that gain.
+    Inside the layer the law is
+    ``(T/K) [lam e + (eta/phi)(e + lam int e) / (tau s + 1)] + ki int e``; the loop with
+    the full plant must be stable at 1 and 1.5 times that gain and have PID's margins
+    (gain margin >= 6 dB, phase margin >= 45 deg), so the integral term does not buy
+    tracking with a lightly damped loop that rings after every transient.
     """
     import control
 
     t_k = first["T"] / first["K"]
     kl = g["eta"] / g["phi"] if g["phi"] > 0 else 0.0
+    ki = g.get("ki", 0.0)
+    # one fraction over s (tau s + 1): summing the integrator and the switch's term as
+    # separate transfer functions would leave a spurious closed-loop pole at s = 0
     c = control.tf([t_k * g["lam"]], [1.0]) + control.tf(
-        [t_k * kl, t_k * kl * g["lam"]], [g["tau"], 1.0, 0.0]
+        [t_k * kl + ki * g["tau"], t_k * kl * g["lam"] + ki], [g["tau"], 1.0, 0.0]
     )
-    plant = control.tf(*full)
-    return all(np.all(np.real((f * plant * c).feedback(1).poles()) < 0) for f in (1.0, 1.5))
+    loop = control.tf(*full) * c
+    if not all(np.all(np.real((f * loop).feedback(1).poles()) < 0) for f in (1.0, 1.5)):
+        return False
+    gm, pm, _, _ = control.margin(loop)
+    gm_ok = not np.isfinite(gm) or 20 * np.log10(gm) >= MIN_GAIN_MARGIN_DB
+    return bool(gm_ok and (not np.isfinite(pm) or pm >= MIN_PHASE_MARGIN_DEG))
+
+
+def _max_ki(
+    g: dict[str, float], first: dict[str, float], full: tuple[list[float], list[float]]
+) -> float:
+    """The largest integral gain ki [V/(µm s)] with which the linear part keeps its margins.
+
+    Bisection on ``ki K T`` in [0, 1] (to 1/128); 0 when even a small ki fails.
+    """
+    lo, hi = 0.0, 1.0
+    scale = 1.0 / (first["K"] * first["T"])
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        if _linear_stable({**g, "ki": mid * scale}, first, full):
+            lo = mid
+        else:
+            hi = mid
+    return lo * scale
 
 
 def design_smc(
@@ -111,18 +154,16 @@ def design_smc(
     bound = disturbance_bound(first, full_plant, ts, v_range)
     lams = [lam] if lam is not None else [f / first["T"] for f in LAMBDA_GRID]
     stroke = first["K"] * (v_range[1] - v_range[0])
-    cands = [
-        g
-        for lm in lams
-        for f in ETA_GRID
-        for p in PHI_GRID
-        for tf in TAU_GRID
-        if _linear_stable(
-            g := _gains(lm, f * stroke / first["T"], p * stroke, ts, tf * first["T"]),
-            first,
-            full_plant,
-        )
-    ]
+    cands = []
+    for lm in lams:
+        for f in ETA_GRID:
+            for p in PHI_GRID:
+                for tf in TAU_GRID:
+                    base = _gains(lm, f * stroke / first["T"], p * stroke, ts, tf * first["T"], 0.0)
+                    if not _linear_stable(base, first, full_plant):
+                        continue
+                    top = _max_ki(base, first, full_plant)
+                    cands += [{**base, "ki": float(c * top)} for c in KI_FRACTIONS if top > 0]
     g, cost, n = (
         tune_by_tracking(lambda g: _smc_doc(first, g), cands, full_plant, ts, v_range)
         if cands
@@ -134,12 +175,13 @@ def design_smc(
             "with 3.5 dB of gain margin"
         )
     notes = [
-        f"lam, eta chosen among {n} candidates (lam T in {list(LAMBDA_GRID)}, eta T / stroke in "
-        f"{list(ETA_GRID)}, phi / stroke in {list(PHI_GRID)}, tau / T in {list(TAU_GRID)}) "
+        f"lam, eta, ki chosen among {n} candidates (lam T in {list(LAMBDA_GRID)}, eta T / "
+        f"stroke in {list(ETA_GRID)}, phi / stroke in {list(PHI_GRID)}, tau / T in "
+        f"{list(TAU_GRID)}, ki in {list(KI_FRACTIONS)} x the largest keeping 6 dB / 45 deg) "
         "by simulated tracking on the "
         f"full plant: worst RMSE {cost:.3g} um on "
         "a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded at "
-        "1.5 x the gain, linear part stable on the full plant",
+        "1.5 x the gain, linear part stable on the full plant with 6 dB / 45 deg",
         f"max|phi| = {bound:.4g} um/s (first-order model residual on the full plant, "
         "full-range 5 Hz sine)",
         "predicted closed-loop figures are those of the law's linear feedback part T lam / K; "

@@ -84,3 +84,33 @@ def test_rc_period_follows_the_reference():
     assert out[0] == 1.0  # the proportional path alone at k = 0
     first = next(k for k, v in enumerate(out) if k > 0 and v != 0.0)
     assert first == 45
+
+
+def test_smc_integral_term_adds_exactly_ki_times_the_error_integral():
+    smc, _ = _docs()
+    with_ki = {**smc, "gains": {**smc["gains"], "ki": 250.0}}
+    rng = np.random.default_rng(2)
+    r = 20 + 5 * np.sin(np.arange(300) * 0.05)
+    y = r + 0.3 * rng.standard_normal(r.size)
+    rdot = np.gradient(r, TS)
+    plain = controller_law(smc, TS, (-1e9, 1e9), with_feedforward=True)
+    integ = controller_law(with_ki, TS, (-1e9, 1e9), with_feedforward=True)
+    ie = 0.0
+    for i in range(r.size):
+        ie += TS * (r[i] - y[i])
+        a = plain(r[i], rdot[i], 0.0, y[i], 10.0)
+        b = integ(r[i], rdot[i], 0.0, y[i], 10.0)
+        # unsaturated: the sliding-mode part is untouched, the integral term is ki int(e)
+        assert b - a == pytest.approx(250.0 * ie, rel=1e-9, abs=1e-9)
+
+
+def test_smc_design_keeps_pid_margins_with_its_integral_term():
+    from piezoid.design.smc import _linear_stable, design_smc
+
+    first = {**FIRST, "num": [FIRST["K"]], "den": [FIRST["T"], 1.0]}
+    d = design_smc(first, PLANT, TS)
+    assert d.gains["ki"] > 0  # the integral term of its own is in use
+    assert _linear_stable(d.gains, first, PLANT)
+    # the bisection stops at the margins: 10 % more integral gain would break them
+    # (a candidate is at most the largest ki that keeps them)
+    assert not _linear_stable({**d.gains, "ki": d.gains["ki"] * 1.1 / 0.7}, first, PLANT)
