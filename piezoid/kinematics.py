@@ -1,4 +1,4 @@
-"""Tip-tilt-piston kinematics of a three-actuator stage (Zhu et al. 2024, seed 000, Eq. 1-2).
+"""Tip-tilt-piston kinematics of a three-actuator stage (Zhu et al. 2024, Eq. 1-2).
 
 The actuator output points P1, P2, P3 form an isosceles triangle: P2P3 has length
 ``l``, P4 is its midpoint, the height P1P4 is ``h`` and the origin O is the midpoint
@@ -8,7 +8,7 @@ of P1P4. With strokes p1, p2, p3 [µm] along Z:
     tan θx = (p3 - p2) / l
     tan θy = (p1 - (p2 + p3)/2) / h
 
-Seed 000 uses l = 89 mm, h = 77 mm and the small-angle form θ ≈ tan θ; the exact
+Zhu et al. 2024 uses l = 89 mm, h = 77 mm and the small-angle form θ ≈ tan θ; the exact
 form is available with ``small_angle=False``. Angles are in rad, strokes and Δz in µm,
 ``l`` and ``h`` in mm.
 """
@@ -21,7 +21,7 @@ from piezoid.errors import ParameterError
 
 __all__ = ["H_MM", "L_MM", "pose_matrix", "pose_to_strokes", "strokes_to_pose"]
 
-#: Seed 000's stage geometry [mm].
+#: Zhu et al. 2024's stage geometry [mm].
 L_MM = 89.0
 H_MM = 77.0
 
@@ -57,7 +57,7 @@ def strokes_to_pose(
     l_mm, h_mm : float
         Stage geometry [mm].
     small_angle : bool
-        Return tan θ (seed 000's form) instead of θ = arctan(...).
+        Return tan θ (Zhu et al. 2024's form) instead of θ = arctan(...).
 
     Returns
     -------
@@ -85,7 +85,7 @@ def pose_to_strokes(
     l_mm, h_mm : float
         Stage geometry [mm].
     small_angle : bool
-        Treat the angles as tan θ (seed 000's form) instead of taking tan θ.
+        Treat the angles as tan θ (Zhu et al. 2024's form) instead of taking tan θ.
 
     Returns
     -------

@@ -1,4 +1,6 @@
-"""Error metrics of fits and of tracking (seeds 002 and 004) and the hysteresis-loop width.
+"""Error metrics of fits and of tracking, and the hysteresis-loop width.
+
+Tracking metrics as Li et al. 2019 and del Rio et al. 2025 define them.
 
 ``e = reference - output`` throughout (002: ``e_i = x_d(i) - x(i)``). All metrics are
 in the unit of the signals (µm for displacement) unless stated otherwise.
@@ -50,14 +52,14 @@ def fit_metrics(measured: np.ndarray, model: np.ndarray) -> dict[str, float]:
 def tracking_metrics(
     reference: np.ndarray, output: np.ndarray, control: np.ndarray | None = None
 ) -> dict[str, float]:
-    """Tracking-error metrics of seeds 002 (Li et al. 2019) and 004 (del Rio et al. 2025).
+    """Tracking-error metrics of Li et al. 2019 and del Rio et al. 2025.
 
     Returns
     -------
     dict
         ``e_ma`` = max|e|; ``rmse``; ``e_MA`` = mean(e) (signed); ``e_MSD`` = standard
         deviation of e; ``e_mr`` = e_ma / max|reference| (a fraction); ``IAE`` = mean|e|
-        (seed 004 Eq. 18 divides by n, so it is a mean, not a time integral);
+        (del Rio et al. 2025 Eq. 18 divides by n, so it is a mean, not a time integral);
         ``RRMSE`` = 100 sqrt(Σe² / Σref²) [%]; ``IAU`` = mean|u| when ``control`` is given.
     """
     r, y = _pair(reference, output)

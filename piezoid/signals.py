@@ -1,4 +1,4 @@
-"""Excitation and reference signals used by the seed papers.
+"""Excitation and reference signals used by the papers piezoid follows (REFERENCES.md).
 
 All functions are pure: time in s, frequencies in Hz, amplitudes in the unit of the
 signal (V for drive voltages, µm for displacement references). Each returns a float64
@@ -52,7 +52,7 @@ def time_vector(duration_s: float, fs_hz: float) -> np.ndarray:
 
 
 def two_tone(t: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Seed 000's identification signal ``a - b cos(3πt) - b cos(πt)``.
+    """Zhu et al. 2024's identification signal ``a - b cos(3πt) - b cos(πt)``.
 
     It starts at ``a - 2b`` with zero slope, has a 2 s period and visits
     several reversal levels per period, so both major and minor loops are excited.
@@ -89,7 +89,7 @@ def sawtooth(
     """Sawtooth rising over ``rise`` of each period and falling over the rest.
 
     ``rise = 1`` is a pure ramp with an instantaneous return; ``rise = 0.5`` is the
-    triangle. Seed 003 identifies on a 0.5 Hz sawtooth-like ramp.
+    triangle. Zareinejad et al. 2009 identifies on a 0.5 Hz sawtooth-like ramp.
     """
     _positive("freq", freq_hz)
     if not 0.0 < rise <= 1.0:
@@ -198,7 +198,7 @@ def linear_grid(f0_hz: float, f1_hz: float, step_hz: float) -> np.ndarray:
 
 
 def grid_li2019() -> np.ndarray:
-    """Seed 002's 76 stepped-sine frequencies [Hz].
+    """Li et al. 2019's 76 stepped-sine frequencies [Hz].
 
     0.5, 1, then 2-54 in steps of 2, 55-60 in steps of 1, 62-100 in steps of 2,
     125-500 in steps of 25 and 600-1000 in steps of 100 (Li et al. 2019, section 4).

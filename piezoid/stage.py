@@ -18,7 +18,7 @@ The hysteresis is deliberately of a different class from the models piezoid fits
 integrated in ``substeps`` linear sub-steps per sample. ``q`` bends the loop's
 centre line and κ makes it wider at one end than the other (an asymmetric loop, as
 measured stacks show); ρ widens it as the rate |u'| [V/s] grows. The default linear dynamics are
-seed 000's G11 (Eq. 14); the ``ttp`` stage has G11, G22 and G33 on its three actuators.
+Zhu et al. 2024's G11 (Eq. 14); the ``ttp`` stage has G11, G22 and G33 on its three actuators.
 
 A stage of ``kind = "walking"`` is a walking (inchworm) piezo drive, whose input voltage
 sets the stepping rate and so the velocity: no hysteresis or creep block, the plant has
@@ -61,7 +61,7 @@ EQ11 = ((1.144e17, 1.559e21), (1.0, 4460.0, 5.279e7, 1.431e11, 5.181e14, 8.615e1
 STAGE_KINDS = ("stack", "walking")
 BUILTIN_STAGES = ("stack-a", "ttp", "walking")
 
-#: Seed 000 Eq. 14: the identified plants of the three actuators (V -> sensor units).
+#: Zhu et al. 2024 Eq. 14: the identified plants of the three actuators (V -> sensor units).
 G11 = ((682.2, 2.43e5, 1.785e9), (1.0, 1371.0, 1.722e6, 2.225e9))
 G22 = ((789.3, 3.599e5, 1.495e9), (1.0, 1398.0, 1.581e6, 1.953e9))
 G33 = ((827.4, 2.15e5, 1.622e9), (1.0, 1364.0, 1.537e6, 1.988e9))
@@ -151,9 +151,9 @@ class StageSpec:
     noise_rms_um : float
         Sensor white noise, RMS [µm].
     quantum_um : float
-        Sensor resolution [µm] (seed 000: 7 nm).
+        Sensor resolution [µm] (Zhu et al. 2024: 7 nm).
     l_mm, h_mm : float
-        Tip-tilt-piston geometry [mm] (seed 000: 89, 77).
+        Tip-tilt-piston geometry [mm] (Zhu et al. 2024: 89, 77).
     substeps : int
         Hysteresis integration sub-steps per sample.
     kind : {"stack", "walking"}
@@ -207,7 +207,7 @@ def walking_stage() -> StageSpec:
 def builtin_stage(name: str) -> StageSpec:
     """The built-in stages ``stack-a`` (one actuator), ``ttp`` (three) and ``walking``.
 
-    ``ttp`` carries seed 000's G11, G22 and G33 on PEA1-3, with hysteresis
+    ``ttp`` carries Zhu et al. 2024's G11, G22 and G33 on PEA1-3, with hysteresis
     parameters a few percent apart as real actuators of one batch are.
     """
     if name == "stack-a":

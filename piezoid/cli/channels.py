@@ -95,7 +95,7 @@ def run_channels(
 def column_table(
     title: str, rows: list[tuple[str, list[Any]]], channels: list[str], fmt: str = "{:.4g}"
 ) -> None:
-    """A table with one column per actuator, as seed 000's Tables 1-3."""
+    """A table with one column per actuator, as Zhu et al. 2024's Tables 1-3."""
     click.echo(title)
     click.echo(f"  {'':<24}" + "".join(f"{c:>14}" for c in channels))
     for name, values in rows:

@@ -221,7 +221,9 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
             ("bandwidth [Hz]", [r["bandwidth_hz"] for r in per]),
             ("stable on full plant", [str(r["stable_on_full_plant"]) for r in per]),
         ]
-        column_table(f"{m}, one column per actuator (seed 000 Table 3 for pavpf)", rows, list(done))
+        column_table(
+            f"{m}, one column per actuator (Zhu et al. 2024 Table 3 for pavpf)", rows, list(done)
+        )
         for label, r in zip(done, per, strict=True):
             click.echo(f"  {label}: {r['output']}")
 

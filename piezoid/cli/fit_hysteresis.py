@@ -67,8 +67,9 @@ def inverse_path(path: str) -> str:
     type=click.Choice(list(HYSTERESIS_MODELS)),
     default="pi",
     show_default=True,
-    help="pi: classical PI (seed 001); mpi: modified PI with dead zones (seed 003); "
-    "rdpi: rate-dependent PI (seed 000); tdnn: time-delay neural network (seed 004).",
+    help="pi: classical PI (the PI + ISMC paper); mpi: modified PI with dead zones "
+    "(Zareinejad et al. 2009); rdpi: rate-dependent PI (Zhu et al. 2024); tdnn: time-delay "
+    "neural network (del Rio et al. 2025).",
 )
 @click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
 @click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")

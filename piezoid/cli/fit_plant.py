@@ -307,7 +307,7 @@ def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:
         ("w_m^2", red("second_order", "omega_m2")),
         ("relative fit error", [doc["diagnostics"]["rel_error"] for doc in docs]),
     ]
-    column_table("plants, one column per actuator (seed 000 Tables 2 and 4)", rows, names)
+    column_table("plants, one column per actuator (Zhu et al. 2024 Tables 2 and 4)", rows, names)
     for ch, d in done.items():
         click.echo(f"  {ch}: {d['output']}")
 

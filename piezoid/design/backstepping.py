@@ -1,4 +1,4 @@
-"""Backstepping on the second-order model (seed 004, Eq. 12-17).
+"""Backstepping on the second-order model (del Rio et al. 2025, Eq. 12-17).
 
 Model ``m ẍ + b ẋ + k x = k (d u - h)``; from ``δ / (s² + 2ξω s + ω²)``:
 ``b/m = 2ξω``, ``k/m = ω²``, ``d = δ / ω²``. With ``e1 = x - x_ref``,
@@ -15,7 +15,8 @@ k2 Ts in {0.25, 0.5} (about the largest the sampled law tolerates); k1 around ``
 model's that term becomes positive feedback, which the error feedback ``k1 k2 e1 / δ``
 must outweigh), ki and β are chosen among a few candidates by simulated tracking on the
 full plant (:mod:`piezoid.design.tracking`), with β relative to max|D| estimated on the
-full plant's response to a full-range 5 Hz sine. Seed 004: k1 = 500, k2 = 30000, β = 1000.
+full plant's response to a full-range 5 Hz sine. Del Rio et al. 2025: k1 = 500,
+k2 = 30000, β = 1000.
 """
 
 from __future__ import annotations

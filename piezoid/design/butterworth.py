@@ -1,4 +1,4 @@
-"""Butterworth pole patterns used for pole matching (seed 000, Eq. 13 and 28).
+"""Butterworth pole patterns used for pole matching (Zhu et al. 2024, Eq. 13 and 28).
 
 The n-th order pattern places n poles evenly on a half circle of radius ωb in the
 left half plane: pairs at damping ξ_k = cos(θ_k) and, for odd n, a real pole at -ωb.

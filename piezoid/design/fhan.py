@@ -1,4 +1,4 @@
-"""Tracking differentiator fhan for point-to-point moves (seed 002, Eq. 12-13; Han's TD).
+"""Tracking differentiator fhan for point-to-point moves (Li et al. 2019, Eq. 12-13; Han's TD).
 
     x1(k+1) = x1(k) + T_s v1(k)
     v1(k+1) = v1(k) + T_s fhan(x1(k) - x_d(k), v1(k), a, T_s)

@@ -9,8 +9,8 @@ saturated to the amplifier range.
 Every law adds the inverse-hysteresis feedforward ``u_ff`` [V]: ``u = sat(u_ff + u_fb)``.
 The model-based laws (SMC, backstepping) contain a static inverse of their own linear
 model, ``r / K`` (K the model's DC gain [µm/V]); with a feedforward
-(``with_feedforward=True``) that term is replaced by ``u_ff``, as seed 001 puts the
-inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and seed 004 its
+(``with_feedforward=True``) that term is replaced by ``u_ff``, as the PI + ISMC paper puts the
+inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and del Rio et al. 2025 its
 inverse network in front of backstepping. Each law is a small state machine (a class
 whose ``__call__`` is one sample) so it can be written out for a target as it stands.
 """
@@ -111,7 +111,7 @@ class _Repetitive:
 
 
 class SMCLaw:
-    """Discrete integral sliding-mode law (seed 001) on the first-order model K / (T s + 1).
+    """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
 
     State: the error integral ``ie`` of the sliding variable, the averaged switching term
     ``psi`` and the integral term ``ui`` [V]. Per sample::
@@ -125,7 +125,7 @@ class SMCLaw:
     ``ki`` [V/(µm s)] is an integral term of its own beside the sliding-mode law: in seed
     001's law the only integral action is the averaged switch acting on ``lam ie``, tied
     to the proportional gain ``T lam / K``, and on a lightly damped plant that tie leaves
-    almost none (``ki = 0`` is seed 001's law). ``ie`` is not updated while the output
+    almost none (``ki = 0`` is the PI + ISMC paper's law). ``ie`` is not updated while the output
     saturates, nor while the switch is saturated (|S| > phi) and integrating would push S
     further out; ``ui`` is not updated while the output saturates (conditional
     integration: no wind-up against the amplifier's rails or the switching bound eta).
@@ -165,7 +165,7 @@ class SMCLaw:
 
 
 class BacksteppingLaw:
-    """Discrete backstepping law with integral action on the second-order model (seed 004).
+    """Discrete backstepping law, integral action, second-order model (del Rio et al. 2025).
 
     Model ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2), DC gain
     K = delta / a0. State: the previous measurement, the filtered velocity ``xd`` and the

@@ -1,9 +1,9 @@
-"""Multirate feedforward (seed 003): the inverse-hysteresis feedforward is updated N times
-per feedback sample while the feedback loop runs at the measurement rate.
+"""Multirate feedforward (Zareinejad et al. 2009): the inverse-hysteresis feedforward is
+updated N times per feedback sample while the feedback loop runs at the measurement rate.
 
 The feedforward path does not enter the feedback loop, so it does not change the loop's
-stability (seed 003, section 4.2); the design is the rate ratio N (seed 003 used
-N = 10), the fast period T_s / N, and the feedback controller at T_s (a PID tuned as
+stability (Zareinejad et al. 2009, section 4.2); the design is the rate ratio N (the paper
+used N = 10), the fast period T_s / N, and the feedback controller at T_s (a PID tuned as
 :mod:`piezoid.design.pid` does).
 """
 

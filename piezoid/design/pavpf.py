@@ -1,4 +1,4 @@
-"""PAVPF damping + integral tracking by 6th-order Butterworth matching (seed 000, Eq. 13-16).
+"""PAVPF damping + integral tracking by 6th-order Butterworth matching (Zhu et al. 2024, Eq. 13-16).
 
 Plant ``Γ / (s³ + b2 s² + b1 s + b0)`` (the third-order reduction without zeros),
 damping controller ``Cd = (λ2 s² + λ1 s + λ0) / (s² + 2ξd ωd s + ωd²)`` and tracking
@@ -85,7 +85,7 @@ def default_omega_b(
 ) -> tuple[float, str]:
     """Largest ωb up to the first resonance ωm that is feasible and stable on the full plant.
 
-    Seed 000 places ωb "as close to the first resonance as stability allows"
+    Zhu et al. 2024 places ωb "as close to the first resonance as stability allows"
     (1120, 1080, 1090 rad/s for resonances at 1292, 1216, 1222 rad/s).
 
     Raises

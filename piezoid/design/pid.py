@@ -1,4 +1,4 @@
-"""PID with back-calculation anti-windup (seed 004), tuned by minimising simulated IAE.
+"""PID with back-calculation anti-windup (del Rio et al. 2025), tuned by minimising simulated IAE.
 
 Law: ``v = Kp e + Ki ∫(e + b) + Kd ė_f``, ``u = sat(v)`` with the amplifier range, and
 the back-calculation ``b = Kb (sat(v) - v)`` bleeding the integrator while saturated.
@@ -97,7 +97,7 @@ def design_pid(
     ts : float
         Sample period [s].
     v_range : (float, float)
-        Amplifier range [V] (seed 004: 0-150 V).
+        Amplifier range [V] (del Rio et al. 2025: 0-150 V).
     omega_m : float, optional
         First resonance [rad/s]; sets the derivative filter and the starting gains.
     step_fraction : float

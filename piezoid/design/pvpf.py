@@ -1,4 +1,6 @@
-"""PVPF + integral on the second-order model, 5th-order Butterworth matching (seed 000, Eq. 25-28).
+"""PVPF + integral on the second-order model, 5th-order Butterworth matching.
+
+Zhu et al. 2024, Eq. 25-28.
 
 Plant ``δ / (s² + 2ξm ωm s + ωm²)``, damping controller
 ``Cdv = (γ2 s + γ1) / (s² + 2ξv ωv s + ωv²)``, tracking ``Ctv = kv / s``, loop
@@ -51,11 +53,13 @@ def pvpf_gains(
 
 
 def design_pvpf(reduced: dict[str, float], *, omega_b: float | None = None) -> Design:
-    """PVPF + integral design; ωb defaults to the model's ωm (as seed 000 Table 5 does)."""
+    """PVPF + integral design; ωb defaults to the model's ωm (as Zhu et al. 2024 Table 5 does)."""
     notes = []
     if omega_b is None:
         omega_b = float(reduced["omega_m"])
-        notes.append(f"omega_b = omega_m = {omega_b:.6g} rad/s (seed 000's choice for Table 5)")
+        notes.append(
+            f"omega_b = omega_m = {omega_b:.6g} rad/s (Zhu et al. 2024's choice for Table 5)"
+        )
     g = pvpf_gains(reduced["delta"], reduced["two_xi_omega"], reduced["omega_m2"], omega_b)
     blocks = {
         "Cdv": ([g["gamma2"], g["gamma1"]], [1.0, g["two_xi_omega_v"], g["omega_v2"]]),

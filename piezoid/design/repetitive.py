@@ -1,6 +1,6 @@
-"""Discrete repetitive control plugged into a feedback loop (seed 002, Eq. 14-19).
+"""Discrete repetitive control plugged into a feedback loop (Li et al. 2019, Eq. 14-19).
 
-Seed 002 writes ``G_RC(z) = kR Gf(z) z^{-N+m1+m2} / (1 - Gf(z) z^{-N+m1})`` with the
+Li et al. 2019 writes ``G_RC(z) = kR Gf(z) z^{-N+m1+m2} / (1 - Gf(z) z^{-N+m1})`` with the
 unit-gain filter ``Gf = (1-α) z / (z - α)`` and ``N = T_d / T_s`` samples per reference
 period. Piezoid keeps the internal model's period exactly N and puts the phase lead in
 the numerator only (the usual plug-in form):
@@ -16,7 +16,7 @@ circle and
 
 Q is by default the zero-phase low-pass ``((z^-1 + 2 + z)/4)^p`` (p = 4; its look-ahead
 comes from the memory, one period back), or the paper's Gf. Piezoid sweeps m1 and keeps
-the one with the smallest maximum; the bound's maximum is reported. Seed 002: N = 4000,
+the one with the smallest maximum; the bound's maximum is reported. Li et al. 2019: N = 4000,
 m1 = 50, m2 = 0, α = 0.995, kR = 0.8.
 """
 
@@ -123,7 +123,7 @@ def design_rc(
     period_s : float
         Reference period [s]; N = period / ts (the validation sets N per reference).
     alpha : float
-        Pole of the paper's filter Gf, used when ``q_order`` = 0 (seed 002: 0.995).
+        Pole of the paper's filter Gf, used when ``q_order`` = 0 (Li et al. 2019: 0.995).
     k_r : float
         Learning gain kR.
     m2 : int

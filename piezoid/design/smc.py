@@ -1,4 +1,4 @@
-"""Integral sliding-mode control on the first-order model (seed 001).
+"""Integral sliding-mode control on the first-order model (the PI + ISMC paper).
 
 Model ``ẏ = -y/T + K u/T + φ``; sliding variable ``S = e + λ ∫e`` (e = y_d - y);
 law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K + k_i ∫e`` with the switching term
@@ -8,10 +8,10 @@ inverse-hysteresis feedforward the law's static inverse ``y_d / K`` is replaced 
 (:mod:`piezoid.design.laws`). λ, η and φ_b are chosen among a few candidates by
 simulated tracking on the full plant (:mod:`piezoid.design.tracking`), not capped from
 the reduced model; the candidates whose linear part (inside the layer) does not close a
-stable loop on the full plant with PID's margins are left out. Seed 001: λ = 550, η = 20,
+stable loop on the full plant with PID's margins are left out. The PI + ISMC paper: λ = 550, η = 20,
 τ = 1.8 ms.
 
-The integral term ``k_i ∫e`` is an addition of ours: in seed 001's law the only integral
+The integral term ``k_i ∫e`` is an addition of ours: in the PI + ISMC paper's law the only integral
 action is the averaged switch acting on ``λ ∫e``, tied to the proportional gain ``T λ / K``
 through λ; on a lightly damped plant keeping that loop stable leaves almost no integral
 action (about 1/60 of PID's on stack-a), so creep and the feedforward's error stay. k_i is
@@ -33,7 +33,7 @@ from piezoid.errors import FitError
 
 __all__ = ["SMCLaw", "design_smc", "disturbance_bound"]
 
-#: Candidate λT (seed 001: λT = 550 x 2.28 ms = 1.25) and η / max|φ|.
+#: Candidate λT (the PI + ISMC paper: λT = 550 x 2.28 ms = 1.25) and η / max|φ|.
 LAMBDA_GRID = (0.003, 0.01, 0.03)
 ETA_GRID = (0.003,)
 #: Candidate averaging time constants τ / T.

@@ -92,7 +92,7 @@ def design_type1_method(
     if "H" in pid.blocks:
         h = pid.blocks["H"]
         fb = (np.polymul(fb[0], h[0]).tolist(), np.polymul(fb[1], h[1]).tolist())
-    rc = design_rc(full, fb, ts, period_s, k_r=0.8, q_order=0)  # seed 002: Gf, kR = 0.8
+    rc = design_rc(full, fb, ts, period_s, k_r=0.8, q_order=0)  # Li et al. 2019: Gf, kR = 0.8
     extra = {**pid.extra, **rc.extra, "pid_gains": pid.gains}
     return Design(rc.method, rc.gains, pid.blocks, pid.loop, rc.model, rc.notes + pid.notes, extra)
 

@@ -4,7 +4,7 @@ Pure numpy, many thresholds at once, no Python loop over samples in the hot path
 
 Every play-type operator is a sequence of clamps: ``y(k) = clamp(y(k-1), lo(k), hi(k))``
 with ``lo = x - r`` and ``hi = x + r`` for the classical play, and
-``lo = x - c3 |x'| - r``, ``hi = x + c4 |x'| + r`` for seed 000's rate-dependent play.
+``lo = x - c3 |x'| - r``, ``hi = x + c4 |x'| + r`` for Zhu et al. 2024's rate-dependent play.
 Two kernels compute it exactly (they only take maxima and minima of the same
 numbers, so they agree bit for bit with the plain loop):
 
@@ -316,7 +316,7 @@ def rate_play(
     x_prev: float | None = None,
     max_rate: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Seed 000's rate-dependent play: ``max(s1 - r, min(s2 + r, F(k-1)))``.
+    """Zhu et al. 2024's rate-dependent play: ``max(s1 - r, min(s2 + r, F(k-1)))``.
 
     ``s1 = x - c3 |x'|`` and ``s2 = x + c4 |x'|`` with ``x'(k) = (x(k) - x(k-1)) / dt``
     (``x'(0)`` uses ``x_prev``, or is 0 when not given).

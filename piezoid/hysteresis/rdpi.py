@@ -1,4 +1,4 @@
-"""Rate-dependent Prandtl-Ishlinskii model of Zhu et al. 2024 (seed 000, Eq. 3-6).
+"""Rate-dependent Prandtl-Ishlinskii model of Zhu et al. 2024 (Eq. 3-6).
 
     y(k) = c1 x(k)³ + c2 x(k) + Σ_{i=1..N} d_i F^s_{r_i}[x](k) + c0
     F^s_r[x](k) = max(s1(k) - r, min(s2(k) + r, F^s_r[x](k-1)))
@@ -100,7 +100,7 @@ class RDPIModel:
         return out
 
     def to_params(self) -> dict[str, Any]:
-        """JSON-ready parameters, named as seed 000 Table 1 (c1, c2, d1..dN, c3, c4) plus c0."""
+        """JSON-ready parameters, named as Zhu et al. 2024 Table 1 (c1, c2, d1..dN, c3, c4), c0."""
         out: dict[str, Any] = {
             "c0": self.c0,
             "c1": self.c1,
@@ -273,7 +273,7 @@ def fit_rdpi(
     creep_time_constants: np.ndarray | None = None,
     start: tuple[float, float] | None = None,
 ) -> RDPIFit:
-    """Fit seed 000's rate-dependent PI model.
+    """Fit Zhu et al. 2024's rate-dependent PI model.
 
     Parameters
     ----------
@@ -284,7 +284,7 @@ def fit_rdpi(
     dt : float
         Sample period [s].
     n_operators : int
-        N, the number of rate-dependent play operators (seed 000: 10).
+        N, the number of rate-dependent play operators (Zhu et al. 2024: 10).
     direction : {"forward", "inverse"}
         Sets the sign constraint of d (>= 0 forward, <= 0 inverse).
     c_bounds : (float, float), optional

@@ -1,4 +1,4 @@
-"""Time-delay neural network hysteresis model trained by Levenberg-Marquardt (seed 004).
+"""Time-delay neural network hysteresis model trained by Levenberg-Marquardt (del Rio et al. 2025).
 
 Input vector ``[x(k), x(k-1), ..., x(k-D)]`` (a tapped delay line, D = 25 by default;
 samples before the log start repeat its first value), one hidden layer of tanh
@@ -336,7 +336,7 @@ def fit_tdnn(
     memory_operators: int = 0,
     progress: Callable[[int, float, float], None] | None = None,
 ) -> tuple[TDNNModel, TrainRecord]:
-    """Fit a TDNN from input x to target y (seed 004: 25 delays, 10 tanh neurons).
+    """Fit a TDNN from input x to target y (del Rio et al. 2025: 25 delays, 10 tanh neurons).
 
     Returns
     -------

@@ -151,7 +151,7 @@ def frf_lockin(log: Log, *, settle_cycles: float = 2.0) -> FRF:
 
 
 def frf_correlation(log: Log, *, settle_cycles: float = 2.0) -> FRF:
-    """Stepped-sine FRF by seed 002's correlation estimator (Li et al. 2019, Eq. 10).
+    """Stepped-sine FRF by Li et al. 2019's correlation estimator (Li et al. 2019, Eq. 10).
 
     ``M = sqrt((Rxx(0) - x̄²) / (Ruu(0) - ū²))`` and
     ``cos φ = (Rux(0) - ū x̄) / sqrt((Ruu(0) - ū²)(Rxx(0) - x̄²))``. The arccos gives
@@ -173,7 +173,7 @@ def frf_correlation(log: Log, *, settle_cycles: float = 2.0) -> FRF:
         rows.append((f, mag * np.exp(1j * phi)))
     rows.sort()
     note = (
-        "correlation estimator (seed 002 Eq. 10): arccos gives only |phase| <= 180 deg; "
+        "correlation estimator (Li et al. 2019 Eq. 10): arccos gives only |phase| <= 180 deg; "
         "the sign and the wraps are taken from the lock-in estimate"
     )
     return FRF(

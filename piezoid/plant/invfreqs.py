@@ -270,9 +270,9 @@ def fit_tf(
     weights : ndarray, shape (m,), optional
         Non-negative weights of ``|h - B/A|²`` (invfreqs' ``wt``); default ones.
     max_iter : int
-        Gauss-Newton iterations (invfreqs' ``iter``; seed 002 uses 50).
+        Gauss-Newton iterations (invfreqs' ``iter``; Li et al. 2019 uses 50).
     tol : float
-        Relative step tolerance (invfreqs' ``tol``; seed 002 uses 1e-8).
+        Relative step tolerance (invfreqs' ``tol``; Li et al. 2019 uses 1e-8).
     sk_iter : int
         Sanathanan-Koerner reweightings of the equation-error start.
     stable : bool

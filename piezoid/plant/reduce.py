@@ -1,7 +1,7 @@
 """Reduced models, pole tables, DC gain and the root-locus gain limit.
 
-Reductions follow Zhu et al. 2024 (seed 000, Eq. 15-16, Tables 2 and 4) and the
-dominant-pole argument of seed 001:
+Reductions follow Zhu et al. 2024 (Eq. 15-16, Tables 2 and 4) and the
+dominant-pole argument of the PI + ISMC paper:
 
 * third order without zeros ``Γ / (s³ + b2 s² + b1 s + b0)``: the identified
   denominator (for na > 3: the lightly damped pair and the slowest real pole) with the
@@ -92,7 +92,7 @@ def _lightly_damped(poles: np.ndarray) -> complex:
 
 
 def second_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
-    """``δ / (s² + 2ξm ωm s + ωm²)`` from the lightly damped pole pair (seed 000 Table 4).
+    """``δ / (s² + 2ξm ωm s + ωm²)`` from the lightly damped pole pair (Zhu et al. 2024 Table 4).
 
     Returns
     -------
@@ -123,7 +123,7 @@ def second_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
 
 
 def third_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
-    """``Γ / (s³ + b2 s² + b1 s + b0)`` keeping the DC gain (seed 000 Eq. 15, Table 2).
+    """``Γ / (s³ + b2 s² + b1 s + b0)`` keeping the DC gain (Zhu et al. 2024 Eq. 15, Table 2).
 
     For a third-order plant the denominator is kept as identified; for higher orders
     it is rebuilt from the lightly damped pair and the slowest real pole.
@@ -157,7 +157,7 @@ def third_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
 def first_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
     """``K / (T s + 1)`` from the dominant pole.
 
-    Seed 001: poles -438 and -5913 ± j31415 give T = 1/438 s.
+    The PI + ISMC paper: poles -438 and -5913 ± j31415 give T = 1/438 s.
 
     The dominant pole is the stable real pole closest to the origin; without a real
     pole, the pole with the smallest |Re|.
@@ -188,7 +188,7 @@ def gain_limit(num: np.ndarray, den: np.ndarray) -> float:
     Root-locus crossings of the imaginary axis are the real ω >= 0 where
     ``den(jω) + K num(jω) = 0`` with K real: the roots of ``Im(den(jω) conj(num(jω)))``.
     Returns ``inf`` when no crossing exists and 0 when the loop is unstable for every
-    small K > 0. Seed 002 reports 0.625 for its Eq. 11 (its sensor filter included);
+    small K > 0. Li et al. 2019 reports 0.625 for its Eq. 11 (its sensor filter included);
     the root locus of Eq. 11 alone gives about 0.69.
     """
     num = np.asarray(num, dtype=np.float64)

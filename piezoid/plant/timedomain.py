@@ -89,9 +89,9 @@ def log_decrement(x: np.ndarray, dt: float) -> dict[str, float]:
 
     ``x`` is the ringing about its final value (e.g. a step response minus the settled
     value). With the ratio r of successive positive peaks (the mean of ln r over the
-    peaks found) and their period T_im: ``ξ = ln r / sqrt(4π² + ln² r)`` (seed 002,
+    peaks found) and their period T_im: ``ξ = ln r / sqrt(4π² + ln² r)`` (Li et al. 2019,
     appendix); the damped frequency is ``1 / T_im`` and the natural frequency
-    ``1 / (T_im sqrt(1 - ξ²))``. Seed 002 writes ``1 / (T_im sqrt(1 - 2ξ²))``, the
+    ``1 / (T_im sqrt(1 - ξ²))``. Li et al. 2019 writes ``1 / (T_im sqrt(1 - 2ξ²))``, the
     resonance-peak frequency; both are returned.
 
     Raises
@@ -122,6 +122,6 @@ def log_decrement(x: np.ndarray, dt: float) -> dict[str, float]:
         "period_s": period,
         "damped_freq_hz": 1.0 / period,
         "natural_freq_hz": 1.0 / (period * np.sqrt(1 - xi**2)),
-        "seed002_freq_hz": 1.0 / (period * np.sqrt(1 - 2 * xi**2)),
+        "li2019_freq_hz": 1.0 / (period * np.sqrt(1 - 2 * xi**2)),
         "n_peaks": len(keep),
     }

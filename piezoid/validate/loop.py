@@ -10,7 +10,7 @@ identified plant is used as it is. The plant is discretised by ZOH; the controll
 its stored difference equations (PAVPF, PVPF) or its discrete law (PID with
 back-calculation, RC around the PID, SMC, backstepping).
 
-A multirate controller with a feedforward runs as seed 003 (Zareinejad et al. 2009)
+A multirate controller with a feedforward runs as Zareinejad et al. 2009 (Zareinejad et al. 2009)
 describes it: the plant (or stage) and the inverse-hysteresis feedforward at Ts / N,
 the feedback law sampled at Ts and its output held; the drive at each fast step is
 ``sat(u_ff(fast) + u_fb(held))``. The returned signals are those at the feedback
@@ -126,7 +126,8 @@ def simulate_loop(
         dc = num[-1] / den[-1]
         num = [v / dc for v in num]
     h_step = None
-    # multirate (seed 003): plant and feedforward at Ts / nf, the feedback sampled and held
+    # multirate (Zareinejad et al. 2009): plant and feedforward at Ts / nf, the feedback
+    # sampled and held
     nf = _fast_factor(controller, feedforward)
     ts_f = ts / nf
     dp = DiscretePlant.from_tf(num, den, ts_f)

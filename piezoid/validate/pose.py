@@ -1,6 +1,6 @@
 """Multi-axis validation: three actuators driven from one tip-tilt-piston pose trajectory.
 
-The pose (Δz, θx, θy) is turned into the three actuator references with seed 000's
+The pose (Δz, θx, θy) is turned into the three actuator references with Zhu et al. 2024's
 kinematics; each actuator is validated on its own (its plant, hysteresis models and
 controllers); the pose errors are the kinematic transform of the actuator errors,
 ``(e_z, e_θx, e_θy) = M (e_1, e_2, e_3)`` with M the small-angle matrix.

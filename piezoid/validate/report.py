@@ -1,9 +1,10 @@
 """Validation runs and the report: configurations side by side, metrics, HTML and JSON.
 
-Configurations compared, as seed 000 Table 6 and seed 004 Table 6 do: feedforward only
-(the inverse hysteresis model, open loop), each controller alone, and each linear or PID
-controller with the feedforward added (the composite). Metrics per run (seeds 002, 004,
-DESIGN.md section 5) are computed after the first tenth of the run (start-up).
+Configurations compared, as Zhu et al. 2024 Table 6 and del Rio et al. 2025 Table 6 do:
+feedforward only (the inverse hysteresis model, open loop), each controller alone, and each
+controller with the feedforward added (the composite). Metrics per run (as Li et al. 2019
+and del Rio et al. 2025 define them) are computed after the first tenth of the run
+(start-up).
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ def step_shaping_accel(plant: tuple[list[float], list[float]], move_um: float) -
 
 
 def shape_step(r: np.ndarray, ts: float, a: float) -> np.ndarray:
-    """A step reference run through the tracking differentiator fhan (seed 002, Eq. 12-13)."""
+    """A step reference run through the tracking differentiator fhan (Li et al. 2019, Eq. 12-13)."""
     from piezoid.design.fhan import td_profile
 
     x, _ = td_profile(r, a, ts, x0=float(r[0]))
@@ -79,9 +80,10 @@ def references(
     """The standard references [µm] between ``low`` and ``high``.
 
     ``step`` (from 20 % to 60 % of the range at 0.02 s), ``triangle_5hz`` (the full range,
-    as seed 000's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (seed 001), and a multi-frequency
-    profile (1 + 5 + 10 Hz). Periodic references start at their minimum; those in
-    :data:`PERIODS` run :data:`N_PERIODS` periods (repetitive control needs them to learn).
+    as Zhu et al. 2024's 5 Hz triangle), sines at 1, 5, 10, 20 Hz (the PI + ISMC paper),
+    and a multi-frequency profile (1 + 5 + 10 Hz). Periodic references start at their
+    minimum; those in :data:`PERIODS` run :data:`N_PERIODS` periods (repetitive control
+    needs them to learn).
     With ``step_accel`` [µm/s²] the step is shaped by the tracking differentiator
     (:func:`shape_step`) and the raw one is kept as ``step_unshaped``.
     """
@@ -137,7 +139,7 @@ def step_metrics(
 class Validation:
     """All runs of a validation: ``runs[reference][configuration] -> metrics``.
 
-    ``multirate`` holds the slower-feedback comparison (seed 003 Fig. 5), if any.
+    ``multirate`` holds the slower-feedback comparison (Zareinejad et al. 2009 Fig. 5), if any.
     """
 
     runs: dict[str, dict[str, dict[str, Any]]]
@@ -300,7 +302,8 @@ def _multirate_comparison(
 
     Single rate: feedback and feedforward both sampled at T_fb. Multirate: the feedback at
     T_fb, the feedforward at T_fb / N with N = T_fb / Ts (the plant always at Ts), the
-    benefit seed 003 shows in its Fig. 5. Scored over the last two periods of the triangle.
+    benefit Zareinejad et al. 2009 show in their Fig. 5. Scored over the last two periods of
+    the triangle.
     """
     t_fb = feedback_ts if feedback_ts else 5 * ts
     n = max(round(t_fb / ts), 1)
@@ -488,12 +491,12 @@ def acceptance(
     return checks, bool(passed)
 
 
-#: Seed 000 (Zhu et al., Actuators 2024) Table 6, PEA1 on the 5 Hz triangle, RMSE [µm].
+#: Zhu et al. 2024 (Zhu et al., Actuators 2024) Table 6, PEA1 on the 5 Hz triangle, RMSE [µm].
 ZHU2024_TABLE6 = {"feedforward only": 0.88, "pavpf": 0.57, "pavpf + feedforward": 0.16}
 
 
 def paper_tables(runs: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, Any]]:
-    """The seed papers' own tables, computed on this stage.
+    """The papers' own tables, computed on this stage.
 
     * Integral sliding mode with and without the inverse model: max error as % of the
       amplitude at 1, 5, 10, 15 Hz (the inverse-PI + ISMC paper, Table 1).
@@ -639,7 +642,8 @@ def report_document(
         loop_tables.append(
             {
                 "title": (
-                    f"multirate (seed 003): feedback at {1e3 * mr['feedback_ts']:.3g} ms, "
+                    "multirate (Zareinejad et al. 2009): "
+                    f"feedback at {1e3 * mr['feedback_ts']:.3g} ms, "
                     f"feedforward at {1e3 * mr['feedback_ts'] / mr['N']:.3g} ms (N = {mr['N']}), "
                     "triangle 5 Hz, last two periods"
                 ),

@@ -34,10 +34,10 @@ __all__ = [
     "PAPER_PTP_SETTLING_S",
     "WalkingValidation",
     "controller_from_gains",
+    "li2019_table",
     "parse_gains",
     "ptp_metrics",
     "run_walking_validation",
-    "seed002_table",
     "sine_metrics",
     "walking_report_document",
 ]
@@ -336,7 +336,7 @@ def _best(sine: dict[str, dict[str, Any]]) -> str | None:
     return min(ok, key=lambda k: ok[k]["rmse"]) if ok else None
 
 
-def seed002_table(val: WalkingValidation) -> list[dict[str, Any]]:
+def li2019_table(val: WalkingValidation) -> list[dict[str, Any]]:
     """The comparison with Li et al. 2019: sine errors with and without RC, PTP settling.
 
     Returns report tables (``title``, ``headers``, ``rows``).
@@ -473,7 +473,7 @@ def walking_report_document(
             ],
             "notes": [f"gain units: {units}"],
         },
-        "closed_loop": {"tables": seed002_table(val), "notes": list(val.notes)},
+        "closed_loop": {"tables": li2019_table(val), "notes": list(val.notes)},
     }
     return {
         "summary": {"items": items, "pass": passed, "criteria": checks},

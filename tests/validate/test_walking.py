@@ -12,10 +12,10 @@ from piezoid.stage import builtin_stage
 from piezoid.validate.type1 import (
     PAPER_PTP_SETTLING_S,
     controller_from_gains,
+    li2019_table,
     parse_gains,
     ptp_metrics,
     run_walking_validation,
-    seed002_table,
 )
 
 BAND_UM = 0.025  # the paper's sensor resolution
@@ -85,7 +85,7 @@ def test_sine_with_rc(designs, on_stage):
         assert with_rc["rmse"] < 0.8 * ff["rmse"]
         return
     # the comparison table of the report (item 5)
-    sine, ptp = seed002_table(val)
+    sine, ptp = li2019_table(val)
     assert sine["headers"][1:] == [
         "e_ma [um]",
         "e_rms [um]",
@@ -129,7 +129,7 @@ def test_paper_gains_are_simulated():
     # ki = 0.005 V/(um s) is read as a continuous integral gain: it unwinds slowly
     # (time constant kp/ki = 9 s), so the 300 um move does not settle into 25 nm in 0.4 s
     assert big["settling_time_s"] is None and big["steady_error_um"] < 1.0
-    assert any("given gains" in row[0] for t in seed002_table(val) for row in t["rows"])
+    assert any("given gains" in row[0] for t in li2019_table(val) for row in t["rows"])
 
 
 def test_ptp_metrics_exact():
