@@ -93,10 +93,16 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
     if stage is not None:
         ol = summary["open_loop"]
         click.echo(
-            f"  on stage {stage.name}: loop width {ol['width_before_pct']:.2f} % -> "
-            f"{ol['width_after_pct']:.2f} % of span (reduction {ol['loop_reduction_pct']:.1f} %), "
+            f"  on stage {stage.name}: loop width {_pct(ol['width_before_pct'], 2)} -> "
+            f"{_pct(ol['width_after_pct'], 2)} of span "
+            f"(reduction {_pct(ol['loop_reduction_pct'], 1)}), "
             f"RMSE {ol['rmse']:.4g} um, max {ol['e_ma']:.4g} um"
         )
+
+
+def _pct(value: float | None, digits: int) -> str:
+    """A percentage for the terminal, or "n/a" (no loop: the reference has no reversal)."""
+    return "n/a" if value is None else f"{value:.{digits}f} %"
 
 
 def _compensate_pose(

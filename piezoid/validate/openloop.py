@@ -38,13 +38,20 @@ def open_loop_check(
     y_lin = simulate(stage, u_lin, fs_hz, seed=seed).y[:, 0]
     before = 100.0 * loop_width(u_lin, y_lin) / max(float(np.ptp(y_lin)), 1e-300)
     after = 100.0 * loop_width(r, y_comp) / max(float(np.ptp(y_comp)), 1e-300)
+    reduction = 100.0 * (1.0 - after / before) if before > 0 else float("nan")
+    # a reference without reversals has no loop: the widths are undefined (None, "n/a")
     out = {
-        "width_before_pct": before,
-        "width_after_pct": after,
-        "loop_reduction_pct": 100.0 * (1.0 - after / before) if before > 0 else float("nan"),
+        "width_before_pct": _defined(before),
+        "width_after_pct": _defined(after),
+        "loop_reduction_pct": _defined(reduction),
     }
     out.update(tracking_metrics(r, y_comp, u))
     return out
+
+
+def _defined(value: float) -> float | None:
+    """``value`` when it is finite, else None (a loop width of a reference without reversals)."""
+    return float(value) if np.isfinite(value) else None
 
 
 def pose_open_loop(
