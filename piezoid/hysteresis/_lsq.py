@@ -121,7 +121,7 @@ def bounded_lstsq(
     """``min ||a x - b||`` subject to ``lb <= x <= ub``, for tall ``a`` (n >> p).
 
     Each variable may have a lower bound, an upper bound or none (not both). The problem
-    is reduced by a thin QR factorisation (``||a x - b||² = ||R x - Qᵀb||² + const``) and
+    is reduced by a QR factorisation of ``[a b]`` (``||a x - b||² = ||R x - Qᵀb||² + const``) and
     the bounds are shifted to ``z >= 0`` for a Lawson-Hanson active-set solve on the
     p x p system (no scipy.optimize import, which costs half a second).
 
@@ -136,8 +136,15 @@ def bounded_lstsq(
     has_lo, has_hi = np.isfinite(lb), np.isfinite(ub)
     if np.any(has_lo & has_hi):
         raise ValueError("bounded_lstsq takes one bound per variable at most")
-    q, r = np.linalg.qr(a, mode="reduced")
-    qtb = q.T @ b
+    # R of [a b] without forming Q: its last column is Qᵀb (same Householder reflections),
+    # about half the work of the reduced QR plus Qᵀb
+    p = a.shape[1]
+    if a.shape[0] > p:
+        raug = np.linalg.qr(np.column_stack([a, b]), mode="r")
+        r, qtb = raug[:p, :p], raug[:p, p]
+    else:
+        q, r = np.linalg.qr(a, mode="reduced")
+        qtb = q.T @ b
     # x = shift + sign * z with z >= 0 where bounded, sign = +1 (lower) or -1 (upper)
     sign = np.where(has_hi, -1.0, 1.0)
     shift = np.where(has_lo, lb, np.where(has_hi, ub, 0.0))

@@ -147,13 +147,17 @@ def slow_content(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.n
         Fractions in [0, 1].
     """
     x = np.asarray(x, dtype=np.float64).ravel()
-    spec = np.abs(np.fft.rfft(x - x.mean()))[1:] ** 2
-    freq = np.fft.rfftfreq(x.size, dt)[1:]
+    coef = np.fft.rfft(x - x.mean())[1:]
+    spec = coef.real**2 + coef.imag**2
     total = float(spec.sum())
     tau = np.asarray(time_constants_s, dtype=np.float64)
     if total <= 0 or tau.size == 0:
         return np.zeros(tau.size)
-    gain = 1.0 / (1.0 + (2 * np.pi * np.outer(tau, freq)) ** 2)
+    omega2 = (2 * np.pi * np.fft.rfftfreq(x.size, dt)[1:]) ** 2
+    # |H(jω)|² = 1 / (1 + τ²ω²), formed in place (an m x n/2 array, three passes)
+    gain = np.outer(tau**2, omega2)
+    gain += 1.0
+    np.reciprocal(gain, out=gain)
     return np.clip(gain @ spec / total, 0.0, 1.0)
 
 
