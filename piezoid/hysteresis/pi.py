@@ -27,7 +27,7 @@ import numpy as np
 from piezoid.errors import FitError, ParameterError
 from piezoid.hysteresis.creep import CreepBank, creep_lags, lag_poles
 from piezoid.hysteresis.operators import count_runs, play
-from piezoid.hysteresis.reduced_lsq import reduce_lstsq, solve_reduced
+from piezoid.hysteresis.reduced_lsq import reduce_lstsq, reduce_lstsq_rows, solve_reduced
 
 __all__ = [
     "PIModel",
@@ -406,9 +406,22 @@ def fit_pi(
     r = equal_thresholds(x, n_operators)
     y0 = initial_state(x, r, initial)
     taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
-    a = pi_design(x, r, y0, taus, dt)
-    lb, ub = pi_bounds(x, y, a.shape[1])
-    theta = solve_reduced(reduce_lstsq(a, y), lb, ub)
-    fitted = a @ theta
+    if taus.size:
+        if dt is None:
+            raise ParameterError("creep lags need the sample period dt")
+        # the lags stay one contiguous row each: the Gram matrix is assembled by blocks,
+        # so they are never copied into the columns of a wider design matrix
+        a = pi_design(x, r, y0)
+        lag_rows = creep_lags(x, taus, dt).T
+        n_op = r.size
+        lb, ub = pi_bounds(x, y, a.shape[1] + taus.size)
+        red, _ = reduce_lstsq_rows(a, lag_rows, n_op, y)
+        theta = solve_reduced(red, lb, ub)
+        fitted = a @ np.append(theta[:n_op], theta[-1]) + theta[n_op:-1] @ lag_rows
+    else:
+        a = pi_design(x, r, y0)
+        lb, ub = pi_bounds(x, y, a.shape[1])
+        theta = solve_reduced(reduce_lstsq(a, y), lb, ub)
+        fitted = a @ theta
     rms = float(np.sqrt(np.mean((fitted - y) ** 2)))
     return PIFit(model=pi_unpack(theta, r, y0, taus), residual_rms=rms, fitted=fitted)

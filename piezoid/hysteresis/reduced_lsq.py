@@ -15,13 +15,21 @@ for Cholesky the thin QR of ``[A b]`` is used instead.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from piezoid.hysteresis._lsq import bounded_lstsq
 
-__all__ = ["ReducedLSQ", "reduce_lstsq", "replicate_rhs", "solve_reduced", "solve_reduced_many"]
+__all__ = [
+    "ReducedLSQ",
+    "reduce_lstsq",
+    "reduce_lstsq_rows",
+    "replicate_rhs",
+    "solve_reduced",
+    "solve_reduced_many",
+]
 
 
 @dataclass(frozen=True)
@@ -53,14 +61,62 @@ def reduce_lstsq(a: np.ndarray, b: np.ndarray, extra_gram: np.ndarray | None = N
     extra_gram : ndarray, shape (p, p), optional
         A positive semi-definite penalty D in the unscaled coordinates (a ridge).
     """
-    gram = a.T @ a
+    return _reduce_gram(a.T @ a, a.T @ b, lambda: a, b, extra_gram)
+
+
+def reduce_lstsq_rows(
+    a: np.ndarray, rows: np.ndarray, at: int, b: np.ndarray
+) -> tuple[ReducedLSQ, np.ndarray]:
+    """:func:`reduce_lstsq` of ``A = [a[:, :at], rowsᵀ, a[:, at:]]`` without forming A.
+
+    For extra regressors held as contiguous rows (the creep lags, one row per lag): the
+    Gram matrix is assembled from its blocks, so the rows are never copied into the
+    columns of a wider design matrix.
+
+    Parameters
+    ----------
+    a : ndarray, shape (n, p1)
+    rows : ndarray, shape (m, n)
+        The extra regressors, one per row.
+    at : int
+        Column of A where the extra regressors start.
+    b : ndarray, shape (n,)
+
+    Returns
+    -------
+    red : ReducedLSQ
+        Of the (p1 + m)-column A.
+    order : ndarray of int, shape (p1 + m,)
+        ``A[:, k]`` is column ``order[k]`` of ``[a, rowsᵀ]``.
+    """
+    p1, m = a.shape[1], rows.shape[0]
+    cross = a.T @ rows.T
+    gram = np.block([[a.T @ a, cross], [cross.T, rows @ rows.T]])
+    atb = np.concatenate([a.T @ b, rows @ b])
+    order = np.concatenate([np.arange(at), p1 + np.arange(m), np.arange(at, p1)])
+    gram = gram[np.ix_(order, order)]
+
+    def full() -> np.ndarray:
+        return np.column_stack([a[:, :at], rows.T, a[:, at:]])
+
+    return _reduce_gram(gram, atb[order], full, b, None), order
+
+
+def _reduce_gram(
+    gram: np.ndarray,
+    atb: np.ndarray,
+    design: Callable[[], np.ndarray],
+    b: np.ndarray,
+    extra_gram: np.ndarray | None,
+) -> ReducedLSQ:
+    """The reduction from ``Aᵀ A`` and ``Aᵀ b`` (``design()`` gives A for the QR fallback)."""
     # column norms from the Gram diagonal (no second pass over A)
     scale = np.sqrt(np.maximum(np.diag(gram), 0.0))
     scale = np.where(scale > 0, scale, 1.0)
     gram = gram / np.outer(scale, scale)
     if extra_gram is not None:
         gram = gram + extra_gram / np.outer(scale, scale)
-    atb = (a.T @ b) / scale
+    atb = atb / scale
     try:
         lower = np.linalg.cholesky(gram)
         if np.min(np.abs(np.diag(lower))) < 1e-7 * np.max(np.abs(np.diag(lower))):
@@ -68,6 +124,7 @@ def reduce_lstsq(a: np.ndarray, b: np.ndarray, extra_gram: np.ndarray | None = N
         r = lower.T
         c = np.linalg.solve(lower, atb)
     except np.linalg.LinAlgError:
+        a = design()
         aug = a / scale
         if extra_gram is not None:
             # a square root of the penalty as extra rows
