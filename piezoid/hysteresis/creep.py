@@ -78,7 +78,9 @@ def lag_poles(time_constants_s: np.ndarray, dt: float) -> np.ndarray:
     return np.exp(-dt / np.asarray(time_constants_s, dtype=np.float64))
 
 
-def creep_lags(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.ndarray:
+def creep_lags(
+    x: np.ndarray, time_constants_s: np.ndarray, dt: float, out: np.ndarray | None = None
+) -> np.ndarray:
     """Lag states ``z_j(k)`` of input ``x`` for each time constant, at rest at ``x(0)``.
 
     Parameters
@@ -89,24 +91,30 @@ def creep_lags(x: np.ndarray, time_constants_s: np.ndarray, dt: float) -> np.nda
         τ_j [s].
     dt : float
         Sample period [s].
+    out : ndarray, shape (n, m), optional
+        Where to write the lags; best the transpose of a C-ordered (m, n) block, so each
+        lag fills one contiguous row.
 
     Returns
     -------
     ndarray, shape (n, m)
-        ``z_j(k)`` in the unit of x.
+        ``z_j(k)`` in the unit of x (``out`` when given).
     """
     from scipy.signal import lfilter
 
     x = np.asarray(x, dtype=np.float64).ravel()
     a = lag_poles(time_constants_s, dt)
-    # one contiguous row per lag; the (n, m) result is its transpose (no copy)
-    rows = np.empty((a.size, x.size))
+    if out is None:
+        # one contiguous row per lag; the (n, m) result is its transpose (no copy)
+        out = np.empty((a.size, x.size)).T
+    elif out.shape != (x.size, a.size):
+        raise ValueError(f"creep_lags: out has shape {out.shape}, expected {(x.size, a.size)}")
     if x.size == 0:
-        return rows.T
+        return out
     for j, aj in enumerate(a):
         # direct form II transposed with b = [0, 1 - a]: the state zi = x(0) gives z(0) = x(0)
-        rows[j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
-    return rows.T
+        out[:, j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
+    return out
 
 
 def auto_time_constants(duration_s: float, dt: float) -> np.ndarray:

@@ -411,13 +411,16 @@ def fit_pi(
             raise ParameterError("creep lags need the sample period dt")
         # the lags stay one contiguous row each: the Gram matrix is assembled by blocks,
         # so they are never copied into the columns of a wider design matrix
-        a = pi_design(x, r, y0)
-        lag_rows = creep_lags(x, taus, dt).T
-        n_op = r.size
-        lb, ub = pi_bounds(x, y, a.shape[1] + taus.size)
-        red, _ = reduce_lstsq_rows(a, lag_rows, n_op, y)
+        # (the play outputs as they come, the ones column as the last row after the lags)
+        f, _ = play(x, r, y0)
+        m = taus.size
+        rows = np.empty((m + 1, x.size))
+        creep_lags(x, taus, dt, out=rows[:m].T)
+        rows[m] = 1.0
+        lb, ub = pi_bounds(x, y, r.size + m + 1)
+        red, _ = reduce_lstsq_rows(f, rows, r.size, y)
         theta = solve_reduced(red, lb, ub)
-        fitted = a @ np.append(theta[:n_op], theta[-1]) + theta[n_op:-1] @ lag_rows
+        fitted = f @ theta[: r.size] + theta[r.size :] @ rows
     else:
         a = pi_design(x, r, y0)
         lb, ub = pi_bounds(x, y, a.shape[1])

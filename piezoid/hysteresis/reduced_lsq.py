@@ -90,7 +90,7 @@ def reduce_lstsq_rows(
         ``A[:, k]`` is column ``order[k]`` of ``[a, rowsᵀ]``.
     """
     p1, m = a.shape[1], rows.shape[0]
-    cross = a.T @ rows.T
+    cross = (rows @ a).T  # the faster operand order for a C-ordered a and rows
     gram = np.block([[a.T @ a, cross], [cross.T, rows @ rows.T]])
     atb = np.concatenate([a.T @ b, rows @ b])
     order = np.concatenate([np.arange(at), p1 + np.arange(m), np.arange(at, p1)])
