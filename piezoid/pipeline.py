@@ -14,10 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from piezoid.errors import DataError, FitError, ParameterError
+from piezoid.registry import DESIGN_METHODS
 
 __all__ = ["PipelineResult", "pipeline_outputs", "run_pipeline"]
 
-CONTROLLERS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multirate")
+CONTROLLERS = tuple(DESIGN_METHODS)
 
 
 @dataclass
@@ -108,10 +109,11 @@ def _identify_and_design(
     Writes the artifacts named in ``files`` and appends stage timings and warnings.
     Returns the hysteresis documents (forward, inverse), the plant and the controllers.
     """
-    from piezoid.artifacts import make_artifact, save_artifact
-    from piezoid.design.api import controller_body, design_method
-    from piezoid.hysteresis.fitting import evaluate, fit_log
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.artifacts import save_artifact
+    from piezoid.design.api import controller_artifact, controller_body, design_method
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.plant.identify import fit_plant, frf_from_log
+    from piezoid.results import hysteresis_artifact, plant_artifact
 
     key = f"_{channel}" if channel else ""
     label = f"{channel}: " if channel else ""
@@ -124,14 +126,7 @@ def _identify_and_design(
     hdocs = []
     for direction, name in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
         fit = fit_log(lg, "rdpi", direction)
-        body = {
-            "model": "rdpi",
-            "direction": direction,
-            "params": fit.params,
-            "metrics": {"train": fit.train, "validation": [evaluate(fit, pick(v)) for v in held]},
-            "fit": fit.info,
-        }
-        doc = make_artifact("hysteresis-model", body, provenance=lg.provenance())
+        doc = hysteresis_artifact(fit, lg, [pick(v) for v in held])
         save_artifact(files[f"{name}{key}"], doc)
         hdocs.append(doc)
     timings.append((f"{label}hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
@@ -140,9 +135,7 @@ def _identify_and_design(
     pl = pick(plant_log)
     method = "stepped-sine" if pl.frequency_hz is not None else "broadband"
     pf = fit_plant(frf_from_log(pl, method), 2, 3)
-    pdoc = make_artifact(
-        "plant-model", {**plant_body(pf), "method": method}, provenance=pl.provenance()
-    )
+    pdoc = plant_artifact(pf, method, pl.provenance(), weights="ones", extra={"delay": "none"})
     save_artifact(files[f"plant{key}"], pdoc)
     timings.append((f"{label}plant ({method}, nb=2, na=3)", time.perf_counter() - t1))
 
@@ -159,8 +152,7 @@ def _identify_and_design(
         if body["stable_on_full_plant"] is False:
             warnings.append(f"{label}{m}: unstable on the full plant; left out")
             continue
-        prov = {"plant": files[f"plant{key}"].name, "plant_provenance": pdoc["provenance"]}
-        cdoc = make_artifact("controller", body, provenance=prov)
+        cdoc = controller_artifact(body, pdoc, files[f"plant{key}"].name, ts)
         save_artifact(files[f"controller{key}_{m}"], cdoc)
         cdocs.append(cdoc)
     timings.append((f"{label}controllers ({len(cdocs)} designs)", time.perf_counter() - t2))
@@ -168,9 +160,13 @@ def _identify_and_design(
 
 
 def run_pipeline(
-    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None
+    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None, jobs: int = 1
 ) -> PipelineResult:
-    """Run every stage (see the module docstring) and write the artifacts into ``out_dir``."""
+    """Run every stage (see the module docstring) and write the artifacts into ``out_dir``.
+
+    ``jobs`` worker processes identify and design the actuators of a multi-actuator
+    dataset side by side (the artifacts are the same bytes as with one).
+    """
     from piezoid.artifacts import save_artifact, write_atomic
     from piezoid.validate.run import run_report
 
@@ -184,7 +180,7 @@ def run_pipeline(
     t0 = time.perf_counter()
     ident, held, plant_log = _read_dataset(d)
     if ident.n_channels > 1:
-        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0)
+        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs)
     files = pipeline_outputs(out_dir)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
@@ -218,7 +214,12 @@ def run_pipeline(
 
 
 def _run_multi(
-    d: Path, out: Path, logs: tuple[Any, list[Any], Any], stage: str | None, t0: float
+    d: Path,
+    out: Path,
+    logs: tuple[Any, list[Any], Any],
+    stage: str | None,
+    t0: float,
+    jobs: int = 1,
 ) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
@@ -239,10 +240,21 @@ def _run_multi(
     ts = plant_log.dt
     per: list[dict] = []
     hdocs_all, pdocs, cdocs_all = [], [], []
-    for ch in channels:
-        hdocs, pdoc, cdocs = _identify_and_design(
-            ident, held, plant_log, ch, files, timings, warnings
-        )
+
+    def one(ch: str) -> tuple[Any, ...]:
+        tim: list[tuple[str, float]] = []
+        warn: list[str] = []
+        return (*_identify_and_design(ident, held, plant_log, ch, files, tim, warn), tim, warn)
+
+    from piezoid.parallel import map_outcomes
+
+    outcomes = map_outcomes(one, channels, jobs)
+    for ok, value in outcomes:
+        if not ok:
+            raise value
+        hdocs, pdoc, cdocs, tim, warn = value
+        timings += tim
+        warnings += warn
         per.append(
             {
                 "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),

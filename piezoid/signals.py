@@ -1,4 +1,4 @@
-"""Excitation and reference signals used by the seed papers.
+"""Excitation and reference signals used by the papers piezoid follows (REFERENCES.md).
 
 All functions are pure: time in s, frequencies in Hz, amplitudes in the unit of the
 signal (V for drive voltages, µm for displacement references). Each returns a float64
@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.registry import EXCITATIONS
 
 __all__ = [
     "EXCITATIONS",
@@ -51,7 +52,7 @@ def time_vector(duration_s: float, fs_hz: float) -> np.ndarray:
 
 
 def two_tone(t: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Seed 000's identification signal ``a - b cos(3πt) - b cos(πt)``.
+    """Zhu et al. 2024's identification signal ``a - b cos(3πt) - b cos(πt)``.
 
     It starts at ``a - 2b`` with zero slope, has a 2 s period and visits
     several reversal levels per period, so both major and minor loops are excited.
@@ -88,7 +89,7 @@ def sawtooth(
     """Sawtooth rising over ``rise`` of each period and falling over the rest.
 
     ``rise = 1`` is a pure ramp with an instantaneous return; ``rise = 0.5`` is the
-    triangle. Seed 003 identifies on a 0.5 Hz sawtooth-like ramp.
+    triangle. Zareinejad et al. 2009 identifies on a 0.5 Hz sawtooth-like ramp.
     """
     _positive("freq", freq_hz)
     if not 0.0 < rise <= 1.0:
@@ -197,7 +198,7 @@ def linear_grid(f0_hz: float, f1_hz: float, step_hz: float) -> np.ndarray:
 
 
 def grid_li2019() -> np.ndarray:
-    """Seed 002's 76 stepped-sine frequencies [Hz].
+    """Li et al. 2019's 76 stepped-sine frequencies [Hz].
 
     0.5, 1, then 2-54 in steps of 2, 55-60 in steps of 1, 62-100 in steps of 2,
     125-500 in steps of 25 and 600-1000 in steps of 100 (Li et al. 2019, section 4).
@@ -264,20 +265,6 @@ def stepped_sine(
         fl.append(np.full(n, f))
     u = np.concatenate(us)
     return SteppedSine(t=np.arange(u.size) / fs_hz, u=u, frequency_hz=np.concatenate(fl))
-
-
-#: Signal names accepted by :func:`excitation` (and ``piezoid simulate --signal``).
-EXCITATIONS = (
-    "two-tone",
-    "sine",
-    "triangle",
-    "sawtooth",
-    "minor-loop",
-    "bursts",
-    "stepped-sine",
-    "noise",
-    "steps",
-)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,13 @@ from typing import Any
 
 import click
 
-from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
+from piezoid.cli.channels import (
+    channel_names,
+    column_table,
+    jobs_option,
+    per_channel_path,
+    run_channels,
+)
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -18,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.registry import HYSTERESIS_MODELS
 
 
 class CreepSpec(click.ParamType):
@@ -57,11 +64,12 @@ def inverse_path(path: str) -> str:
 @click.argument("log_path", metavar="LOG", type=click.Path(dir_okay=False))
 @click.option(
     "--model",
-    type=click.Choice(["pi", "mpi", "rdpi", "tdnn"]),
+    type=click.Choice(list(HYSTERESIS_MODELS)),
     default="pi",
     show_default=True,
-    help="pi: classical PI (seed 001); mpi: modified PI with dead zones (seed 003); "
-    "rdpi: rate-dependent PI (seed 000); tdnn: time-delay neural network (seed 004).",
+    help="pi: classical PI (the PI + ISMC paper); mpi: modified PI with dead zones "
+    "(Zareinejad et al. 2009); rdpi: rate-dependent PI (Zhu et al. 2024); tdnn: time-delay "
+    "neural network (del Rio et al. 2025).",
 )
 @click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
 @click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")
@@ -146,6 +154,7 @@ def inverse_path(path: str) -> str:
     help="Write the artifact (reason in its warnings) even when the training R² is below 0.5.",
 )
 @log_options
+@jobs_option
 @output_option()
 @json_option
 @click.pass_context
@@ -179,8 +188,9 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         )
     t0, t1 = parse_range(opts["train_range"], "--train-range")
 
-    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.artifacts import save_artifact
     from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.results import hysteresis_artifact
 
     log = read_log_from_options(log_path, opts)
     channels = channel_names(log, opts["channel"])
@@ -237,31 +247,14 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             for v in validation:
                 if "warning" in v:
                     note(ctx, f"warning: {v['file']}: {v['warning']}")
-            prov = {
-                **train.provenance(),
-                "train_range_s": [t0, t1],
-                "n_train": train.n,
-                "validation_files": [{"file": v.source, "sha256": v.sha256} for v in held_out],
-            }
-            body = {
-                "model": fit.model_name,
-                "direction": direction,
-                "params": fit.params,
-                "metrics": {"train": fit.train, "validation": validation},
-                "fit": fit.info,
-                "warnings": poor,
-                "units": {
-                    "input": log.units["input" if direction == "forward" else "output"],
-                    "output": log.units["output" if direction == "forward" else "input"],
-                },
-            }
+            uncertainty = None
             if opts["bootstrap"] and "uncertainty" in boot:
                 # pi and mpi store the forward parameters in both directions: same intervals
-                body["uncertainty"] = boot["uncertainty"]
+                uncertainty = boot["uncertainty"]
             elif opts["bootstrap"]:
                 from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
 
-                body["uncertainty"] = bootstrap_hysteresis(
+                uncertainty = bootstrap_hysteresis(
                     fit,
                     train,
                     opts["bootstrap"],
@@ -278,10 +271,17 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
                     },
                 )
                 if opts["model"] in ("pi", "mpi"):
-                    boot["uncertainty"] = body["uncertainty"]
-            docs.append(
-                (outputs[direction], make_artifact("hysteresis-model", body, provenance=prov))
+                    boot["uncertainty"] = uncertainty
+            body = hysteresis_artifact(
+                fit,
+                train,
+                held_out,
+                validation,
+                (t0, t1),
+                uncertainty=uncertainty,
+                warnings=poor,
             )
+            docs.append((outputs[direction], body))
             fits.append(fit)
             results.append(
                 {
@@ -297,7 +297,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
             save_artifact(path, doc)
         return {"fits": fits, "results": results, "train": train, "held": held_out}
 
-    done = run_channels(channels, work)
+    done = run_channels(channels, work, opts["jobs"])
     if opts["plot"]:
         first = next(iter(done.values()))
         _plot(opts["plot"], first["fits"], first["train"], first["held"])

@@ -6,7 +6,13 @@ from typing import Any
 
 import click
 
-from piezoid.cli.channels import channel_names, column_table, per_channel_path, run_channels
+from piezoid.cli.channels import (
+    channel_names,
+    column_table,
+    jobs_option,
+    per_channel_path,
+    run_channels,
+)
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
@@ -86,6 +92,7 @@ from piezoid.cli.options import (
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
 @log_options
+@jobs_option
 @output_option()
 @json_option
 @click.pass_context
@@ -116,9 +123,10 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     band = parse_range(opts["band"], "--band")
     delay = _parse_delay(opts["delay"])
 
-    from piezoid.artifacts import make_artifact, save_artifact
+    from piezoid.artifacts import save_artifact
     from piezoid.plant.frfio import is_frf_file, read_frf, write_frf
-    from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
+    from piezoid.plant.identify import fit_plant, frf_from_log
+    from piezoid.results import plant_artifact
 
     method = opts["method"]
     if method == "auto":
@@ -178,8 +186,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             delay=delay,
             full=full,
         )
-        body = plant_body(pf)
-        body["method"] = method
+        uncertainty = None
         from piezoid.checks import plant_fit_problems
 
         poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
@@ -189,11 +196,10 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             raise PoorFitError(
                 f"{path}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
             )
-        body["warnings"] = [*body.get("warnings", []), *poor]
         if opts["bootstrap"]:
             from piezoid.plant.bootstrap import bootstrap_plant
 
-            body["uncertainty"] = bootstrap_plant(
+            uncertainty = bootstrap_plant(
                 pf,
                 opts["bootstrap"],
                 nb=opts["nb"],
@@ -206,10 +212,16 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
                 level=opts["level"],
                 seed=opts["seed"],
             )
-        prov.update(
-            {"method": method, "weights": weights, "band_hz": list(band), "delay": opts["delay"]}
+        doc = plant_artifact(
+            pf,
+            method,
+            prov,
+            weights=weights,
+            band_hz=band,
+            extra={"delay": opts["delay"]},
+            uncertainty=uncertainty,
+            warnings=poor,
         )
-        doc = make_artifact("plant-model", body, provenance=prov)
         out = path_for(opts["output"], ch)
         save_artifact(out, doc)
         if opts["frf_out"]:
@@ -228,7 +240,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             note(ctx, f"note: {w}")
         return {"doc": doc, "frf": frf, "output": out}
 
-    done = run_channels(channels, work)
+    done = run_channels(channels, work, opts["jobs"])
     if opts["as_json"]:
         entries = [_json_entry(ch, d) for ch, d in done.items()]
         echo_json(entries[0] if len(entries) == 1 else {"plants": entries})
@@ -295,7 +307,7 @@ def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:
         ("w_m^2", red("second_order", "omega_m2")),
         ("relative fit error", [doc["diagnostics"]["rel_error"] for doc in docs]),
     ]
-    column_table("plants, one column per actuator (seed 000 Tables 2 and 4)", rows, names)
+    column_table("plants, one column per actuator (Zhu et al. 2024 Tables 2 and 4)", rows, names)
     for ch, d in done.items():
         click.echo(f"  {ch}: {d['output']}")
 

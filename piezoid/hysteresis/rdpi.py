@@ -1,4 +1,4 @@
-"""Rate-dependent Prandtl-Ishlinskii model of Zhu et al. 2024 (seed 000, Eq. 3-6).
+"""Rate-dependent Prandtl-Ishlinskii model of Zhu et al. 2024 (Eq. 3-6).
 
     y(k) = c1 x(k)³ + c2 x(k) + Σ_{i=1..N} d_i F^s_{r_i}[x](k) + c0
     F^s_r[x](k) = max(s1(k) - r, min(s2(k) + r, F^s_r[x](k-1)))
@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.hysteresis._lsq import LSAccumulator, bounded_lstsq_r, triangular_factor
 from piezoid.hysteresis.creep import CreepBank, creep_lags
-from piezoid.hysteresis.operators import rate_play
+from piezoid.hysteresis.operators import rate_kernel, rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
-from piezoid.hysteresis.reduced_lsq import reduce_lstsq, solve_reduced
 
 __all__ = ["RDPIFit", "RDPIModel", "fit_rdpi", "input_rate"]
 
@@ -100,7 +100,7 @@ class RDPIModel:
         return out
 
     def to_params(self) -> dict[str, Any]:
-        """JSON-ready parameters, named as seed 000 Table 1 (c1, c2, d1..dN, c3, c4) plus c0."""
+        """JSON-ready parameters, named as Zhu et al. 2024 Table 1 (c1, c2, d1..dN, c3, c4), c0."""
         out: dict[str, Any] = {
             "c0": self.c0,
             "c1": self.c1,
@@ -174,6 +174,30 @@ class RDPIFit:
     evaluations: int
 
 
+#: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation).
+LS_CHUNK = 1 << 15
+
+
+@dataclass(frozen=True)
+class _Fixed:
+    """What a fit computes once: the rate |x'| and the columns that do not move with
+    (c3, c4): x³ and the creep lags Z (shape (n, m), m = 0 without creep)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    rate: np.ndarray
+    x3: np.ndarray
+    lags: np.ndarray
+
+
+def _fixed(
+    x: np.ndarray, y: np.ndarray, dt: float, creep_time_constants: np.ndarray | None = None
+) -> _Fixed:
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    lags = creep_lags(x, taus, dt) if taus.size else np.zeros((x.size, 0))
+    return _Fixed(x, y, input_rate(x, dt), x**3, lags)
+
+
 def _linear_fit(
     x: np.ndarray,
     y: np.ndarray,
@@ -182,30 +206,58 @@ def _linear_fit(
     c3: float,
     c4: float,
     sign: int,
-    lags: np.ndarray | None = None,
+    fixed: _Fixed | None = None,
 ) -> tuple[np.ndarray, float]:
-    """(c1, c2, d, creep weights, c0) for fixed (c3, c4), and the RMS residual."""
-    f, _ = rate_play(x, r, c3, c4, dt)
-    lags = np.zeros((x.size, 0)) if lags is None else lags
-    a = np.column_stack([x**3, x, f, lags, np.ones(x.size)])
-    n_sign = r.size + lags.shape[1]
-    lb = np.full(a.shape[1], -np.inf)
-    ub = np.full(a.shape[1], np.inf)
+    """Bounded LS for (c1, c2, d, creep weights, c0) at fixed (c3, c4), and the RMS residual.
+
+    The system ``[x³, x, F, Z, 1 | y]`` (Z the creep lags of ``fixed``) is never formed
+    whole: chunks of rows are factorised into a running (p+1) x (p+1) triangle
+    (:class:`LSAccumulator`), so an evaluation costs memory proportional to
+    :data:`LS_CHUNK`, not to the log.
+    """
+    fx = _fixed(x, y, dt) if fixed is None else fixed
+    n, n_op = x.size, r.size
+    n_lag = fx.lags.shape[1]
+    p = n_op + n_lag + 3
+    s1 = x - c3 * fx.rate
+    s2 = x + c4 * fx.rate
+    acc = LSAccumulator(p)
+    state = np.zeros(n_op)
+    rows = np.empty((min(LS_CHUNK, n), p))
+    for s in range(0, n, LS_CHUNK):
+        e = min(s + LS_CHUNK, n)
+        blk = rows[: e - s]
+        blk[:, 0] = fx.x3[s:e]
+        blk[:, 1] = x[s:e]
+        f = rate_kernel(s1[s:e], s2[s:e], r, state)
+        blk[:, 2 : 2 + n_op] = f
+        blk[:, 2 + n_op : 2 + n_op + n_lag] = fx.lags[s:e]
+        blk[:, -1] = 1.0
+        state = f[-1].copy()
+        acc.add(blk, y[s:e])
+    r_ab = acc.factor
+    lb = np.full(p, -np.inf)
+    ub = np.full(p, np.inf)
     # operator and creep weights share the sign of the direction
+    n_sign = n_op + n_lag
     if sign > 0:
         lb[2 : 2 + n_sign] = 0.0
     else:
         ub[2 : 2 + n_sign] = 0.0
-    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing; a light
-    # ridge on the scaled coefficients (not c0) settles the near-collinearity of x and the
-    # r = 0 operator when c3, c4 are small
-    norms = np.maximum(np.sqrt(np.mean(a**2, axis=0)), np.finfo(float).tiny)
-    penalty = RIDGE * x.size * np.eye(a.shape[1])
-    penalty[-1, -1] = 0.0
-    scaled = solve_reduced(reduce_lstsq(a / norms, y, penalty), lb * norms, ub * norms)
+    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (the
+    # column norms of the factor are those of the system); a light ridge on the scaled
+    # coefficients (not c0) settles the near-collinearity of x and the r = 0 operator
+    # when c3, c4 are small
+    norms = np.maximum(np.sqrt(np.sum(r_ab[:, :p] ** 2, axis=0) / n), np.finfo(float).tiny)
+    scaled_r = r_ab.copy()
+    scaled_r[:, :p] /= norms
+    ridge = np.zeros((p - 1, p + 1))
+    ridge[:, : p - 1] = np.sqrt(RIDGE * n) * np.eye(p - 1)
+    aug = triangular_factor(np.vstack([scaled_r, ridge])[:, :p], np.vstack([scaled_r, ridge])[:, p])
+    scaled, _ = bounded_lstsq_r(aug, n + p - 1, lb * norms, ub * norms)
     theta = scaled / norms
-    resid = a @ theta - y
-    return theta, float(np.sqrt(np.mean(resid**2)))
+    resid = r_ab @ np.append(theta, -1.0)  # ||[A | y] [theta; -1]|| = ||A theta - y||
+    return theta, float(np.sqrt(resid @ resid / n))
 
 
 def fit_rdpi(
@@ -221,7 +273,7 @@ def fit_rdpi(
     creep_time_constants: np.ndarray | None = None,
     start: tuple[float, float] | None = None,
 ) -> RDPIFit:
-    """Fit seed 000's rate-dependent PI model.
+    """Fit Zhu et al. 2024's rate-dependent PI model.
 
     Parameters
     ----------
@@ -232,7 +284,7 @@ def fit_rdpi(
     dt : float
         Sample period [s].
     n_operators : int
-        N, the number of rate-dependent play operators (seed 000: 10).
+        N, the number of rate-dependent play operators (Zhu et al. 2024: 10).
     direction : {"forward", "inverse"}
         Sets the sign constraint of d (>= 0 forward, <= 0 inverse).
     c_bounds : (float, float), optional
@@ -263,16 +315,15 @@ def fit_rdpi(
     check_identifiable(x, n_operators)
     sign = 1 if direction == "forward" else -1
     r = equal_thresholds(x, n_operators)
-    rate = input_rate(x, dt)
-    max_rate = float(np.quantile(rate, 0.999))
+    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
+    # the rate, x³ and the creep lags do not depend on (c3, c4): computed once per fit
+    fixed = _fixed(x, y, dt, taus)
+    max_rate = float(np.quantile(fixed.rate, 0.999))
     if c_bounds is None:
         half = 0.5 * float(np.ptp(x))
         c_hi = 0.5 * half / max(max_rate, np.finfo(float).tiny)
         c_bounds = (1e-6 * c_hi, c_hi)
     lo, hi = np.log(c_bounds[0]), np.log(c_bounds[1])
-    taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
-    # the lags do not depend on (c3, c4): computed once for the whole search
-    lags = creep_lags(x, taus, dt) if taus.size else None
     cache: dict[tuple[float, float], tuple[np.ndarray, float]] = {}
 
     def evaluate(p: np.ndarray) -> float:
@@ -280,7 +331,7 @@ def fit_rdpi(
         key = (float(q[0]), float(q[1]))
         if key not in cache:
             cache[key] = _linear_fit(
-                x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign, lags
+                x, y, dt, r, float(np.exp(q[0])), float(np.exp(q[1])), sign, fixed
             )
         return cache[key][1]
 

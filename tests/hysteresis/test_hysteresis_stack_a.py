@@ -9,10 +9,9 @@ rewrite them after an intended change.
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
-from conftest import DATASETS, REPO
+from conftest import DATASETS, REPO, update_golden
 
 from piezoid.data import read_log
 from piezoid.hysteresis.fitting import evaluate, fit_log
@@ -49,8 +48,9 @@ def table():
     return out
 
 
+@pytest.mark.slow
 def test_pinned_against_golden(table):
-    if os.environ.get("PIEZOID_UPDATE_GOLDEN") == "1":
+    if update_golden():
         GOLDEN.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
     golden = json.loads(GOLDEN.read_text())
     assert sorted(golden) == sorted(table)
@@ -83,6 +83,7 @@ def test_rate_warning_when_extrapolating():
     assert "warning" not in evaluate(fit, slow)
 
 
+@pytest.mark.slow
 def test_tdnn_memory_beyond_its_window():
     # a plain TDNN sees only its 25-sample (5 ms) delay line, so the nested minor loops'
     # branches, which depend on older reversals, look alike to it; play-operator
