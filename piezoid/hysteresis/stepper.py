@@ -15,7 +15,7 @@ import numpy as np
 from piezoid.errors import ParameterError
 from piezoid.hysteresis.creep import lag_poles
 
-__all__ = ["stepper"]
+__all__ = ["pi_creep_inverse_stepper", "stepper"]
 
 
 def _creep_step(bank, dt: float) -> Callable[[float], float]:
@@ -51,6 +51,45 @@ def _pi_step(m, dt: float) -> Callable[[float], float]:
     return step
 
 
+def pi_creep_inverse_stepper(m, dt: float) -> Callable[[float], float]:
+    """Per-sample exact inverse ``step(y) -> x`` of a PI model with creep.
+
+    The same steps as :func:`piezoid.hysteresis.pi.pi_creep_inverse`: at the first sample
+    the lags are at rest at ``x(0)``, so ``x(0)`` is the analytic inverse of a PI with
+    linear weight ``w_0 + Σ c_j``; afterwards the lag states follow from the inputs
+    already found and ``x(k)`` inverts the PI part alone on ``y(k) - b - c·z(k)``.
+    ``m`` is a :class:`piezoid.hysteresis.pi.PIModel` with a creep bank; x in the unit
+    of its input, y in the unit of its output.
+    """
+    from piezoid.hysteresis.pi import pi_inverse_params
+
+    w, r, y0 = m.weights, m.thresholds, m.initial_state
+    c = np.asarray(m.creep.weights, dtype=float)
+    a = lag_poles(m.creep.time_constants, dt)
+    w_first = w.copy()
+    w_first[0] += float(c.sum())
+    wi0, ri0, si0 = pi_inverse_params(w_first, r, y0)
+    st: dict[str, np.ndarray] = {}
+
+    def step(y: float) -> float:
+        if not st:
+            v0 = y - m.output_offset - float(c.sum()) * m.input_offset
+            s = np.minimum(np.maximum(si0, v0 - ri0), v0 + ri0)
+            x = float(s @ wi0) + m.input_offset
+            p0 = np.minimum(np.maximum(y0, x - m.input_offset - r), x - m.input_offset + r)
+            wi, ri, s = pi_inverse_params(w, r, p0)
+            st.update(wi=wi, ri=ri, s=s, z=np.full(a.size, x), x=np.array(x))
+            return x
+        st["z"] = a * st["z"] + (1.0 - a) * float(st["x"])
+        v = y - m.output_offset - float(c @ st["z"])
+        st["s"] = np.minimum(np.maximum(st["s"], v - st["ri"]), v + st["ri"])
+        x = float(st["s"] @ st["wi"]) + m.input_offset
+        st["x"] = np.array(x)
+        return x
+
+    return step
+
+
 def stepper(model: object, dt: float) -> Callable[[float], float]:
     """A stateful ``step(x) -> y`` for a PI, modified PI, RDPI or TDNN model."""
     from piezoid.hysteresis.mpi import MPIModel, _dz_apply
@@ -78,6 +117,8 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
         def step_rdpi(x: float) -> float:
             nonlocal state
             rate = abs(x - prev[0]) / dt if prev else 0.0
+            if model.max_rate is not None:  # as predict: the rate range it was identified on
+                rate = min(rate, model.max_rate)
             prev[:] = [x]
             lo = x - model.c3 * rate - r
             hi = x + model.c4 * rate + r
