@@ -401,10 +401,20 @@ KNOWN_GAINS: dict[str, frozenset[str]] = {
 KNOWN_PARAMS: dict[str, frozenset[str]] = {
     # "inverse" is the analytic inverse's parameters, stored for reference by fit-hysteresis
     "pi": frozenset(
-        {"thresholds", "weights", "initial_state", "input_offset", "output_offset", "inverse"}
+        {
+            "thresholds",
+            "weights",
+            "initial_state",
+            "input_offset",
+            "output_offset",
+            "inverse",
+            "creep",
+        }
     ),
     "mpi": frozenset({"play", "deadzone_inverse", "deadzone_forward", "output_min"}),
-    "rdpi": frozenset({"c0", "c1", "c2", "c3", "c4", "d", "thresholds", "initial_state"}),
+    "rdpi": frozenset(
+        {"c0", "c1", "c2", "c3", "c4", "d", "thresholds", "initial_state", "creep", "max_rate"}
+    ),
     "tdnn": frozenset(
         {"delays", "hidden", "w1", "b1", "w2", "b2", "x_range", "y_range", "memory_thresholds"}
     ),
@@ -520,21 +530,139 @@ static real {tag}_step(piezoid_ctl_state *s, real x)
     return p
 
 
-def _pi(m: Any, lit: Lit) -> Part:
-    inv = m.inverse()
-    p = _play_inverse("pinv", inv, lit, "analytic inverse PI (Krejci-Kuhnen)")
-    p.funcs.append(
-        "static real ff_eval(piezoid_ctl_state *s, real r)\n{\n    return pinv_step(s, r);\n}"
-    )
-    p.notes.append(f"inverse PI: {inv.thresholds.size} play operators")
+def _creep_bank(bank: Any, dt: float, lit: Lit) -> Part:
+    """Constants and states of a creep bank: lag poles ``a_j = exp(-T/τ_j)``, weights c_j.
+
+    The lags ``z_j(k) = a_j z_j(k-1) + (1 - a_j) x(k-1)`` start at rest at the first
+    input, as :func:`piezoid.hysteresis.creep.creep_lags`.
+    """
+    from piezoid.hysteresis.creep import lag_poles
+
+    m = len(bank.weights)
+    p = Part()
+    p.consts += [
+        lit.array("CR_A", lag_poles(bank.time_constants, dt)),
+        lit.array("CR_C", bank.weights),
+    ]
+    p.fields += [f"real cr_z[{m}];", "real cr_prev;", "int cr_started;"]
+    p.reset += [
+        f"for (i = 0; i < {m}; ++i) s->cr_z[i] = 0;",
+        "s->cr_prev = 0;",
+        "s->cr_started = 0;",
+    ]
+    taus = ", ".join(f"{t:.4g}" for t in bank.time_constants)
+    p.notes.append(f"creep: {m} first-order lags (tau = {taus} s) at {dt:.17g} s")
     return p
 
 
-def _mpi(m: Any, lit: Lit) -> Part:
+def _pi_creep_inverse(m: Any, dt: float, lit: Lit) -> Part:
+    """Exact per-sample inverse of a PI model with creep (lag states from the past drive)."""
+    from piezoid.hysteresis.pi import pi_inverse_params
+
+    n = m.thresholds.size
+    nc = len(m.creep.weights)
+    c = np.asarray(m.creep.weights, dtype=float)
+    w_first = np.array(m.weights, dtype=float)
+    w_first[0] += float(c.sum())
+    wi0, ri0, si0 = pi_inverse_params(w_first, m.thresholds, m.initial_state)
+    wi, ri, _ = pi_inverse_params(m.weights, m.thresholds, m.initial_state)
+    p = _creep_bank(m.creep, dt, lit)
+    p.consts += [
+        lit.array("PC_R", m.thresholds),
+        lit.array("PC_W", m.weights),
+        lit.array("PC_BIGW", np.cumsum(m.weights)),
+        lit.array("PC_Y0", m.initial_state),
+        lit.array("PC_WI0", wi0),
+        lit.array("PC_RI0", ri0),
+        lit.array("PC_SI0", si0),
+        lit.array("PC_WI", wi),
+        lit.array("PC_RI", ri),
+        lit.const("PC_XOFF", m.input_offset),
+        lit.const("PC_YOFF", m.output_offset),
+        lit.const("PC_CSUM", float(c.sum())),
+    ]
+    p.fields.append(f"real pc_st[{n}];")
+    p.reset.append(f"for (i = 0; i < {n}; ++i) s->pc_st[i] = 0;")
+    p.funcs.append(
+        f"""/* exact inverse of y = sum w_i F_r_i[x - x_off] + b + sum c_j z_j[x], per sample:
+   the creep lags z_j are known from the drives already computed, so x(k) is the
+   analytic (Krejci-Kuhnen) inverse of the play part on y - b - c.z. At the first sample
+   the lags rest at x(0) itself: the inverse of a PI with w_0 + sum c_j.
+   {n} play operators, {nc} creep lags */
+static real pinv_step(piezoid_ctl_state *s, real y)
+{{
+    int i;
+    real acc = 0, x;
+    if (!s->cr_started) {{
+        real v0 = y - PC_YOFF - PC_CSUM * PC_XOFF;
+        real tail = 0;
+        for (i = 0; i < {n}; ++i) {{
+            real lo = v0 - PC_RI0[i], hi = v0 + PC_RI0[i];
+            real v = PC_SI0[i];
+            v = v > lo ? v : lo;
+            v = v < hi ? v : hi;
+            acc += v * PC_WI0[i];
+        }}
+        x = acc + PC_XOFF;
+        /* forward play states after x(0), then the inverse's states from them */
+        for (i = {n} - 1; i >= 0; --i) {{
+            real lo = x - PC_XOFF - PC_R[i], hi = x - PC_XOFF + PC_R[i];
+            real v = PC_Y0[i];
+            v = v > lo ? v : lo;
+            v = v < hi ? v : hi;
+            s->pc_st[i] = PC_BIGW[i] * v + tail;
+            tail += PC_W[i] * v;
+        }}
+        for (i = 0; i < {nc}; ++i) s->cr_z[i] = x;
+        s->cr_started = 1;
+        s->cr_prev = x;
+        return x;
+    }}
+    {{
+        real v = y - PC_YOFF;
+        for (i = 0; i < {nc}; ++i) {{
+            s->cr_z[i] = CR_A[i] * s->cr_z[i] + (1 - CR_A[i]) * s->cr_prev;
+            v -= CR_C[i] * s->cr_z[i];
+        }}
+        for (i = 0; i < {n}; ++i) {{
+            real lo = v - PC_RI[i], hi = v + PC_RI[i];
+            real f = s->pc_st[i];
+            f = f > lo ? f : lo;
+            f = f < hi ? f : hi;
+            s->pc_st[i] = f;
+            acc += f * PC_WI[i];
+        }}
+    }}
+    x = acc + PC_XOFF;
+    s->cr_prev = x;
+    return x;
+}}"""
+    )
+    p.notes.append(f"inverse PI with creep: {n} play operators, {nc} creep lags")
+    return p
+
+
+def _pi(m: Any, dt: float, lit: Lit) -> Part:
+    if m.creep is not None:
+        p = _pi_creep_inverse(m, dt, lit)
+    else:
+        inv = m.inverse()
+        p = _play_inverse("pinv", inv, lit, "analytic inverse PI (Krejci-Kuhnen)")
+        p.notes.append(f"inverse PI: {inv.thresholds.size} play operators")
+    p.funcs.append(
+        "static real ff_eval(piezoid_ctl_state *s, real r)\n{\n    return pinv_step(s, r);\n}"
+    )
+    return p
+
+
+def _mpi(m: Any, dt: float, lit: Lit) -> Part:
     from piezoid.hysteresis.mpi import _slopes_to_weights
 
-    inv = m.hysteresis.inverse()
-    p = _play_inverse("pinv", inv, lit, "inverse of the play part H")
+    h = m.hysteresis
+    if h.creep is not None:
+        p = _pi_creep_inverse(h, dt, lit)
+    else:
+        p = _play_inverse("pinv", h.inverse(), lit, "inverse of the play part H")
     ws = _slopes_to_weights(m.dz_slopes)
     d = m.dz_thresholds
     nd = d.size
@@ -554,13 +682,13 @@ static real ff_eval(piezoid_ctl_state *s, real r)
     return pinv_step(s, acc);
 }}"""
     )
-    p.notes.append(f"inverse modified PI: {inv.thresholds.size} play operators, {nd} dead zones")
+    p.notes.append(f"inverse modified PI: {h.thresholds.size} play operators, {nd} dead zones")
     return p
 
 
 def _rdpi(m: Any, dt: float, lit: Lit) -> Part:
     n = m.thresholds.size
-    p = Part()
+    p = Part() if m.creep is None else _creep_bank(m.creep, dt, lit)
     p.consts += [
         lit.array("RD_R", m.thresholds),
         lit.array("RD_D", m.d),
@@ -579,16 +707,36 @@ def _rdpi(m: Any, dt: float, lit: Lit) -> Part:
         "s->rd_started = 0;",
     ]
     fabs = "fabsf" if lit.single else "fabs"
+    clamp = creep = ""
+    clamp_note = creep_note = ""
+    if m.max_rate is not None:
+        p.consts.append(lit.const("RD_MAXRATE", m.max_rate))
+        clamp = "    rate = rate < RD_MAXRATE ? rate : RD_MAXRATE;\n"
+        clamp_note = (
+            "\n   |x'| clamped to the rate range the model was identified on, RD_MAXRATE [um/s],"
+        )
+    if m.creep is not None:
+        nc = len(m.creep.weights)
+        # lags of the reference at rest at its first sample, one sample delay
+        creep = (
+            f"    for (i = 0; i < {nc}; ++i) {{\n"
+            "        s->cr_z[i] = started ? CR_A[i] * s->cr_z[i] + (1 - CR_A[i]) * prev : x;\n"
+            "        cr += CR_C[i] * s->cr_z[i];\n"
+            "    }\n"
+        )
+        creep_note = f"\n   plus creep sum c_j z_j[x] of {nc} first-order lags of x,"
     p.funcs.append(
         f"""/* rate-dependent PI inverse (Zhu et al., Actuators 2024): rate |x'| from successive
-   references, F = max(x - c3|x'| - r, min(x + c4|x'| + r, F)),
-   u = c1 x^3 + c2 x + sum d_i F_i + c0; {n} operators */
+   references, F = max(x - c3|x'| - r, min(x + c4|x'| + r, F)),{clamp_note}
+   u = c1 x^3 + c2 x + sum d_i F_i + c0;{creep_note} {n} operators */
 static real ff_eval(piezoid_ctl_state *s, real x)
 {{
     int i;
-    real rate = s->rd_started ? {fabs}(x - s->rd_prev) / RD_DT : 0;
-    real acc = 0;
-    s->rd_started = 1;
+    int started = s->rd_started;
+    real prev = s->rd_prev;
+    real rate = started ? {fabs}(x - prev) / RD_DT : 0;
+    real acc = 0, out;
+{"    real cr = 0;" + chr(10) if m.creep is not None else ""}{clamp}    s->rd_started = 1;
     s->rd_prev = x;
     for (i = 0; i < {n}; ++i) {{
         real lo = x - RD_C3 * rate - RD_R[i];
@@ -599,10 +747,12 @@ static real ff_eval(piezoid_ctl_state *s, real x)
         s->rd_st[i] = v;
         acc += v * RD_D[i];
     }}
-    return RD_C1 * (x * x * x) + RD_C2 * x + acc + RD_C0;
+    out = RD_C1 * (x * x * x) + RD_C2 * x + acc + RD_C0;
+{creep}    return {"out + cr" if m.creep is not None else "out"};
 }}"""
     )
-    p.notes.append(f"inverse rate-dependent PI: {n} operators, rate over {dt:.17g} s")
+    rate_note = "" if m.max_rate is None else f", |x'| <= {m.max_rate:.6g} um/s"
+    p.notes.append(f"inverse rate-dependent PI: {n} operators, rate over {dt:.17g} s{rate_note}")
     return p
 
 
@@ -680,9 +830,9 @@ def inverse_part(doc: dict[str, Any], dt: float, lit: Lit) -> Part:
             _refuse_unknown(params.get("play", {}), KNOWN_PARAMS["pi"], "the mpi model's play part")
         _refuse_unknown(params, KNOWN_PARAMS[name], f"the {name} hysteresis model")
     if name == "pi":
-        return _pi(m, lit)
+        return _pi(m, dt, lit)
     if name == "mpi":
-        return _mpi(m, lit)
+        return _mpi(m, dt, lit)
     if name == "rdpi":
         return _rdpi(m, dt, lit)
     if name == "tdnn":

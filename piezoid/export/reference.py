@@ -94,14 +94,23 @@ def inverse_model(doc: dict[str, Any]) -> tuple[str, Any]:
 
 
 def inverse_stepper(doc: dict[str, Any], dt: float) -> Callable[[float], float]:
-    """Per-sample inverse ``step(r_um) -> u_V`` (not clipped) of a hysteresis artifact."""
-    from piezoid.hysteresis.stepper import stepper
+    """Per-sample inverse ``step(r_um) -> u_V`` (not clipped) of a hysteresis artifact.
+
+    As the vectorised inverses compute it: PI and modified PI with creep invert the
+    play part on the output less the creep lags of the drives already computed; an RDPI
+    inverse clamps the reference's rate to ``max_rate`` and adds its creep lags.
+    """
+    from piezoid.hysteresis.stepper import pi_creep_inverse_stepper, stepper
+
+    def play_inverse(pi: Any) -> Callable[[float], float]:
+        # with creep the inverse is not a PI operator: the exact per-sample inverse
+        return stepper(pi.inverse(), dt) if pi.creep is None else pi_creep_inverse_stepper(pi, dt)
 
     name, m = inverse_model(doc)
     if name == "pi":
-        return stepper(m.inverse(), dt)
+        return play_inverse(m)
     if name == "mpi":
-        h_inv = stepper(m.hysteresis.inverse(), dt)
+        h_inv = play_inverse(m.hysteresis)
         return lambda z: h_inv(float(m.s_prime(np.array([z]))[0]))
     return stepper(m, dt)
 

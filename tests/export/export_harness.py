@@ -47,6 +47,7 @@ def hysteresis_doc(model: str, direction: str, params: dict[str, Any], dt: float
 
 def hysteresis_models(dt: float) -> dict[str, dict]:
     """One invertible model of every kind, with numbers unlike the stack-a fits."""
+    from piezoid.hysteresis.creep import CreepBank
     from piezoid.hysteresis.mpi import MPIModel
     from piezoid.hysteresis.pi import PIModel
     from piezoid.hysteresis.rdpi import RDPIModel
@@ -77,7 +78,21 @@ def hysteresis_models(dt: float) -> dict[str, dict]:
         thresholds=3.6 * np.arange(10),
         initial_state=np.zeros(10),
         direction="inverse",
+        # creep lags of the reference, with the inverse's sign (they take the drift out)
+        creep=CreepBank(np.array([0.005, 0.05]), np.array([-0.08, -0.15])),
+        # µm/s: above the reference's sines (~2400 µm/s), below its steps and the fast
+        # ripple of its ramp (~5700 µm/s), so the clamp acts
+        max_rate=3000.0,
     )
+    # PI and modified PI with creep (forward lags of the drive, nonnegative weights)
+    creep = CreepBank(np.array([0.004, 0.04]), np.array([0.01, 0.025]))
+    pi_creep = PIModel(
+        pi.thresholds, pi.weights, pi.initial_state, 1.2, pi.output_offset, creep=creep
+    )
+    play_creep = PIModel(
+        play.thresholds, play.weights, play.initial_state, 0.0, play.output_offset, creep=creep
+    )
+    mpi_creep = MPIModel(play_creep, mpi.dz_thresholds, mpi.dz_slopes, mpi.output_min)
     rng = np.random.default_rng(7)
     delays, mem, hidden = 4, 3, 6
     tdnn = TDNNModel(
@@ -96,6 +111,8 @@ def hysteresis_models(dt: float) -> dict[str, dict]:
             "pi", "forward", {**pi.to_params(), "inverse": pi.inverse().to_params()}, dt
         ),
         "mpi": hysteresis_doc("mpi", "forward", mpi.to_params(), dt),
+        "pi_creep": hysteresis_doc("pi", "forward", pi_creep.to_params(), dt),
+        "mpi_creep": hysteresis_doc("mpi", "forward", mpi_creep.to_params(), dt),
         "rdpi": hysteresis_doc("rdpi", "inverse", rdpi.to_params(), dt),
         "tdnn": hysteresis_doc("tdnn", "inverse", tdnn.to_params(), dt),
     }

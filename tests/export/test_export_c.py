@@ -26,7 +26,9 @@ from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
 
 TS = 2e-4
 METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "multirate")
-INVERSES = (None, "pi", "mpi", "rdpi", "tdnn")
+#: rdpi carries creep lags and an active rate clamp; pi_creep and mpi_creep are PI and
+#: modified PI models with creep (their inverse solves per sample on the past drive)
+INVERSES = (None, "pi", "mpi", "rdpi", "tdnn", "pi_creep", "mpi_creep")
 #: Double precision: the C code does the same operations in the same order; what is left
 #: is the summation order of dot products (numpy's vs a loop), ~1e-16 of the largest term.
 ATOL_DOUBLE = 1e-9
@@ -134,6 +136,26 @@ def test_feedforward_changes_the_drive(controllers):
     assert np.max(np.abs(ua - ub)) > 1.0
 
 
+@pytest.mark.parametrize(
+    ("name", "term"), [("rdpi", "max_rate"), ("rdpi", "creep"), ("pi_creep", "creep")]
+)
+def test_rate_clamp_and_creep_enter_the_drive(controllers, name, term):
+    """The equivalence run exercises the RDPI rate clamp and the creep lags: dropping either
+    from the model changes the exported contract's drive on the same reference."""
+    from piezoid.hysteresis.rdpi import input_rate
+
+    models = hysteresis_models(TS)
+    r, _ = reference_and_measurement(N_SAMPLES)
+    if term == "max_rate":  # the reference has rates above the clamp
+        assert np.count_nonzero(input_rate(r, TS) > models[name]["params"]["max_rate"]) > 50
+    without = copy.deepcopy(models[name])
+    del without["params"][term]
+    a, b = ExportedLaw(controllers["pid"], models[name]), ExportedLaw(controllers["pid"], without)
+    ua = np.array([a._ff(ri) for ri in r])
+    ub = np.array([b._ff(ri) for ri in r])
+    assert np.max(np.abs(ua - ub)) > 0.5  # V
+
+
 def test_header_states_sources_period_units_and_limits(controllers):
     from piezoid.export import Source
 
@@ -163,7 +185,10 @@ def test_header_states_sources_period_units_and_limits(controllers):
     ("what", "message"),
     [
         ("gain", "backstepping controller's gains has kz, which the C export does not implement"),
-        ("param", "the pi hysteresis model has creep, which the C export does not implement"),
+        (
+            "param",
+            "the pi hysteresis model has thermal_drift, which the C export does not implement",
+        ),
         ("blocks", "the pavpf controller lacks 'blocks'"),
         ("nan", "is nan; a C constant must be finite"),
         ("sensor", "the pid controller has the discrete block(s) G, which the C export"),
@@ -180,7 +205,7 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
     elif what == "param":
         ctl = controllers["pid"]
         hyst = hysteresis_models(TS)["pi"]
-        hyst["params"]["creep"] = {"time_constants_s": [0.1, 1.0], "weights": [0.01, 0.02]}
+        hyst["params"]["thermal_drift"] = {"coefficient": 0.01}
     elif what == "blocks":
         ctl = copy.deepcopy(controllers["pavpf"])
         del ctl["discrete"]["blocks"]

@@ -215,6 +215,7 @@ def _with_dt(path: Path, dt: float, tmp_path: Path) -> Path:
 def _forward_rdpi(path: Path, tmp_path: Path) -> Path:
     doc = json.loads(path.read_text())
     doc["direction"] = "forward"
+    doc["params"].pop("creep", None)  # the inverse's creep weights have the inverse's sign
     new = tmp_path / "fwd.rdpi.json"
     new.write_text(json.dumps(doc))
     return new
