@@ -285,3 +285,69 @@ def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
         got = run(exe, "\n".join(lines) + "\n")
         np.testing.assert_allclose(got, want, rtol=0, atol=ATOL_FLOAT if single else ATOL_DOUBLE)
         assert min(want) == -10.0 and max(want) == 10.0  # both rails reached
+
+
+@pytest.fixture(scope="module")
+def fitted_models():
+    """RDPI inverse and PI models fitted with ``--creep 2`` on a 2 s two-tone log at Ts
+    from a PI stage with creep (the RDPI inverse then carries its rate clamp)."""
+    from export_harness import hysteresis_doc
+
+    from piezoid.data import Log
+    from piezoid.hysteresis.creep import CreepBank
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.hysteresis.pi import PIModel, equal_thresholds
+    from piezoid.signals import time_vector, two_tone
+
+    u = two_tone(time_vector(2.0, 1 / TS), 70.0, 30.0)
+    w = np.array([0.45, 0.1, 0.08, 0.06, 0.04, 0.03])
+    stage = PIModel(
+        equal_thresholds(u, 6), w, np.zeros(6), 0.0, 1.0, CreepBank([0.02, 0.3], [0.02, 0.04])
+    )
+    y = stage.predict(u, TS) + 0.005 * np.random.default_rng(2).standard_normal(u.size)
+    log = Log(
+        t=np.arange(u.size) * TS,
+        u=u,
+        y=y,
+        dt=TS,
+        columns={"time": "t", "input": "u", "output": "y"},
+        units={"time": "s", "input": "V", "output": "um"},
+        channels=("",),
+        source="creep-two-tone.csv",
+        sha256="0" * 64,
+    )
+    out = {}
+    for name, direction in (("rdpi", "inverse"), ("pi", "forward"), ("mpi", "forward")):
+        fit = fit_log(log, name, direction, creep=2, n_operators=6, n_deadzones=3)
+        out[name] = hysteresis_doc(name, direction, fit.params, TS)
+    return out
+
+
+def test_fitted_creep_and_rate_clamp_models_export_and_match(controllers, fitted_models, tmp_path):
+    """What fit-hysteresis writes with --creep exports (nothing refused) and the C equals
+    piezoid's per-sample inverse within the double-precision tolerance."""
+    compiler()
+    assert fitted_models["rdpi"]["params"]["max_rate"] > 0
+    for d in fitted_models.values():  # creep was identified (nonzero weights) in each
+        creep = d["params"]["play" if d["model"] == "mpi" else "creep"]
+        creep = creep["creep"] if d["model"] == "mpi" else creep
+        assert np.max(np.abs(creep["weights"])) > 1e-4, d["model"]
+    r, y = reference_and_measurement(800)
+    # the reference's steps are faster than the rates the RDPI inverse was identified on
+    from piezoid.hysteresis.rdpi import input_rate
+
+    assert np.count_nonzero(input_rate(r, TS) > fitted_models["rdpi"]["params"]["max_rate"]) > 20
+    ctl = controllers["pid"]
+    names = sorted(fitted_models)
+    exports = [export_c(ctl, fitted_models[n], prefix=f"piezoid_fit_{n}") for n in names]
+    exe = build(exports, tmp_path, "fitted")
+    lines, expected = [], []
+    for a, n in enumerate(names):
+        law = ExportedLaw(ctl, fitted_models[n])
+        lines.append(f"R {a}")
+        for k in range(r.size):
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+    got = run(exe, "\n".join(lines) + "\n")
+    err = np.max(np.abs(got - np.array(expected)))
+    assert err <= ATOL_DOUBLE, err
