@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from piezoid.errors import ParameterError
+from piezoid.registry import EXCITATIONS
 
 __all__ = [
     "EXCITATIONS",
@@ -264,20 +265,6 @@ def stepped_sine(
         fl.append(np.full(n, f))
     u = np.concatenate(us)
     return SteppedSine(t=np.arange(u.size) / fs_hz, u=u, frequency_hz=np.concatenate(fl))
-
-
-#: Signal names accepted by :func:`excitation` (and ``piezoid simulate --signal``).
-EXCITATIONS = (
-    "two-tone",
-    "sine",
-    "triangle",
-    "sawtooth",
-    "minor-loop",
-    "bursts",
-    "stepped-sine",
-    "noise",
-    "steps",
-)
 
 
 @dataclass(frozen=True)

@@ -180,3 +180,43 @@ def test_creep_round_trips_through_params() -> None:
         PIModel.from_params(bad)
     with pytest.raises(ValueError, match="tdnn"):
         fit_log(log, "tdnn", creep="auto")
+
+
+def test_rdpi_creep_columns_in_chunks_equal_one_shot(monkeypatch) -> None:
+    """The creep lags (fixed per fit) go through the blocked factorisation like the rest."""
+    from piezoid.hysteresis import rdpi
+
+    u, y, _ = _ident()
+    u, y = u[:3000], y[:3000]
+    r = equal_thresholds(u, 6)
+    fixed = rdpi._fixed(u, y, DT, TRUE_TAUS)
+    one, rms1 = rdpi._linear_fit(u, y, DT, r, 1e-4, 3e-4, 1, fixed)
+    monkeypatch.setattr(rdpi, "LS_CHUNK", 257)
+    many, rms2 = rdpi._linear_fit(u, y, DT, r, 1e-4, 3e-4, 1, fixed)
+    # backward-stable triangular updates: equal to rounding
+    assert_allclose(many, one, rtol=1e-8, atol=1e-12)
+    assert rms2 == pytest.approx(rms1, rel=1e-10)
+    # the creep weights sit after d and before c0, and the RMS read off the factor is the
+    # RMS of the model (with its creep bank) on the data
+    m = rdpi.RDPIModel(
+        one[-1], one[0], one[1], one[2:8], 1e-4, 3e-4, r, np.zeros(6), "forward",
+        CreepBank(TRUE_TAUS, one[8:10]),
+    )  # fmt: skip
+    assert (one[8:10] >= 0).all()
+    assert rms1 == pytest.approx(np.sqrt(np.mean((m.predict(u, DT) - y) ** 2)), rel=1e-9)
+
+
+def test_mpi_creep_in_chunks_equals_one_shot(monkeypatch) -> None:
+    from piezoid.hysteresis import mpi
+
+    u, y, _ = _ident()
+    u, y = u[:3000], y[:3000]
+    kw = {"n_operators": 8, "n_deadzones": 4, "creep_time_constants": TRUE_TAUS, "dt": DT}
+    one = fit_mpi(u, y, refine=False, **kw)
+    monkeypatch.setattr(mpi, "LS_CHUNK", 333)
+    many = fit_mpi(u, y, refine=False, **kw)
+    p1, p2 = one.model.to_params(), many.model.to_params()
+    # same equation-error solution to rounding, creep weights included
+    assert_allclose(p2["play"]["creep"]["weights"], p1["play"]["creep"]["weights"], atol=1e-10)
+    assert_allclose(p2["play"]["weights"], p1["play"]["weights"], rtol=1e-8, atol=1e-12)
+    assert many.equation_error_rms == pytest.approx(one.equation_error_rms, rel=1e-9)
