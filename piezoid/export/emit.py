@@ -265,21 +265,24 @@ def _smc(
         lit.const("SMC_T", law.T),
         lit.const("SMC_K", law.K),
         lit.const("SMC_A", law.a),
+        lit.const("SMC_KI", law.ki),
     ]
-    p.fields += ["real smc_ie;", "real smc_psi;"]
-    p.reset += ["s->smc_ie = 0;", "s->smc_psi = 0;"]
+    p.fields += ["real smc_ie;", "real smc_psi;", "real smc_ui;"]
+    p.reset += ["s->smc_ie = 0;", "s->smc_psi = 0;", "s->smc_ui = 0;"]
     base = "u_ff" if with_ff else "r / SMC_K"
     unused = "" if with_ff else "\n    (void)u_ff;"
     fabs = "fabsf" if lit.single else "fabs"
     p.funcs.append(
         f"""/* integral sliding mode with a boundary layer phi and conditional integration:
    S = e + lam int(e), psi low-passed eta sat(S / phi) (sign(S) for phi = 0),
-   u = sat({base} + T (r' + lam e + psi) / K); the integral holds while the output
-   saturates or while integrating would push a saturated switch further out */
+   ui += Ts ki e (an integral term beside the sliding-mode law, 0 in the paper's law),
+   u = sat({base} + T (r' + lam e + psi) / K + ui); both integrals hold while the output
+   saturates, int(e) also while integrating would push a saturated switch further out */
 static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
 {{
     real e = r - y;
     real ie_prev = s->smc_ie;
+    real ui_prev = s->smc_ui;
     real sv = e + SMC_LAM * (ie_prev + TS * e);
     real lim = {fabs}(e + SMC_LAM * ie_prev);
     real sw, u, out;
@@ -291,9 +294,13 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
         sv = e + SMC_LAM * ie_prev;
     sw = sv * sv >= SMC_PHI * SMC_PHI ? sign_of(sv) : sv / SMC_PHI;
     s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
-    u = {base} + SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K;
+    s->smc_ui = ui_prev + TS * SMC_KI * e;
+    u = {base} + (SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K + s->smc_ui);
     out = sat(u);
-    if (out != u) s->smc_ie = ie_prev;
+    if (out != u) {{
+        s->smc_ie = ie_prev;
+        s->smc_ui = ui_prev;
+    }}
     return out;
 }}"""
     )
@@ -394,7 +401,7 @@ KNOWN_GAINS: dict[str, frozenset[str]] = {
     "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step", "kf", "ka"}),
     "multirate": frozenset({"kp", "ki", "kd", "kb", "tau_f", "N"}),
     "rc": frozenset({"N", "m1", "m2", "alpha", "kR", "q_order"}),
-    "smc": frozenset({"lam", "eta", "tau", "phi"}),
+    "smc": frozenset({"lam", "eta", "tau", "phi", "ki"}),
     "backstepping": frozenset({"k1", "k2", "ki", "beta", "m_over_kd"}),
 }
 #: Parameters of each hysteresis model that the C inverse implements.
