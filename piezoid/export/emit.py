@@ -275,9 +275,9 @@ def _smc(
     p.funcs.append(
         f"""/* integral sliding mode with a boundary layer phi and conditional integration:
    S = e + lam int(e), psi low-passed eta sat(S / phi) (sign(S) for phi = 0),
-   ui += Ts ki e (an integral term beside the sliding-mode law, 0 in the paper's law),
-   u = sat({base} + T (r' + lam e + psi) / K + ui); both integrals hold while the output
-   saturates, int(e) also while integrating would push a saturated switch further out */
+   ui += Ts ki e (an integral term of its own; ki = 0 is the paper's law),
+   u = sat({base} + T (r' + lam e + psi) / K + ui); the integrals hold while the output
+   saturates, and int(e) also while integrating would push a saturated switch further out */
 static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
 {{
     real e = r - y;
