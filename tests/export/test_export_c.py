@@ -26,7 +26,9 @@ from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
 
 TS = 2e-4
 METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "multirate")
-INVERSES = (None, "pi", "mpi", "rdpi", "tdnn")
+#: rdpi carries creep lags and an active rate clamp; pi_creep and mpi_creep are PI and
+#: modified PI models with creep (their inverse solves per sample on the past drive)
+INVERSES = (None, "pi", "mpi", "rdpi", "tdnn", "pi_creep", "mpi_creep")
 #: Double precision: the C code does the same operations in the same order; what is left
 #: is the summation order of dot products (numpy's vs a loop), ~1e-16 of the largest term.
 ATOL_DOUBLE = 1e-9
@@ -134,6 +136,26 @@ def test_feedforward_changes_the_drive(controllers):
     assert np.max(np.abs(ua - ub)) > 1.0
 
 
+@pytest.mark.parametrize(
+    ("name", "term"), [("rdpi", "max_rate"), ("rdpi", "creep"), ("pi_creep", "creep")]
+)
+def test_rate_clamp_and_creep_enter_the_drive(controllers, name, term):
+    """The equivalence run exercises the RDPI rate clamp and the creep lags: dropping either
+    from the model changes the exported contract's drive on the same reference."""
+    from piezoid.hysteresis.rdpi import input_rate
+
+    models = hysteresis_models(TS)
+    r, _ = reference_and_measurement(N_SAMPLES)
+    if term == "max_rate":  # the reference has rates above the clamp
+        assert np.count_nonzero(input_rate(r, TS) > models[name]["params"]["max_rate"]) > 50
+    without = copy.deepcopy(models[name])
+    del without["params"][term]
+    a, b = ExportedLaw(controllers["pid"], models[name]), ExportedLaw(controllers["pid"], without)
+    ua = np.array([a._ff(ri) for ri in r])
+    ub = np.array([b._ff(ri) for ri in r])
+    assert np.max(np.abs(ua - ub)) > 0.5  # V
+
+
 def test_header_states_sources_period_units_and_limits(controllers):
     from piezoid.export import Source
 
@@ -163,7 +185,10 @@ def test_header_states_sources_period_units_and_limits(controllers):
     ("what", "message"),
     [
         ("gain", "backstepping controller's gains has kz, which the C export does not implement"),
-        ("param", "the pi hysteresis model has creep, which the C export does not implement"),
+        (
+            "param",
+            "the pi hysteresis model has thermal_drift, which the C export does not implement",
+        ),
         ("blocks", "the pavpf controller lacks 'blocks'"),
         ("nan", "is nan; a C constant must be finite"),
         ("sensor", "the pid controller has the discrete block(s) G, which the C export"),
@@ -180,7 +205,7 @@ def test_laws_it_does_not_know_are_refused(controllers, what, message):
     elif what == "param":
         ctl = controllers["pid"]
         hyst = hysteresis_models(TS)["pi"]
-        hyst["params"]["creep"] = {"time_constants_s": [0.1, 1.0], "weights": [0.01, 0.02]}
+        hyst["params"]["thermal_drift"] = {"coefficient": 0.01}
     elif what == "blocks":
         ctl = copy.deepcopy(controllers["pavpf"])
         del ctl["discrete"]["blocks"]
@@ -260,3 +285,69 @@ def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
         got = run(exe, "\n".join(lines) + "\n")
         np.testing.assert_allclose(got, want, rtol=0, atol=ATOL_FLOAT if single else ATOL_DOUBLE)
         assert min(want) == -10.0 and max(want) == 10.0  # both rails reached
+
+
+@pytest.fixture(scope="module")
+def fitted_models():
+    """RDPI inverse and PI models fitted with ``--creep 2`` on a 2 s two-tone log at Ts
+    from a PI stage with creep (the RDPI inverse then carries its rate clamp)."""
+    from export_harness import hysteresis_doc
+
+    from piezoid.data import Log
+    from piezoid.hysteresis.creep import CreepBank
+    from piezoid.hysteresis.fitting import fit_log
+    from piezoid.hysteresis.pi import PIModel, equal_thresholds
+    from piezoid.signals import time_vector, two_tone
+
+    u = two_tone(time_vector(2.0, 1 / TS), 70.0, 30.0)
+    w = np.array([0.45, 0.1, 0.08, 0.06, 0.04, 0.03])
+    stage = PIModel(
+        equal_thresholds(u, 6), w, np.zeros(6), 0.0, 1.0, CreepBank([0.02, 0.3], [0.02, 0.04])
+    )
+    y = stage.predict(u, TS) + 0.005 * np.random.default_rng(2).standard_normal(u.size)
+    log = Log(
+        t=np.arange(u.size) * TS,
+        u=u,
+        y=y,
+        dt=TS,
+        columns={"time": "t", "input": "u", "output": "y"},
+        units={"time": "s", "input": "V", "output": "um"},
+        channels=("",),
+        source="creep-two-tone.csv",
+        sha256="0" * 64,
+    )
+    out = {}
+    for name, direction in (("rdpi", "inverse"), ("pi", "forward"), ("mpi", "forward")):
+        fit = fit_log(log, name, direction, creep=2, n_operators=6, n_deadzones=3)
+        out[name] = hysteresis_doc(name, direction, fit.params, TS)
+    return out
+
+
+def test_fitted_creep_and_rate_clamp_models_export_and_match(controllers, fitted_models, tmp_path):
+    """What fit-hysteresis writes with --creep exports (nothing refused) and the C equals
+    piezoid's per-sample inverse within the double-precision tolerance."""
+    compiler()
+    assert fitted_models["rdpi"]["params"]["max_rate"] > 0
+    for d in fitted_models.values():  # creep was identified (nonzero weights) in each
+        creep = d["params"]["play" if d["model"] == "mpi" else "creep"]
+        creep = creep["creep"] if d["model"] == "mpi" else creep
+        assert np.max(np.abs(creep["weights"])) > 1e-4, d["model"]
+    r, y = reference_and_measurement(800)
+    # the reference's steps are faster than the rates the RDPI inverse was identified on
+    from piezoid.hysteresis.rdpi import input_rate
+
+    assert np.count_nonzero(input_rate(r, TS) > fitted_models["rdpi"]["params"]["max_rate"]) > 20
+    ctl = controllers["pid"]
+    names = sorted(fitted_models)
+    exports = [export_c(ctl, fitted_models[n], prefix=f"piezoid_fit_{n}") for n in names]
+    exe = build(exports, tmp_path, "fitted")
+    lines, expected = [], []
+    for a, n in enumerate(names):
+        law = ExportedLaw(ctl, fitted_models[n])
+        lines.append(f"R {a}")
+        for k in range(r.size):
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            expected.append(law.step(r[k], y[k]))
+    got = run(exe, "\n".join(lines) + "\n")
+    err = np.max(np.abs(got - np.array(expected)))
+    assert err <= ATOL_DOUBLE, err
