@@ -7,7 +7,7 @@ runs the fit, and converts between model objects and the ``params`` of a
 
 Directions: ``forward`` maps voltage to displacement, ``inverse`` maps displacement to
 voltage. PI and modified PI inverses are analytic (the forward fit, inverted); the
-rate-dependent PI inverse is identified on swapped data (seed 000).
+rate-dependent PI inverse is identified on swapped data (Zhu et al. 2024).
 
 Creep (``creep="auto"`` or a count): a bank of first-order lags of the model input is
 identified jointly with the operator weights (:mod:`piezoid.hysteresis.creep`); the
@@ -41,8 +41,8 @@ __all__ = [
 #: Model names, from the registry (:data:`piezoid.registry.HYSTERESIS_MODELS`).
 MODELS = tuple(HYSTERESIS_MODELS)
 DIRECTIONS = ("forward", "inverse")
-#: Default operator counts: seed 001 (PI, 10), seed 003 (MPI, 25 play + 15 dead zones),
-#: seed 000 (RDPI, 10).
+#: Default operator counts: the PI + ISMC paper (PI, 10), Zareinejad et al. 2009 (MPI,
+#: 25 play + 15 dead zones), Zhu et al. 2024 (RDPI, 10).
 DEFAULT_OPERATORS = {name: spec.default_operators for name, spec in HYSTERESIS_MODELS.items()}
 DEFAULT_DEADZONES = 15
 #: A validation log whose input rates exceed the identification's by this factor gets a warning.

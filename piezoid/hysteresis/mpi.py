@@ -1,11 +1,11 @@
 """Modified Prandtl-Ishlinskii model: play operators followed by one-sided dead zones.
 
-Kuhnen's model as seed 003 (Zareinejad et al. 2009) uses it:
+Kuhnen's model as Zareinejad et al. 2009 (Zareinejad et al. 2009) uses it:
 ``z = S[H[x] + b]`` with the PI part ``H[x] = Σ wh_i F_{r_i}[x]`` and the dead-zone
 superposition ``S[v] = Σ ws_j S_{d_j}[v]``, ``S_d[v] = max(v - d, 0)`` (``S_0`` the
 identity). The dead zones bend the loop's centre line, so asymmetric loops fit.
 
-Identification (equation error, DESIGN.md section 2): with the output shifted to
+Identification (equation error, as Kuhnen's modified PI is identified): with the output shifted to
 ``z̃ = z - z_min >= 0`` and the *inverse* dead-zone superposition
 ``S'[z̃] = Σ ws'_j S_{d'_j}[z̃]`` (thresholds ``d'_j`` equally spaced on [0, max z̃)),
 the model says ``H[x] + b = S'[z̃]``, which is linear in (wh, b, ws'). Writing ws' through
@@ -196,7 +196,7 @@ def fit_mpi(
     creep_time_constants: np.ndarray | None = None,
     dt: float | None = None,
 ) -> MPIFit:
-    """Fit a modified PI model (seed 003 defaults: 25 play operators, 15 dead zones).
+    """Fit a modified PI model (Zareinejad et al. 2009 defaults: 25 play operators, 15 dead zones).
 
     Parameters
     ----------

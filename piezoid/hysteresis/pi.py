@@ -1,7 +1,7 @@
 """Classical Prandtl-Ishlinskii model: play operators, non-negative weights, analytic inverse.
 
 ``y = Σ_{i=0..n-1} w_i F_{r_i}[x - x_off] + b`` with ``r_0 = 0`` (so ``w_0`` is the
-linear term) and thresholds equally spaced on [0, R). Seed 001 and DESIGN.md take
+linear term) and thresholds equally spaced on [0, R). The PI + ISMC paper and Zhu et al. take
 ``R = max|x|``; piezoid takes R = half the input span, which is the same for an input
 symmetric about zero and keeps every operator moving for a unipolar 0-150 V drive
 (with ``R = max|x|`` the operators with r above half the span never move again after the
