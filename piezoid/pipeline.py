@@ -16,7 +16,7 @@ from typing import Any
 from piezoid.errors import DataError, FitError, ParameterError
 from piezoid.registry import DESIGN_METHODS
 
-__all__ = ["PipelineResult", "pipeline_outputs", "run_pipeline"]
+__all__ = ["PipelineResult", "finish_pipeline", "pipeline_outputs", "run_pipeline"]
 
 CONTROLLERS = tuple(DESIGN_METHODS)
 
@@ -167,7 +167,6 @@ def run_pipeline(
     ``jobs`` worker processes identify and design the actuators of a multi-actuator
     dataset side by side (the artifacts are the same bytes as with one).
     """
-    from piezoid.artifacts import save_artifact, write_atomic
     from piezoid.validate.run import run_report
 
     d = Path(dataset_dir)
@@ -200,12 +199,35 @@ def run_pipeline(
         seed=0,
         criteria={},
     )
+    return finish_pipeline(
+        files, doc, html_text, timings, warnings, stage=stage, t_report=t3, t0=t0
+    )
+
+
+def finish_pipeline(
+    files: dict[str, Path],
+    doc: dict[str, Any],
+    html_text: str,
+    timings: list[tuple[str, float]],
+    warnings: list[str],
+    *,
+    stage: str | None,
+    t_report: float,
+    t0: float,
+) -> PipelineResult:
+    """Write the report (JSON artifact and HTML), close the timings and list what was written.
+
+    ``t_report`` and ``t0`` are ``time.perf_counter()`` readings [s] at the start of the
+    validation stage and of the whole run.
+    """
+    from piezoid.artifacts import save_artifact, write_atomic
+
     save_artifact(files["report_json"], doc)
     write_atomic(files["report"], html_text)
     timings.append(
         (
             "validation and report" + (f" (on stage {stage})" if stage else ""),
-            time.perf_counter() - t3,
+            time.perf_counter() - t_report,
         )
     )
     timings.append(("total", time.perf_counter() - t0))

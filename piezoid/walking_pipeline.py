@@ -30,11 +30,11 @@ def is_walking_dataset(d: str | Path) -> bool:
 
 def run_walking_pipeline(dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None) -> Any:
     """Fit, design and validate a walking-stage dataset; returns a ``PipelineResult``."""
-    from piezoid.artifacts import make_artifact, save_artifact, write_atomic
+    from piezoid.artifacts import make_artifact, save_artifact
     from piezoid.data import read_log
     from piezoid.design.api import controller_body, design_method
     from piezoid.design.type1 import integrator_count
-    from piezoid.pipeline import PipelineResult, pipeline_outputs
+    from piezoid.pipeline import finish_pipeline, pipeline_outputs
     from piezoid.plant.identify import fit_plant, frf_from_log, plant_body
     from piezoid.validate.type1 import run_walking_report
 
@@ -100,14 +100,6 @@ def run_walking_pipeline(dataset_dir: str | Path, out_dir: str | Path, *, stage:
         seed=0,
         criteria={},
     )
-    save_artifact(files["report_json"], doc)
-    write_atomic(files["report"], html_text)
-    timings.append(
-        (
-            "validation and report" + (f" (on stage {stage})" if stage else ""),
-            time.perf_counter() - t2,
-        )
+    return finish_pipeline(
+        files, doc, html_text, timings, warnings, stage=stage, t_report=t2, t0=t0
     )
-    timings.append(("total", time.perf_counter() - t0))
-    written = {k: str(v) for k, v in files.items() if v.exists()}
-    return PipelineResult(written, timings, warnings, doc["summary"])
