@@ -143,3 +143,24 @@ def test_real_measured_log_reads():
     assert_allclose(log.u.max(), 150, rtol=0.01, atol=0)
     assert_allclose(log.fs, 5000, rtol=1e-3, atol=0)
     assert 18 < log.y.max() < 21
+
+
+def test_log_from_arrays_matches_a_read_log(tmp_path):
+    import numpy as np
+
+    from piezoid.data import Log
+
+    u = np.linspace(0.0, 150.0, 200)
+    y = 0.5 * u
+    p = tmp_path / "a.csv"
+    t = np.arange(u.size) * 1e-3
+    np.savetxt(p, np.c_[t, u, y], delimiter=",", header="t,u,y", comments="", fmt="%.17g")
+    read = read_log(p)
+    made = Log.from_arrays(u, y, 1e-3, source="a.csv")
+    # same samples, period and roles as the reader gives (exact: printed with 17 digits)
+    np.testing.assert_allclose(made.t, read.t, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(made.u, read.u)
+    np.testing.assert_array_equal(made.y, read.y)
+    assert made.dt == pytest.approx(read.dt, rel=1e-9, abs=0) and made.units == read.units
+    with pytest.raises(ValueError, match="dt must be > 0"):
+        Log.from_arrays(u, y, 0.0)

@@ -66,6 +66,50 @@ class Log:
     resampled: bool = False
     warnings: tuple[str, ...] = ()
 
+    @classmethod
+    def from_arrays(
+        cls,
+        u: np.ndarray,
+        y: np.ndarray,
+        dt: float,
+        *,
+        source: str = "<arrays>",
+        frequency_hz: np.ndarray | None = None,
+    ) -> Log:
+        """A single-channel log from in-memory arrays (from Python, not from a file).
+
+        Parameters
+        ----------
+        u : ndarray, shape (n,)
+            Drive voltage [V].
+        y : ndarray, shape (n,)
+            Displacement [µm].
+        dt : float
+            Sample period [s]; time starts at 0.
+        source : str
+            Name recorded in provenance (there is no file, so no hash: ``sha256`` is zeros).
+        frequency_hz : ndarray, optional
+            Stepped-sine frequency of each sample [Hz].
+        """
+        u = np.asarray(u, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        if u.shape != y.shape or u.ndim != 1:
+            raise ValueError(f"u and y must be 1-D of one length, got {u.shape} and {y.shape}")
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        return cls(
+            t=np.arange(u.size) * dt,
+            u=u,
+            y=y,
+            dt=float(dt),
+            columns={"time": "t", "input": "u", "output": "y"},
+            units={"time": "s", "input": "V", "output": "um", "frequency": "Hz"},
+            channels=("",),
+            source=source,
+            sha256="0" * 64,
+            frequency_hz=frequency_hz,
+        )
+
     @property
     def n(self) -> int:
         """Number of samples."""

@@ -305,17 +305,7 @@ def fitted_models():
         equal_thresholds(u, 6), w, np.zeros(6), 0.0, 1.0, CreepBank([0.02, 0.3], [0.02, 0.04])
     )
     y = stage.predict(u, TS) + 0.005 * np.random.default_rng(2).standard_normal(u.size)
-    log = Log(
-        t=np.arange(u.size) * TS,
-        u=u,
-        y=y,
-        dt=TS,
-        columns={"time": "t", "input": "u", "output": "y"},
-        units={"time": "s", "input": "V", "output": "um"},
-        channels=("",),
-        source="creep-two-tone.csv",
-        sha256="0" * 64,
-    )
+    log = Log.from_arrays(u, y, TS, source="creep-two-tone.csv")
     out = {}
     for name, direction in (("rdpi", "inverse"), ("pi", "forward"), ("mpi", "forward")):
         fit = fit_log(log, name, direction, creep=2, n_operators=6, n_deadzones=3)

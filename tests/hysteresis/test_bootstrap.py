@@ -31,17 +31,7 @@ def _truth_and_input() -> tuple[PIModel, np.ndarray]:
 
 
 def _log(u: np.ndarray, y: np.ndarray) -> Log:
-    return Log(
-        t=np.arange(u.size) * DT,
-        u=u,
-        y=y,
-        dt=DT,
-        columns={"time": "t", "input": "u", "output": "y"},
-        units={"time": "s", "input": "V", "output": "um"},
-        channels=("",),
-        source="boot.csv",
-        sha256="0" * 64,
-    )
+    return Log.from_arrays(u, y, DT, source="boot.csv")
 
 
 def test_ninety_percent_intervals_cover_the_true_weights() -> None:

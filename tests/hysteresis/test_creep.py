@@ -45,17 +45,7 @@ def _ident() -> tuple[np.ndarray, np.ndarray, PIModel]:
 
 
 def _log(u: np.ndarray, y: np.ndarray) -> Log:
-    return Log(
-        t=np.arange(u.size) * DT,
-        u=u,
-        y=y,
-        dt=DT,
-        columns={"time": "t", "input": "u", "output": "y"},
-        units={"time": "s", "input": "V", "output": "um"},
-        channels=("",),
-        source="creep.csv",
-        sha256="0" * 64,
-    )
+    return Log.from_arrays(u, y, DT, source="creep.csv")
 
 
 def _minor_loops() -> np.ndarray:
