@@ -210,7 +210,7 @@ def fit_plant(
     """
     from piezoid.plant.frf import FRF
     from piezoid.plant.identify import fit_plant as _fit
-    from piezoid.plant.identify import frf_from_log
+    from piezoid.plant.identify import frf_and_full_range
     from piezoid.results import plant_artifact
 
     band = tuple(band_hz)
@@ -247,9 +247,7 @@ def fit_plant(
     else:
         if method == "auto":
             method = "stepped-sine" if src.frequency_hz is not None else "broadband"
-        frf = frf_from_log(src, method, settle_cycles=settle_cycles, band_hz=band)
-        if band != (None, None):
-            full = frf_from_log(src, method, settle_cycles=settle_cycles)
+        frf, full = frf_and_full_range(src, method, settle_cycles=settle_cycles, band_hz=band)
         prov = src.provenance()
     if weights == "auto":
         weights = "coherence" if frf.coherence is not None else "ones"

@@ -125,7 +125,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
 
     from piezoid.artifacts import save_artifact
     from piezoid.plant.frfio import is_frf_file, read_frf, write_frf
-    from piezoid.plant.identify import fit_plant, frf_from_log
+    from piezoid.plant.identify import fit_plant, frf_and_full_range
     from piezoid.results import plant_artifact
 
     method = opts["method"]
@@ -168,9 +168,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             prov: dict[str, Any] = {"file": Path(path).name, "sha256": sha, "kind": "frf"}
         else:
             lg = log.channel(ch) if ch else log
-            frf = frf_from_log(lg, method, settle_cycles=opts["settle"], band_hz=band)
-            if band != (None, None):
-                full = frf_from_log(lg, method, settle_cycles=opts["settle"])
+            frf, full = frf_and_full_range(lg, method, settle_cycles=opts["settle"], band_hz=band)
             prov = lg.provenance()
         weights = opts["weights"]
         if weights == "auto":

@@ -29,6 +29,7 @@ __all__ = [
     "PlantFit",
     "check_delay",
     "fit_plant",
+    "frf_and_full_range",
     "frf_from_log",
     "plant_body",
     "plant_delay",
@@ -58,6 +59,28 @@ def frf_from_log(
             f"method must be stepped-sine, correlation or broadband, got {method!r}"
         )
     return frf.band(*band_hz) if band_hz != (None, None) else frf
+
+
+def frf_and_full_range(
+    log: Log,
+    method: str,
+    *,
+    settle_cycles: float = 2.0,
+    band_hz: tuple[float | None, float | None] = (None, None),
+) -> tuple[FRF, FRF | None]:
+    """The FRF in ``band_hz`` [Hz] and, when a band is given, the full-range FRF too.
+
+    The full range seeds a band fit (a band fit must not be worse than the full-range
+    optimum scored on the band). Stepped-sine and correlation estimates are per
+    frequency, so the band is a selection of the full-range estimate (one estimate);
+    broadband H1 depends on the band, so it is estimated twice.
+    """
+    if band_hz == (None, None):
+        return frf_from_log(log, method, settle_cycles=settle_cycles), None
+    full = frf_from_log(log, method, settle_cycles=settle_cycles)
+    if method == "broadband":
+        return frf_from_log(log, method, band_hz=band_hz), full
+    return full.band(*band_hz), full
 
 
 def _weights(frf: FRF, kind: str) -> np.ndarray:

@@ -85,3 +85,16 @@ def test_csv_round_trip(tmp_path):
     np.testing.assert_allclose(back.h, frf.h, rtol=1e-11, atol=0)
     header = next(ln for ln in p.read_text().splitlines() if not ln.startswith("#"))
     assert header == "freq_hz,re,im,mag_db,phase_deg"
+
+
+def test_band_and_full_range_from_one_stepped_sine_estimate():
+    from piezoid.plant.identify import frf_and_full_range
+
+    log = _stepped([10.0, 50.0, 150.0, 400.0])
+    frf, full = frf_and_full_range(log, "stepped-sine", settle_cycles=20, band_hz=(40.0, 200.0))
+    # the band is a selection of the full-range estimate: the same numbers, exactly
+    np.testing.assert_array_equal(frf.freq_hz, [50.0, 150.0])
+    keep = (full.freq_hz >= 40.0) & (full.freq_hz <= 200.0)
+    np.testing.assert_array_equal(frf.h, full.h[keep])
+    only, none = frf_and_full_range(log, "stepped-sine", settle_cycles=20)
+    assert none is None and only.freq_hz.size == 4
