@@ -142,10 +142,15 @@ def export_c_cmd(
             )
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
-    targets = [out / n for e in exports for n in (e.header_name, e.source_name)]
-    existing = [str(t) for t in targets if t.exists()]
-    if existing and not overwrite:
-        raise OutputExistsError(f"{existing[0]}: exists; pass --overwrite to replace it")
+    from piezoid.cli.outputs import plan_outputs
+
+    # an input may sit in DIR under a generated name: refused even with --overwrite
+    plan_outputs(
+        [str(out / n) for e in exports for n in (e.header_name, e.source_name)],
+        inputs=[*controller_paths, *(hysteresis_paths or [])],
+        overwrite=overwrite,
+        create_dirs=True,
+    )
     out.mkdir(exist_ok=True)
     for e in exports:
         write_atomic(out / e.header_name, e.header)

@@ -60,8 +60,6 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
         overwrite=opts["overwrite"],
         inputs=[model_path, log_path, *([opts["history_path"]] if opts["history_path"] else [])],
     )
-    import numpy as np
-
     from piezoid.artifacts import load_artifact
     from piezoid.data import write_log
     from piezoid.errors import ParameterError
@@ -71,28 +69,27 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
     doc = load_artifact(model_path, "hysteresis-model")
     direction = opts["direction"] or doc["direction"]
     predictor = model_from_artifact(doc, direction)
-    from piezoid.hysteresis.scoring import score_start
+    from piezoid.hysteresis.scoring import predict_after, score_start
 
     log = read_log_from_options(log_path, opts)
     sigma = float(doc.get("fit", {}).get("smooth_sigma_samples", 0.0))
     x, target = io_for(log, direction, sigma)
-    prefix = np.empty(0)
+    history = None
     if opts["history_path"]:
         earlier = read_log_from_options(opts["history_path"], opts)
         if abs(earlier.dt - log.dt) > 1e-6 * log.dt:
             raise ParameterError(
                 f"{earlier.source}: sampled at {earlier.dt:g} s, {log.source} at {log.dt:g} s"
             )
-        prefix = io_for(earlier, direction, sigma)[0]
-    if opts["initial"] == "periodic":
-        prefix = np.concatenate([x, prefix])
-    out = predictor.predict(np.concatenate([prefix, x]), log.dt)[prefix.size :]
+        history = io_for(earlier, direction, sigma)[0]
+    periodic = opts["initial"] == "periodic"
+    out = predict_after(predictor, x, log.dt, history=history, periodic=periodic)
     k0, notes = score_start(
         doc["model"],
         direction,
         x,
         {**doc.get("params", {}), **doc.get("fit", {}).get("tdnn_options", {})},
-        score_all=opts["score_all"] or bool(prefix.size),
+        score_all=opts["score_all"] or history is not None or periodic,
     )
     if direction == "forward":
         cols = {"t_s": log.t, "u_V": log.u, "y_um": log.y, "y_model_um": out}

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["score_start", "wipeout_start"]
+__all__ = ["predict_after", "score_start", "wipeout_start"]
 
 
 def wipeout_start(x: np.ndarray) -> int:
@@ -108,3 +108,38 @@ def score_start(
                 )
             notes.append(note)
     return min(start, max(x.size - 1, 0)), notes
+
+
+def predict_after(
+    predictor: Any,
+    x: np.ndarray,
+    dt: float,
+    *,
+    history: np.ndarray | None = None,
+    periodic: bool = False,
+) -> np.ndarray:
+    """The model's output for ``x`` after a given past, which sets the operators' state.
+
+    Parameters
+    ----------
+    predictor : object with ``predict(x, dt)``
+        A hysteresis model (either direction).
+    x : ndarray, shape (n,)
+        Model input (drive [V] forward, displacement [µm] inverse).
+    dt : float
+        Sample period [s].
+    history : ndarray, optional
+        Input that came before ``x`` (an earlier log); run first, its output dropped.
+    periodic : bool
+        Run ``x`` once more before everything (the state of a periodic excitation).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The output over ``x`` only.
+    """
+    parts = [np.asarray(x, dtype=np.float64)] if periodic else []
+    if history is not None:
+        parts.append(np.asarray(history, dtype=np.float64))
+    n_prefix = sum(p.size for p in parts)
+    return predictor.predict(np.concatenate([*parts, x]), dt)[n_prefix:]

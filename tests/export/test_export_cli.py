@@ -248,3 +248,16 @@ def test_bad_input_is_one_clear_line(files, tmp_path, case, message):
     )
     assert message in lines[0], lines[0]
     assert not out.exists()  # nothing written
+
+
+def test_an_input_named_like_a_generated_file_is_never_replaced(files, tmp_path):
+    import shutil
+
+    out = tmp_path / "ex"
+    out.mkdir()
+    ctl = out / "piezoid_ctl.h"  # the controller artifact under the header's name
+    shutil.copy(files["pvpf.PEA1"], ctl)
+    before = ctl.read_bytes()
+    r = invoke("export-c", ctl, "-o", out, "--overwrite")
+    assert r.exit_code == 2 and "input" in r.output, r.output
+    assert ctl.read_bytes() == before and not (out / "piezoid_ctl.c").exists()
