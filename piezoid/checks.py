@@ -518,3 +518,15 @@ def check_artifact(doc: Mapping[str, Any], kind: str, source: str) -> None:
         _check_controller(doc, source)
     elif kind == "hysteresis-model":
         _check_hysteresis(doc, source)
+
+
+def require_usable_fit(problems: list[str], what: str) -> None:
+    """Raise :class:`~piezoid.errors.PoorFitError` naming ``what`` when a fit explains nothing.
+
+    For callers with no ``--accept-poor-fit`` (the pipeline): a fit of garbage stops the
+    run before its artifact is written.
+    """
+    if problems:
+        from piezoid.errors import PoorFitError
+
+        raise PoorFitError(f"{what}: {'; '.join(problems)}; nothing written")

@@ -110,6 +110,7 @@ def _identify_and_design(
     Returns the hysteresis documents (forward, inverse), the plant and the controllers.
     """
     from piezoid.artifacts import save_artifact
+    from piezoid.checks import hysteresis_fit_problems, plant_fit_problems, require_usable_fit
     from piezoid.design.api import controller_artifact, controller_body, design_method
     from piezoid.hysteresis.fitting import fit_log
     from piezoid.plant.identify import fit_plant, frf_from_log
@@ -126,6 +127,7 @@ def _identify_and_design(
     hdocs = []
     for direction, name in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
         fit = fit_log(lg, "rdpi", direction)
+        require_usable_fit(hysteresis_fit_problems(fit.train), f"{lg.source}: {direction} rdpi")
         doc = hysteresis_artifact(fit, lg, [pick(v) for v in held])
         save_artifact(files[f"{name}{key}"], doc)
         hdocs.append(doc)
@@ -134,7 +136,9 @@ def _identify_and_design(
     t1 = time.perf_counter()
     pl = pick(plant_log)
     method = "stepped-sine" if pl.frequency_hz is not None else "broadband"
-    pf = fit_plant(frf_from_log(pl, method), 2, 3)
+    frf = frf_from_log(pl, method)
+    pf = fit_plant(frf, 2, 3)
+    require_usable_fit(plant_fit_problems(pf.fit.rel_error, frf.coherence), pl.source)
     pdoc = plant_artifact(pf, method, pl.provenance(), weights="ones", extra={"delay": "none"})
     save_artifact(files[f"plant{key}"], pdoc)
     timings.append((f"{label}plant ({method}, nb=2, na=3)", time.perf_counter() - t1))

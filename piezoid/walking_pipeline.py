@@ -57,7 +57,11 @@ def run_walking_pipeline(dataset_dir: str | Path, out_dir: str | Path, *, stage:
     log = read_log(d / "stepped_sine.csv")
     if log.frequency_hz is None:
         raise DataError(f"{d / 'stepped_sine.csv'}: no frequency_hz column")
-    pf = fit_plant(frf_from_log(log, "stepped-sine"), 1, 6, weights="inv-mag2")
+    from piezoid.checks import plant_fit_problems, require_usable_fit
+
+    frf = frf_from_log(log, "stepped-sine")
+    pf = fit_plant(frf, 1, 6, weights="inv-mag2")
+    require_usable_fit(plant_fit_problems(pf.fit.rel_error, frf.coherence), log.source)
     pdoc = make_artifact(
         "plant-model", {**plant_body(pf), "method": "stepped-sine"}, provenance=log.provenance()
     )

@@ -97,6 +97,8 @@ def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> No
             creep=creep,
         )
         seconds = time.perf_counter() - t0
+        from piezoid.checks import hysteresis_fit_problems
+
         row = {
             "model": m if creep == "none" else f"{m}+creep",
             "creep": str(creep),
@@ -104,6 +106,10 @@ def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> No
             "train": fit.train,
             "validation": [evaluate(fit, v, score_all=opts["score_all"]) for v in held],
         }
+        poor = hysteresis_fit_problems(fit.train)
+        if poor:  # a comparison keeps every row, but says which fits explain nothing
+            row["warnings"] = poor
+            note(ctx, f"warning: {row['model']}: {log.source}: {'; '.join(poor)}")
         info = fit.info.get("creep")
         if info:
             row["creep_time_constants_s"] = info["time_constants_s"]
