@@ -8,8 +8,9 @@ with ``lo = x - r`` and ``hi = x + r`` for the classical play, and
 Two kernels compute it exactly (they only take maxima and minima of the same
 numbers, so they agree bit for bit with the plain loop):
 
-* :func:`clamp_scan` — a composition of clamps is a clamp, so the prefix compositions
-  come from a Hillis-Steele scan in ceil(log2 n) vectorised passes; any input.
+* :func:`clamp_scan` — a composition of clamps is a clamp, so the input is cut into
+  short blocks whose compositions are built and chained for all blocks and operators at
+  once (a few vectorised steps per sample of a block); any input, noisy ones included.
 * :func:`_play_segments` — while ``hi`` does not decrease the upper bound never binds
   again and ``y(k) = max(c, cummax(lo))``; symmetrically while ``lo`` does not
   increase. One vectorised step per monotone run of the input: fast for smooth
@@ -71,12 +72,14 @@ def clamp_scan(lo: np.ndarray, hi: np.ndarray, y0: np.ndarray) -> np.ndarray:
     Notes
     -----
     Applying clamp [a1, b1] and then [a2, b2] is the clamp onto
-    [clamp(a1; a2, b2), clamp(b1; a2, b2)]. The samples are cut into about sqrt(n)
-    blocks of about sqrt(n) samples: the prefix compositions inside every block are
-    built together (one vectorised step per position in a block), the block end
-    states are chained (one small step per block), and every output is the clamp of
-    its block's start state onto its prefix interval. About 2 sqrt(n) vectorised steps
-    in all, with only maxima and minima of the given bounds.
+    [clamp(a1; a2, b2), clamp(b1; a2, b2)]. The samples are cut into blocks of
+    :data:`SCAN_BLOCK` samples, and every step below works on all blocks and operators
+    at once: (1) the clamp each block composes to, one vectorised step per position in
+    a block; (2) the compositions of all earlier blocks, by a Hillis-Steele scan in
+    ceil(log2(blocks)) steps, which give each block's start state; (3) the plain
+    recurrence replayed inside every block from its start state, again one step per
+    position. Only maxima and minima of the given bounds are taken, so the outputs equal
+    the per-sample loop's bit for bit.
     """
     n, m = lo.shape
     if n == 0:
@@ -84,52 +87,110 @@ def clamp_scan(lo: np.ndarray, hi: np.ndarray, y0: np.ndarray) -> np.ndarray:
     blk, nb, pad = _blocks(n)
     a = np.concatenate([lo, np.full((pad, m), -np.inf)]) if pad else np.asarray(lo, float)
     b = np.concatenate([hi, np.full((pad, m), np.inf)]) if pad else np.asarray(hi, float)
-    # layout (position in block, block, operator): each position's slice is contiguous
-    pa = np.ascontiguousarray(a.reshape(nb, blk, m).transpose(1, 0, 2))
-    ph = np.ascontiguousarray(b.reshape(nb, blk, m).transpose(1, 0, 2))
-    return _scan_blocks(pa, ph, np.asarray(y0, dtype=np.float64), n)
+    # layout (position in block, operator, block): each position's slice is contiguous
+    pa = np.ascontiguousarray(a.reshape(nb, blk, m).transpose(1, 2, 0))
+    ph = np.ascontiguousarray(b.reshape(nb, blk, m).transpose(1, 2, 0))
+    y = _scan_blocks(pa, ph, np.asarray(y0, dtype=np.float64))
+    return _to_samples(y, n)
+
+
+#: Samples per block of the blocked scan. Each position in a block costs one vectorised
+#: step over all blocks and operators, and the blocks are chained by a log-depth scan:
+#: short blocks (few steps over wide arrays) are the fast choice.
+SCAN_BLOCK = 32
 
 
 def _blocks(n: int) -> tuple[int, int, int]:
-    """Block length, block count and padding of the blocked scan (about sqrt(n) each)."""
-    blk = max(1, int(np.sqrt(n)))
+    """Block length, block count and padding of the blocked scan."""
+    blk = max(1, min(n, SCAN_BLOCK))
     nb = -(-n // blk)
     return blk, nb, nb * blk - n
 
 
-def _scan_blocks(pa: np.ndarray, ph: np.ndarray, y0: np.ndarray, n: int) -> np.ndarray:
-    """The blocked scan on bounds laid out as (position in block, block, operator).
+def _compose_prefix(a: np.ndarray, b: np.ndarray) -> None:
+    """In place: the clamps ``[a[:, c], b[:, c]]`` become their compositions over 0..c.
 
-    ``pa`` is overwritten by the prefix lower bounds; ``ph`` (the upper bounds) is read
-    only. Four in-place ufunc calls per position, no temporaries.
+    Hillis-Steele doubling over the last axis: after the step with shift d, column c
+    holds the composition of columns c-2d+1..c (the earlier ones applied first).
     """
-    blk, nb, m = pa.shape
-    pb = np.empty_like(ph)
-    pb[0] = ph[0]
+    nb = a.shape[1]
+    d = 1
+    while d < nb:
+        lo, hi = a[:, d:], b[:, d:]
+        # the earlier interval [a[:, :-d], b[:, :-d]] first, then [lo, hi]
+        new_a = np.maximum(a[:, :-d], lo)
+        np.minimum(new_a, hi, out=new_a)
+        new_b = np.maximum(b[:, :-d], lo)
+        np.minimum(new_b, hi, out=new_b)
+        a[:, d:] = new_a
+        b[:, d:] = new_b
+        d *= 2
+
+
+def _scan_blocks(lo: np.ndarray, hi: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """The blocked scan on bounds laid out as (position in block, operator, block).
+
+    ``lo`` is overwritten by the outputs in the same layout and returned; ``hi`` is
+    read only. All ufunc calls write in place (no temporaries of the bounds' size).
+    """
+    blk, m, nb = lo.shape
+    # 1. the clamp [a, b] each block composes to, per operator and block
+    a = lo[0].copy()
+    b = hi[0].copy()
     for j in range(1, blk):
-        lo_j, hi_j, b_j = pa[j], ph[j], pb[j]
-        # compose: earlier prefix (pa[j-1], pb[j-1]) first, then clamp j
-        np.maximum(pb[j - 1], lo_j, out=b_j)
-        np.minimum(b_j, hi_j, out=b_j)
-        np.maximum(pa[j - 1], lo_j, out=lo_j)
-        np.minimum(lo_j, hi_j, out=lo_j)
-    starts = np.empty((nb, m))
-    y = y0
-    last_a, last_b = pa[-1], pb[-1]
-    for c in range(nb):
-        starts[c] = y
-        y = np.minimum(np.maximum(y, last_a[c]), last_b[c])
-    out = np.empty((nb, blk, m))
-    np.maximum(starts[:, None, :], pa.transpose(1, 0, 2), out=out)
-    np.minimum(out, pb.transpose(1, 0, 2), out=out)
-    return out.reshape(nb * blk, m)[:n]
+        lo_j, hi_j = lo[j], hi[j]
+        np.maximum(a, lo_j, out=a)
+        np.minimum(a, hi_j, out=a)
+        np.maximum(b, lo_j, out=b)
+        np.minimum(b, hi_j, out=b)
+    # 2. each block starts from y0 passed through the composition of the blocks before it
+    _compose_prefix(a, b)
+    start = np.empty((m, nb))
+    start[:, 0] = y0
+    if nb > 1:
+        np.maximum(y0[:, None], a[:, :-1], out=start[:, 1:])
+        np.minimum(start[:, 1:], b[:, :-1], out=start[:, 1:])
+    # 3. the recurrence itself inside every block, from its start state
+    np.maximum(start, lo[0], out=lo[0])
+    np.minimum(lo[0], hi[0], out=lo[0])
+    for j in range(1, blk):
+        lo_j = lo[j]
+        np.maximum(lo[j - 1], lo_j, out=lo_j)
+        np.minimum(lo_j, hi[j], out=lo_j)
+    return lo
 
 
-def _scan_shifted(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
+def _to_samples(y: np.ndarray, n: int, out: np.ndarray | None = None) -> np.ndarray:
+    """The first ``n`` samples of the blocked layout (blk, m, nb) in sample order (n, m).
+
+    Sample ``c * blk + j`` of operator i is ``y[j, i, c]``: one 2-D transpose of the
+    (blk * m, nb) view, written into ``out`` when given.
+    """
+    blk, m, nb = y.shape
+    src = y.reshape(blk * m, nb).T  # (nb, blk * m): block c, then position and operator
+    if out is None:
+        full = np.empty((nb, blk * m))
+        np.copyto(full, src)
+        return full.reshape(nb * blk, m)[:n]
+    whole = n // blk
+    if whole:
+        np.copyto(out[: whole * blk].reshape(whole, blk * m), src[:whole])
+    if whole * blk < n:
+        out[whole * blk : n] = src[whole].reshape(blk, m)[: n - whole * blk]
+    return out
+
+
+def _scan_shifted(
+    lo1: np.ndarray,
+    hi1: np.ndarray,
+    r: np.ndarray,
+    y0: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """:func:`clamp_scan` of ``lo = lo1 - r``, ``hi = hi1 + r`` (one threshold per column).
 
-    Builds the blocked layout straight from the 1-D bounds, so the (n, m) bounds are
-    never formed in sample order (two passes over n x m fewer than :func:`clamp_scan`).
+    Builds the blocked layout straight from the 1-D bounds (the (n, m) bounds are never
+    formed in sample order) and writes the result into ``out`` (shape (n, m)) when given.
     """
     n = lo1.size
     blk, nb, pad = _blocks(n)
@@ -137,20 +198,33 @@ def _scan_shifted(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarra
         lo1 = np.concatenate([lo1, np.full(pad, -np.inf)])
         hi1 = np.concatenate([hi1, np.full(pad, np.inf)])
     lt = np.ascontiguousarray(lo1.reshape(nb, blk).T)
-    ht = np.ascontiguousarray(hi1.reshape(nb, blk).T)
-    return _scan_blocks(lt[:, :, None] - r, ht[:, :, None] + r, y0, n)
+    ht = lt if hi1 is lo1 else np.ascontiguousarray(hi1.reshape(nb, blk).T)
+    # (position, threshold, block): the long block axis innermost; one scalar
+    # subtraction per threshold is faster than one broadcast over all of them
+    lo = np.empty((blk, r.size, nb))
+    hi = np.empty((blk, r.size, nb))
+    for i, ri in enumerate(r.tolist()):
+        np.subtract(lt, ri, out=lo[:, i, :])
+        np.add(ht, ri, out=hi[:, i, :])
+    return _to_samples(_scan_blocks(lo, hi, y0), n, out)
 
 
 def count_runs(x: np.ndarray) -> int:
     """Number of monotone runs of ``x`` (reversals + 1; flat steps join the current run)."""
-    d = np.sign(np.diff(x))
+    return _count_runs(np.sign(np.diff(x)))
+
+
+def _count_runs(d: np.ndarray) -> int:
     d = d[d != 0]
     return 1 + int(np.count_nonzero(d[1:] != d[:-1])) if d.size else 1
 
 
-def _run_starts(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Start index and direction (+1 rising, -1 falling) of each monotone run of x."""
-    d = np.sign(np.diff(x))
+def _run_starts(x: np.ndarray, d: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Start index and direction (+1 rising, -1 falling) of each monotone run of x.
+
+    ``d``: ``sign(diff(x))`` when the caller has it already.
+    """
+    d = np.sign(np.diff(x)) if d is None else d
     # a flat step continues the current direction; a leading flat part is "rising"
     nz = np.flatnonzero(d)
     if nz.size == 0:
@@ -184,20 +258,24 @@ def _play_segments(
     return out
 
 
-#: Samples per chunk of the scans: bounds the temporaries to a few x CHUNK x m floats.
-CHUNK = 1 << 16
+#: The segment kernels run when there is at most one monotone run per this many samples
+#: (each run costs a few vectorised calls; the blocked scan costs the same per sample
+#: whatever the input).
+SEGMENT_RATIO = 16
+#: Samples per chunk of the scans: bounds the temporaries to a few x CHUNK x m floats,
+#: which then stay in the processor's cache (about 1.3 MB each at 10 operators): the
+#: blocked scan on 16 k-sample chunks ran about 1.3x faster than on 64 k-sample ones.
+CHUNK = 1 << 14
 
 
 def _chunked(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray, kernel) -> np.ndarray:
-    """Run ``kernel(lo1, hi1, r, y0)`` chunk by chunk, carrying the operator states."""
+    """Run ``kernel(lo1, hi1, r, y0, out)`` chunk by chunk, carrying the operator states."""
     n = lo1.size
-    if n <= CHUNK:
-        return kernel(lo1, hi1, r, y0)
     out = np.empty((n, r.size))
     y = y0
     for s in range(0, n, CHUNK):
         e = min(s + CHUNK, n)
-        out[s:e] = kernel(lo1[s:e], hi1[s:e], r, y)
+        kernel(lo1[s:e], hi1[s:e], r, y, out[s:e])
         y = out[e - 1]
     return out
 
@@ -231,21 +309,28 @@ def _monotone_segments(
     return segs
 
 
-def rate_kernel(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray) -> np.ndarray:
+def rate_kernel(
+    lo1: np.ndarray,
+    hi1: np.ndarray,
+    r: np.ndarray,
+    y0: np.ndarray,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """Prefix clamps ``y(k) = clamp(y(k-1), lo1(k) - r, hi1(k) + r)`` from ``y(-1) = y0``.
 
     The kernel of :func:`rate_play` for one chunk (``lo1 = s1``, ``hi1 = s2``): monotone
     segments when the bounds have few reversals, else the blocked scan. Shapes: ``lo1``,
-    ``hi1`` (n,), ``r`` and ``y0`` (m,); returns (n, m).
+    ``hi1`` (n,), ``r`` and ``y0`` (m,); returns (n, m), written into ``out`` when given.
     """
     n = lo1.size
-    limit = n // 16
+    limit = n // SEGMENT_RATIO
     # a step where the upper bound falls and the lower bound rises starts a new run
     forced = int(np.count_nonzero((np.diff(hi1) < 0) & (np.diff(lo1) > 0)))
     segs = _monotone_segments(lo1, hi1, limit) if forced < limit else None
     if segs is None:
-        return _scan_shifted(lo1, hi1, r, y0)
-    out = np.empty((n, r.size))
+        return _scan_shifted(lo1, hi1, r, y0, out)
+    if out is None:
+        out = np.empty((n, r.size))
     y = y0
     for s, e, up in segs:
         if up:
@@ -292,12 +377,14 @@ def play(
     state = _as_state(y0, r.size)
     if x.size == 0:
         return np.empty((0, r.size)), state
-    starts = dirs = None
-    if method in ("auto", "segments"):
-        starts, dirs = _run_starts(x)
-        if method == "auto":
-            method = "segments" if starts.size * 16 < x.size else "scan"
+    d = None
+    if method == "auto":
+        # counting the runs is cheaper than locating them: a noisy input goes to the scan
+        # without building the run table
+        d = np.sign(np.diff(x))
+        method = "segments" if _count_runs(d) * SEGMENT_RATIO < x.size else "scan"
     if method == "segments":
+        starts, dirs = _run_starts(x, d)
         out = _play_segments(x, r, state, starts, dirs)
     elif method == "scan":
         out = _chunked(x, x, r, state, _scan_shifted)

@@ -129,3 +129,31 @@ def test_play_scan_in_chunks_equals_loop(monkeypatch):
     r = np.array([0.0, 3.0, 20.0])
     ref = loop_clamp(x[:, None] - r, x[:, None] + r, np.ones(3))
     assert np.array_equal(play(x, r, np.ones(3), method="scan")[0], ref)
+
+
+@pytest.mark.parametrize("block", [1, 7, 32])
+@pytest.mark.parametrize("chunk", [1000, 1 << 14])
+def test_blocked_scan_equals_loop_on_noisy_input(monkeypatch, block, chunk):
+    # many blocks (the log-depth chaining of block compositions), a padded last block and
+    # chunk ends inside blocks: all of them must still give the loop's numbers exactly
+    from piezoid.hysteresis import operators
+
+    monkeypatch.setattr(operators, "SCAN_BLOCK", block)
+    monkeypatch.setattr(operators, "CHUNK", chunk)
+    rng = np.random.default_rng(11)
+    n = 4321
+    x = 75 + 70 * np.sin(np.linspace(0, 30, n)) + 0.5 * rng.standard_normal(n)
+    r = np.array([0.0, 0.2, 5.0, 33.0, 69.0])
+    y0 = np.array([3.0, -1.0, 80.0, 0.0, 10.0])
+    ref = loop_clamp(x[:, None] - r, x[:, None] + r, y0)
+    for method in ("scan", "auto"):
+        out, last = play(x, r, y0, method=method)
+        assert np.array_equal(out, ref), method
+        assert np.array_equal(last, ref[-1])
+    lo = x[:, None] - r - rng.uniform(0, 2, (n, r.size))
+    hi = x[:, None] + r + rng.uniform(0, 2, (n, r.size))
+    assert np.array_equal(clamp_scan(lo, hi, y0), loop_clamp(lo, hi, y0))
+    rate = np.abs(np.diff(x, prepend=x[0])) / 2e-4
+    rlo = (x - 1e-4 * rate)[:, None] - r
+    rhi = (x + 3e-4 * rate)[:, None] + r
+    assert np.array_equal(rate_play(x, r, 1e-4, 3e-4, 2e-4, y0)[0], loop_clamp(rlo, rhi, y0))
