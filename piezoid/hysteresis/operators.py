@@ -258,10 +258,13 @@ def _play_segments(
     return out
 
 
-#: The segment kernels run when there is at most one monotone run per this many samples
-#: (each run costs a few vectorised calls; the blocked scan costs the same per sample
-#: whatever the input).
-SEGMENT_RATIO = 16
+#: :func:`play` runs the segment kernel when there is at most one monotone run of the
+#: input per this many samples (each run costs a few vectorised calls, about 3 µs at 10
+#: operators; the blocked scan costs the same per sample whatever the input, about
+#: 0.12 µs; measured crossing near 35 samples per run).
+SEGMENT_RATIO = 32
+#: The same for :func:`rate_kernel`, whose runs cost about twice as much (two bounds).
+RATE_SEGMENT_RATIO = 64
 #: Samples per chunk of the scans: bounds the temporaries to a few x CHUNK x m floats,
 #: which then stay in the processor's cache (about 1.3 MB each at 10 operators): the
 #: blocked scan on 16 k-sample chunks ran about 1.3x faster than on 64 k-sample ones.
@@ -323,7 +326,7 @@ def rate_kernel(
     ``hi1`` (n,), ``r`` and ``y0`` (m,); returns (n, m), written into ``out`` when given.
     """
     n = lo1.size
-    limit = n // SEGMENT_RATIO
+    limit = n // RATE_SEGMENT_RATIO
     # a step where the upper bound falls and the lower bound rises starts a new run
     forced = int(np.count_nonzero((np.diff(hi1) < 0) & (np.diff(lo1) > 0)))
     segs = _monotone_segments(lo1, hi1, limit) if forced < limit else None

@@ -12,8 +12,9 @@ paper's sensor reads 0 at 0 V; a real log rarely does).
 The inverse is identified directly by swapping input and output, as the paper does:
 the (Gaussian-smoothed) displacement becomes the input, the voltage the target.
 For fixed (c3, c4) the model is linear in (c1, c2, d, c0), solved by bounded least
-squares; (c3, c4) are searched in an outer loop (variable projection): a log-spaced
-grid, then a Nelder-Mead polish in log coordinates.
+squares; (c3, c4) are searched in an outer loop (variable projection): a coordinate
+descent on a log-spaced grid (from the diagonal c3 = c4, along rows and columns), then a
+Nelder-Mead polish in log coordinates.
 
 A rate-dependent model only learns the rates its identification data contains: on a
 slow log the rate terms come out near zero and say nothing about fast inputs.
@@ -31,8 +32,9 @@ from typing import Any
 
 import numpy as np
 
+from piezoid._blas import single_threaded_blas
 from piezoid.errors import ParameterError
-from piezoid.hysteresis._lsq import LSAccumulator, bounded_lstsq_r, triangular_factor
+from piezoid.hysteresis._lsq import bounded_lstsq_r
 from piezoid.hysteresis.creep import CreepBank, creep_lags
 from piezoid.hysteresis.operators import rate_kernel, rate_play
 from piezoid.hysteresis.pi import check_identifiable, equal_thresholds
@@ -174,28 +176,42 @@ class RDPIFit:
     evaluations: int
 
 
-#: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation).
-LS_CHUNK = 1 << 15
+#: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation;
+#: a chunk's operator outputs, 16 k x N floats, stay in the processor's cache).
+LS_CHUNK = 1 << 14
 
 
 @dataclass(frozen=True)
 class _Fixed:
-    """What a fit computes once: the rate |x'| and the columns that do not move with
-    (c3, c4): x³ and the creep lags Z (shape (n, m), m = 0 without creep)."""
+    """What a fit computes once: the rate |x'|, the columns that do not move with
+    (c3, c4) — x³, x, the creep lags Z (m of them, m = 0 without creep), the ones
+    column — with the target y as the rows of ``rows`` (shape (m + 4, n)), and their
+    Gram matrix ``rows @ rows.T``."""
 
     x: np.ndarray
     y: np.ndarray
     rate: np.ndarray
-    x3: np.ndarray
-    lags: np.ndarray
+    rows: np.ndarray
+    gram: np.ndarray
+
+    @property
+    def n_lag(self) -> int:
+        return self.rows.shape[0] - 4
 
 
 def _fixed(
     x: np.ndarray, y: np.ndarray, dt: float, creep_time_constants: np.ndarray | None = None
 ) -> _Fixed:
     taus = np.zeros(0) if creep_time_constants is None else np.asarray(creep_time_constants, float)
-    lags = creep_lags(x, taus, dt) if taus.size else np.zeros((x.size, 0))
-    return _Fixed(x, y, input_rate(x, dt), x**3, lags)
+    m = taus.size
+    rows = np.empty((m + 4, x.size))
+    rows[0] = x**3
+    rows[1] = x
+    if m:
+        creep_lags(x, taus, dt, out=rows[2 : 2 + m].T)
+    rows[2 + m] = 1.0
+    rows[3 + m] = y
+    return _Fixed(x, y, input_rate(x, dt), rows, rows @ rows.T)
 
 
 def _linear_fit(
@@ -210,32 +226,41 @@ def _linear_fit(
 ) -> tuple[np.ndarray, float]:
     """Bounded LS for (c1, c2, d, creep weights, c0) at fixed (c3, c4), and the RMS residual.
 
-    The system ``[x³, x, F, Z, 1 | y]`` (Z the creep lags of ``fixed``) is never formed
-    whole: chunks of rows are factorised into a running (p+1) x (p+1) triangle
-    (:class:`LSAccumulator`), so an evaluation costs memory proportional to
-    :data:`LS_CHUNK`, not to the log.
+    The system ``[x³, x, F, Z, 1 | y]`` (Z the creep lags of ``fixed``) is never formed:
+    only the operator outputs F move with (c3, c4), so an evaluation computes F chunk by
+    chunk (:data:`LS_CHUNK` rows, memory independent of the log's length) and adds
+    ``FᵀF`` and ``Fᵀ[x³, x, Z, 1, y]`` to the Gram blocks of the fixed columns, computed
+    once per fit. The bounded solve then works on the Cholesky factor of the
+    column-scaled, ridged Gram matrix: the same triangle a QR of the scaled system with
+    its ridge rows gives, up to rounding.
     """
     fx = _fixed(x, y, dt) if fixed is None else fixed
     n, n_op = x.size, r.size
-    n_lag = fx.lags.shape[1]
+    n_lag = fx.n_lag
+    k = fx.rows.shape[0]  # fixed rows: x³, x, Z, 1, y
     p = n_op + n_lag + 3
     s1 = x - c3 * fx.rate
     s2 = x + c4 * fx.rate
-    acc = LSAccumulator(p)
+    ff = np.zeros((n_op, n_op))
+    fr = np.zeros((k, n_op))
     state = np.zeros(n_op)
-    rows = np.empty((min(LS_CHUNK, n), p))
-    for s in range(0, n, LS_CHUNK):
-        e = min(s + LS_CHUNK, n)
-        blk = rows[: e - s]
-        blk[:, 0] = fx.x3[s:e]
-        blk[:, 1] = x[s:e]
-        f = rate_kernel(s1[s:e], s2[s:e], r, state)
-        blk[:, 2 : 2 + n_op] = f
-        blk[:, 2 + n_op : 2 + n_op + n_lag] = fx.lags[s:e]
-        blk[:, -1] = 1.0
-        state = f[-1].copy()
-        acc.add(blk, y[s:e])
-    r_ab = acc.factor
+    buf = np.empty((min(LS_CHUNK, n), n_op))
+    with single_threaded_blas():
+        for s in range(0, n, LS_CHUNK):
+            e = min(s + LS_CHUNK, n)
+            f = rate_kernel(s1[s:e], s2[s:e], r, state, buf[: e - s])
+            state = f[-1].copy()
+            ff += f.T @ f
+            fr += fx.rows[:, s:e] @ f
+    # the Gram matrix of [x³, x, F, Z, 1 | y]: fixed rows 0, 1 -> columns 0, 1; rows
+    # 2.. -> columns 2 + n_op ..; F -> columns 2 .. 2 + n_op
+    at = np.concatenate([[0, 1], np.arange(2 + n_op, p + 1)])
+    op = np.arange(2, 2 + n_op)
+    g = np.empty((p + 1, p + 1))
+    g[np.ix_(at, at)] = fx.gram
+    g[np.ix_(op, op)] = ff
+    g[np.ix_(at, op)] = fr
+    g[np.ix_(op, at)] = fr.T
     lb = np.full(p, -np.inf)
     ub = np.full(p, np.inf)
     # operator and creep weights share the sign of the direction
@@ -244,20 +269,129 @@ def _linear_fit(
         lb[2 : 2 + n_sign] = 0.0
     else:
         ub[2 : 2 + n_sign] = 0.0
-    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (the
-    # column norms of the factor are those of the system); a light ridge on the scaled
-    # coefficients (not c0) settles the near-collinearity of x and the r = 0 operator
-    # when c3, c4 are small
-    norms = np.maximum(np.sqrt(np.sum(r_ab[:, :p] ** 2, axis=0) / n), np.finfo(float).tiny)
-    scaled_r = r_ab.copy()
-    scaled_r[:, :p] /= norms
-    ridge = np.zeros((p - 1, p + 1))
-    ridge[:, : p - 1] = np.sqrt(RIDGE * n) * np.eye(p - 1)
-    aug = triangular_factor(np.vstack([scaled_r, ridge])[:, :p], np.vstack([scaled_r, ridge])[:, p])
+    # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (RMS 1);
+    # a light ridge on the scaled coefficients (not c0) settles the near-collinearity of
+    # x and the r = 0 operator when c3, c4 are small
+    norms = np.maximum(np.sqrt(np.diag(g)[:p] / n), np.finfo(float).tiny)
+    aug = _ridged_factor(g, norms, RIDGE * n)
     scaled, _ = bounded_lstsq_r(aug, n + p - 1, lb * norms, ub * norms)
     theta = scaled / norms
-    resid = r_ab @ np.append(theta, -1.0)  # ||[A | y] [theta; -1]|| = ||A theta - y||
-    return theta, float(np.sqrt(resid @ resid / n))
+    v = np.append(theta, -1.0)
+    # ||A theta - y||² from the Gram matrix (accurate while the residual is not below
+    # about 1e-8 of the target's norm)
+    sq = max(float(v @ g @ v), 0.0)
+    return theta, float(np.sqrt(sq / n))
+
+
+def _ridged_factor(g: np.ndarray, norms: np.ndarray, ridge: float) -> np.ndarray:
+    """Triangular factor of ``[A S⁻¹; sqrt(ridge) I₀ | y; 0]`` from the Gram matrix g of [A | y].
+
+    S = diag(norms); I₀ the identity without its last column's entry (the offset is not
+    ridged). Returns the (p+1) x (p+1) upper triangle :func:`bounded_lstsq_r` takes: the
+    Cholesky factor of the scaled, ridged Gram block of A, ``Qᵀy`` by a triangular solve,
+    and the residual norm (clipped at 0: it is not used for the solution).
+    """
+    p = norms.size
+    ga = g[:p, :p] / np.outer(norms, norms)
+    ga[np.arange(p - 1), np.arange(p - 1)] += ridge
+    aty = g[:p, p] / norms
+    lower = np.linalg.cholesky(ga)
+    qty = np.linalg.solve(lower, aty)
+    out = np.zeros((p + 1, p + 1))
+    out[:p, :p] = lower.T
+    out[:p, p] = qty
+    out[p, p] = np.sqrt(max(float(g[p, p]) - float(qty @ qty), 0.0))
+    return out
+
+
+def _grid_descent(value, size: int) -> tuple[int, int]:
+    """The minimum of ``value(i, j)`` on a size x size grid, by coordinate descent.
+
+    Starts from the best point of the diagonal (c3 = c4, where the valley of an RDPI
+    fit's residual runs), then evaluates the row and the column through the best point
+    so far and moves to the best point seen, until the best point is the best of its row
+    and its column. On a grid whose minimum is the only point best in both its row and
+    its column (a residual with one valley) this finds the same point as evaluating the
+    whole grid, with 2 size + 4 to size² evaluations instead of size²; ties go to the
+    first point in row-major order, as a full scan would pick.
+    """
+    seen: dict[tuple[int, int], float] = {}
+
+    def visit(i: int, j: int) -> None:
+        if (i, j) not in seen:
+            seen[(i, j)] = value(i, j)
+
+    def best_seen() -> tuple[int, int]:
+        return min(seen, key=lambda k: (seen[k], k))
+
+    for i in range(size):
+        visit(i, i)
+    best = best_seen()
+    while True:
+        for k in range(size):
+            visit(best[0], k)
+            visit(k, best[1])
+        new = best_seen()
+        if new == best:
+            return best
+        best = new
+
+
+def _nelder_mead(
+    fun, simplex: np.ndarray, max_iter: int, xatol: float, fatol: float = 1e-4
+) -> np.ndarray:
+    """Minimise ``fun`` by the Nelder-Mead simplex method from ``simplex`` ((d+1) x d).
+
+    The classical coefficients (reflection 1, expansion 2, contraction 1/2, shrink 1/2),
+    the same steps, order and stopping test (simplex within ``xatol`` of its best vertex
+    and values within ``fatol`` of its best value, or ``max_iter`` iterations) as
+    ``scipy.optimize.minimize(method="Nelder-Mead")``, whose import alone costs about
+    half a second of a command's start-up. Returns the best vertex.
+    """
+    sim = np.array(simplex, dtype=np.float64)
+    d = sim.shape[1]
+    fsim = np.array([fun(v) for v in sim])
+    order = np.argsort(fsim)
+    sim, fsim = sim[order], fsim[order]
+    it = 1
+    while it < max_iter:
+        if (
+            np.max(np.abs(sim[1:] - sim[0])) <= xatol
+            and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol
+        ):
+            break
+        xbar = np.add.reduce(sim[:-1], 0) / d
+        xr = 2.0 * xbar - sim[-1]
+        fxr = fun(xr)
+        shrink = False
+        if fxr < fsim[0]:
+            xe = 3.0 * xbar - 2.0 * sim[-1]
+            fxe = fun(xe)
+            sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
+        elif fxr < fsim[-2]:
+            sim[-1], fsim[-1] = xr, fxr
+        elif fxr < fsim[-1]:
+            xc = 1.5 * xbar - 0.5 * sim[-1]
+            fxc = fun(xc)
+            if fxc <= fxr:
+                sim[-1], fsim[-1] = xc, fxc
+            else:
+                shrink = True
+        else:
+            xcc = 0.5 * xbar + 0.5 * sim[-1]
+            fxcc = fun(xcc)
+            if fxcc < fsim[-1]:
+                sim[-1], fsim[-1] = xcc, fxcc
+            else:
+                shrink = True
+        if shrink:
+            for j in range(1, d + 1):
+                sim[j] = sim[0] + 0.5 * (sim[j] - sim[0])
+                fsim[j] = fun(sim[j])
+        it += 1
+        order = np.argsort(fsim)
+        sim, fsim = sim[order], fsim[order]
+    return sim[0]
 
 
 def fit_rdpi(
@@ -304,8 +438,6 @@ def fit_rdpi(
     -------
     RDPIFit
     """
-    from scipy.optimize import minimize
-
     if direction not in ("forward", "inverse"):
         raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
     x = np.asarray(x, dtype=np.float64).ravel()
@@ -337,23 +469,15 @@ def fit_rdpi(
 
     if start is None:
         axis = np.linspace(lo, hi, grid)
-        best = min(((a, b) for a in axis for b in axis), key=lambda p: evaluate(np.array(p)))
+        i, j = _grid_descent(lambda i, j: evaluate(np.array((axis[i], axis[j]))), grid)
+        best = (axis[i], axis[j])
         step = (hi - lo) / (grid - 1)
     else:
         best = tuple(np.clip(np.log(np.maximum(start, c_bounds[0])), lo, hi))
         step = 0.5  # a factor 1.65 in c3 and c4 around the estimate
     simplex = np.array([best, (best[0] + step, best[1]), (best[0], best[1] + step)])
-    res = minimize(
-        evaluate,
-        np.array(best),
-        method="Nelder-Mead",
-        options={
-            "initial_simplex": np.clip(simplex, lo, hi),
-            "maxiter": polish_iter,
-            "xatol": 1e-3,
-        },
-    )
-    q = np.clip(res.x, lo, hi)
+    polished = _nelder_mead(evaluate, np.clip(simplex, lo, hi), polish_iter, xatol=1e-3)
+    q = np.clip(polished, lo, hi)
     key = (float(q[0]), float(q[1]))
     if key not in cache:
         evaluate(q)
