@@ -99,21 +99,104 @@ def creep_lags(
     -------
     ndarray, shape (n, m)
         ``z_j(k)`` in the unit of x (``out`` when given).
-    """
-    from scipy.signal import lfilter
 
+    Notes
+    -----
+    All lags at once, in numpy (no scipy.signal, whose import costs about a second of a
+    command's start-up): the samples are cut into blocks of :data:`LAG_BLOCK`; one
+    matrix product gives every block's response from rest for every lag, the lag values
+    at the block starts follow from a first-order recurrence over the blocks
+    (:func:`_block_starts`), and each sample is its block's start value times ``a^t``
+    plus the response. The same recurrence as the per-sample filter, summed in another
+    order: equal to it to about 1e-13 of the input's size (measured against an
+    extended-precision recursion: 6e-14 for τ = 10 s over 200 000 samples).
+    """
     x = np.asarray(x, dtype=np.float64).ravel()
     a = lag_poles(time_constants_s, dt)
+    m, n = a.size, x.size
     if out is None:
         # one contiguous row per lag; the (n, m) result is its transpose (no copy)
-        out = np.empty((a.size, x.size)).T
-    elif out.shape != (x.size, a.size):
-        raise ValueError(f"creep_lags: out has shape {out.shape}, expected {(x.size, a.size)}")
-    if x.size == 0:
+        out = np.empty((m, n)).T
+    elif out.shape != (n, m):
+        raise ValueError(f"creep_lags: out has shape {out.shape}, expected {(n, m)}")
+    if n == 0 or m == 0:
         return out
-    for j, aj in enumerate(a):
-        # direct form II transposed with b = [0, 1 - a]: the state zi = x(0) gives z(0) = x(0)
-        out[:, j] = lfilter([0.0, 1.0 - aj], [1.0, -aj], x, zi=[x[0]])[0]
+    # -ln a of the rounded poles, so a^t matches the per-sample recursion's powers of a
+    with np.errstate(divide="ignore"):
+        rho = -np.log(a)  # inf for a pole that underflowed to 0
+    fast = rho * LAG_BLOCK > 0.25 * LAG_GROWTH
+    if fast.any():
+        # a lag far shorter than a sample period (only from a model run at another rate):
+        # the per-sample filter, which has no range limits
+        from scipy.signal import lfilter
+
+        for j in np.flatnonzero(fast):
+            out[:, j] = lfilter([0.0, 1.0 - a[j]], [1.0, -a[j]], x, zi=[x[0]])[0]
+        if fast.all():
+            return out
+    slow = np.flatnonzero(~fast)
+    z = _lags_blocked(x, a[slow], rho[slow])
+    for k, j in enumerate(slow):
+        out[:, j] = z[k]
+    return out
+
+
+#: Samples per block of :func:`creep_lags`.
+LAG_BLOCK = 16
+#: Largest exponent (natural log) of the scale factors ``a^-i`` in :func:`_block_starts`.
+LAG_GROWTH = 200.0
+
+
+def _lags_blocked(x: np.ndarray, a: np.ndarray, rho: np.ndarray) -> np.ndarray:
+    """The lags of :func:`creep_lags` as rows (m, n), for poles ``a = exp(-rho)``."""
+    d, m, n = LAG_BLOCK, a.size, x.size
+    nb = -(-n // d)
+    xa = np.empty((nb, d + 1))
+    flat = np.empty(nb * d)
+    flat[:n] = x
+    flat[n:] = x[-1]
+    xa[:, :d] = flat.reshape(nb, d)
+    # sample t of a block, from rest, responds to the block's inputs l < t with weight
+    # (1 - a) a^(t-1-l); t = d is the next block's start
+    expo = np.arange(d + 1)[None, :] - 1 - np.arange(d)[:, None]  # (d, d + 1)
+    w = np.exp(-rho[:, None, None] * np.maximum(expo, 0)) * (1.0 - a)[:, None, None]
+    w[:, expo < 0] = 0.0
+    # lag values at the block starts: s(0) = x(0), s(i+1) = a^d s(i) + (block i's total)
+    totals = xa[:, :d] @ w[:, :, d].T  # (nb, m)
+    starts = _block_starts(np.ascontiguousarray(totals.T), d * rho, float(x[0]))
+    # each lag: [block inputs | block start] @ [responses; a^t], written in place
+    z = np.empty((m, nb * d))
+    aug = np.empty((d + 1, d))
+    for j in range(m):
+        xa[:, d] = starts[j, :nb]
+        aug[:d] = w[j, :, :d]
+        aug[d] = np.exp(-rho[j] * np.arange(d))
+        np.matmul(xa, aug, out=z[j].reshape(nb, d))
+    return z[:, :n]
+
+
+def _block_starts(v: np.ndarray, rho: np.ndarray, z0: float) -> np.ndarray:
+    """``s(0) = z0``, ``s(i+1) = A s(i) + v[:, i]`` with ``A = exp(-rho)``, one row per pole.
+
+    Closed form ``s(q) = A^q (s(0) + Σ_{l<q} A^-(l+1) v(l))`` by a cumulative sum, in
+    stretches short enough that ``A^-q`` stays below ``exp(LAG_GROWTH)``.
+    """
+    m, nb = v.shape
+    out = np.empty((m, nb + 1))
+    out[:, 0] = z0
+    span = int(max(1, min(nb, np.floor(LAG_GROWTH / max(float(rho.max()), 1e-300)))))
+    q = np.arange(1, span + 1, dtype=np.float64)
+    grow = np.exp(np.outer(rho, q))
+    decay = np.exp(-np.outer(rho, q))
+    prev = out[:, 0].copy()
+    for s in range(0, nb, span):
+        e = min(s + span, nb)
+        blk = out[:, 1 + s : 1 + e]
+        np.multiply(v[:, s:e], grow[:, : e - s], out=blk)
+        np.cumsum(blk, axis=1, out=blk)
+        blk += prev[:, None]
+        blk *= decay[:, : e - s]
+        prev = blk[:, -1].copy()
     return out
 
 
