@@ -19,7 +19,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import time
 from pathlib import Path
 
-REPEATS = 5
+REPEATS = 9
 LOG = Path(__file__).resolve().parents[1] / "datasets" / "stack-a" / "ident_two_tone.csv"
 
 
@@ -56,7 +56,7 @@ def main() -> None:
     fit_log(log, "pi", creep="auto")  # imports and caches out of the timings
     print(
         f"bench_creep_bootstrap: {log.source}, {log.n} samples "
-        "(CPU time, best of alternate repeats)"
+        "(CPU time, best of alternate repeats; the machine may be shared)"
     )
     for model, repeats in (("pi", 20), ("mpi", REPEATS), ("rdpi", REPEATS)):
         plain, crept = _pair(
