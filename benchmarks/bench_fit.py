@@ -6,8 +6,9 @@ same run: ``piezoid info`` on the same log (start-up plus reading the CSV), so t
 fit's own share is visible. The commands run alternately, best of several repeats (the
 machine may be shared: alternating spreads the other jobs' load over all of them).
 
-The library figures below them time ``fit_log`` alone in this process (CPU time, also
-alternated): the numerical work without start-up, reading and writing.
+The library figures below them time ``fit_log`` alone in this process (wall time, also
+alternated): the numerical work without start-up, reading and writing. (Not CPU time:
+BLAS threads that spin count in it.)
 """
 
 from __future__ import annotations
@@ -83,10 +84,10 @@ def _library(path: Path) -> None:
     best = dict.fromkeys(models, float("inf"))
     for _ in range(LIB_REPEATS):
         for m in models:
-            t0 = time.process_time()
+            t0 = time.perf_counter()
             fit_log(log, m)
-            best[m] = min(best[m], time.process_time() - t0)
-    print(f"  library fit_log (CPU time, best of {LIB_REPEATS} alternate runs):")
+            best[m] = min(best[m], time.perf_counter() - t0)
+    print(f"  library fit_log (wall time, best of {LIB_REPEATS} alternate runs):")
     for m in models:
         print(f"    {m:<5} {1e3 * best[m]:7.1f} ms")
     print(
