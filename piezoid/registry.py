@@ -43,7 +43,10 @@ class ModelSpec:
     default_operators : int
         Play operators when none are asked for (TDNN: memory operators).
     fitter : str
-        ``"module:function"`` of the fitting routine.
+        ``"module:function"`` fitting a log in one direction, called by
+        :func:`piezoid.hysteresis.fitting.fit_log` as ``fitter(log, direction, options,
+        info)``; it returns the predictor, the artifact ``params`` and the direction's
+        input and target.
     loader : str
         ``"module:Class"`` with ``from_params(params)``, the model's artifact form.
     stepper : str
@@ -52,6 +55,13 @@ class ModelSpec:
         ``analytic``: the forward fit is inverted in closed form, so one artifact serves
         both directions; ``identified``: the inverse is fitted on swapped data and each
         direction is its own artifact.
+    min_operators : int
+        Fewest operators a fit accepts (TDNN: 0 memory operators).
+    inverse_smoothing : float
+        Default Gaussian smoothing [samples] of the measured displacement when it is the
+        model input (an identified inverse that differentiates its input: 2 for RDPI).
+    creep : bool
+        Whether a creep bank can be identified with the model's weights.
     """
 
     name: str
@@ -61,6 +71,9 @@ class ModelSpec:
     loader: str
     stepper: str
     inverse: str
+    min_operators: int = 1
+    inverse_smoothing: float = 0.0
+    creep: bool = True
 
     @property
     def analytic_inverse(self) -> bool:
@@ -113,6 +126,7 @@ class MethodSpec:
 
 _STEP = "piezoid.hysteresis.stepper:stepper"
 _FIT = "piezoid.hysteresis"
+_FITTER = "piezoid.hysteresis.fitting"
 
 #: Hysteresis models by artifact name, in the order the CLI lists them.
 HYSTERESIS_MODELS: dict[str, ModelSpec] = {
@@ -122,7 +136,7 @@ HYSTERESIS_MODELS: dict[str, ModelSpec] = {
             "pi",
             "classical Prandtl-Ishlinskii (PI + integral sliding-mode tracking paper)",
             10,
-            f"{_FIT}.pi:fit_pi",
+            f"{_FITTER}:fit_pi_log",
             f"{_FIT}.pi:PIModel",
             _STEP,
             "analytic",
@@ -131,7 +145,7 @@ HYSTERESIS_MODELS: dict[str, ModelSpec] = {
             "mpi",
             "modified PI with dead zones (Zareinejad et al., Proc. IMechE I 2009)",
             25,
-            f"{_FIT}.mpi:fit_mpi",
+            f"{_FITTER}:fit_mpi_log",
             f"{_FIT}.mpi:MPIModel",
             _STEP,
             "analytic",
@@ -140,19 +154,22 @@ HYSTERESIS_MODELS: dict[str, ModelSpec] = {
             "rdpi",
             "rate-dependent PI (Zhu et al., Actuators 2024)",
             10,
-            f"{_FIT}.rdpi:fit_rdpi",
+            f"{_FITTER}:fit_rdpi_log",
             f"{_FIT}.rdpi:RDPIModel",
             _STEP,
             "identified",
+            inverse_smoothing=2.0,
         ),
         ModelSpec(
             "tdnn",
             "time-delay neural network (del Rio et al., Micromachines 2025)",
             0,
-            f"{_FIT}.tdnn:fit_tdnn",
+            f"{_FITTER}:fit_tdnn_log",
             f"{_FIT}.tdnn:TDNNModel",
             _STEP,
             "identified",
+            min_operators=0,
+            creep=False,
         ),
     )
 }

@@ -142,7 +142,9 @@ def fit_log(
     ----------
     log : Log
         Identification data (voltage u [V], displacement y [µm]).
-    model : {"pi", "mpi", "rdpi"}
+    model : str
+        A name of :data:`piezoid.registry.HYSTERESIS_MODELS`; its entry's ``fitter`` does
+        the fit.
     direction : {"forward", "inverse"}
     n_operators : int, optional
         Operator count (default :data:`DEFAULT_OPERATORS`).
@@ -170,81 +172,41 @@ def fit_log(
     -------
     HysteresisFit
     """
-    if model not in MODELS:
-        raise ParameterError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+    if model not in HYSTERESIS_MODELS:
+        names = ", ".join(HYSTERESIS_MODELS)
+        raise ParameterError(f"model must be one of {names}, got {model!r}")
     if direction not in DIRECTIONS:
         raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
-    n_op = DEFAULT_OPERATORS[model] if n_operators is None else n_operators
-    if n_op < (0 if model == "tdnn" else 1):
+    spec = hysteresis_spec(model)
+    n_op = spec.default_operators if n_operators is None else n_operators
+    if n_op < spec.min_operators:
         raise ParameterError(f"--operators must be >= 1, got {n_op}")
-    sigma = (
-        (2.0 if (model == "rdpi" and direction == "inverse") else 0.0)
-        if smooth_sigma is None
-        else smooth_sigma
-    )
+    if smooth_sigma is not None:
+        sigma = smooth_sigma
+    else:
+        sigma = spec.inverse_smoothing if direction == "inverse" else 0.0
     if sigma < 0:
         raise ParameterError(f"--smooth must be >= 0 samples, got {sigma}")
     info: dict[str, Any] = {"smooth_sigma_samples": sigma, "initial_state": initial}
     taus = _creep_time_constants(log, model, direction, sigma, creep, info)
-    fitted: np.ndarray | None = None
-    if model == "tdnn":
-        from piezoid.hysteresis.tdnn import fit_tdnn
-
-        x, target = io_for(log, direction, sigma)
-        opts = dict(tdnn or {})
-        opts.setdefault("memory_operators", n_op)
-        net, record = fit_tdnn(x, target, progress=progress, **opts)
-        predictor: Predictor = net
-        params = net.to_params()
-        info["training"] = record.to_dict()
-        info["tdnn_options"] = opts
-    elif model == "rdpi":
-        from piezoid.hysteresis.rdpi import fit_rdpi
-
-        x, target = io_for(log, direction, sigma)
-        fit = fit_rdpi(
-            x, target, log.dt, n_operators=n_op, direction=direction, creep_time_constants=taus
-        )
-        predictor = fit.model
-        params = fit.model.to_params()
-        info["max_input_rate"] = fit.max_rate
-        info["search_evaluations"] = fit.evaluations
-    else:
-        # PI and MPI: fit forward, invert analytically for the inverse direction
-        u, y = io_for(log, "forward", sigma)
-        if model == "pi":
-            from piezoid.hysteresis.pi import fit_pi
-
-            pfit = fit_pi(
-                u, y, n_operators=n_op, initial=initial, creep_time_constants=taus, dt=log.dt
-            )
-            fwd = pfit.model
-            if direction == "forward":
-                fitted = pfit.fitted  # the training output, already computed by the fit
-            params = fwd.to_params()
-            if fwd.creep is None:
-                # with creep the inverse is no PI operator (it is solved per sample)
-                params["inverse"] = fwd.inverse().to_params()
-        else:
-            from piezoid.hysteresis.mpi import fit_mpi
-
-            mfit = fit_mpi(
-                u,
-                y,
-                n_operators=n_op,
-                n_deadzones=n_deadzones,
-                initial=initial,
-                refine=refine,
-                creep_time_constants=taus,
-                dt=log.dt,
-            )
-            fwd = mfit.model
-            params = fwd.to_params()
-            info["refined"] = mfit.refined
-            info["equation_error_rms"] = mfit.equation_error_rms
-        predictor = fwd if direction == "forward" else _Inverted(fwd)
-        x, target = io_for(log, direction, sigma)
-    if model != "rdpi":
+    # the registry entry's fitter: (log, direction, options) -> a _LogFit
+    done: _LogFit = spec.get("fitter")(
+        log,
+        direction,
+        _FitOptions(
+            n_operators=n_op,
+            sigma=sigma,
+            creep_time_constants=taus,
+            n_deadzones=n_deadzones,
+            initial=initial,
+            refine=refine,
+            tdnn=tdnn,
+            progress=progress,
+        ),
+        info,
+    )
+    x, target, predictor = done.x, done.target, done.predictor
+    if "max_input_rate" not in info:  # rate-dependent fitters record the rate they identified
         from piezoid.hysteresis.rdpi import input_rate
 
         info["max_input_rate"] = float(np.quantile(input_rate(x, log.dt), 0.999))
@@ -252,11 +214,121 @@ def fit_log(
     info["output_range"] = [float(np.min(target)), float(np.max(target))]
     with np.errstate(all="raise"):
         try:
-            out = fitted if fitted is not None else predictor.predict(x, log.dt)
+            out = done.fitted if done.fitted is not None else predictor.predict(x, log.dt)
         except FloatingPointError as exc:
             raise FitError(f"the fitted {model} model overflows on its own data: {exc}") from None
     train = fit_metrics(target, out)
-    return HysteresisFit(model, direction, predictor, params, train, info)
+    return HysteresisFit(model, direction, predictor, done.params, train, info)
+
+
+@dataclass(frozen=True)
+class _FitOptions:
+    """What :func:`fit_log` hands every model's fitter (each reads the fields it uses)."""
+
+    n_operators: int
+    sigma: float
+    creep_time_constants: np.ndarray
+    n_deadzones: int = DEFAULT_DEADZONES
+    initial: str = "zero"
+    refine: bool = True
+    tdnn: dict[str, Any] | None = None
+    progress: Any = None
+
+
+@dataclass(frozen=True)
+class _LogFit:
+    """A fitter's result: predictor and params, with the direction's input and target.
+
+    ``fitted`` is the training output when the fit already computed it (else None).
+    """
+
+    predictor: Predictor
+    params: dict[str, Any]
+    x: np.ndarray
+    target: np.ndarray
+    fitted: np.ndarray | None = None
+
+
+def fit_tdnn_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any]) -> _LogFit:
+    """The registry's TDNN fitter (del Rio et al., Micromachines 2025): one direction."""
+    from piezoid.hysteresis.tdnn import fit_tdnn
+
+    x, target = io_for(log, direction, o.sigma)
+    opts = dict(o.tdnn or {})
+    opts.setdefault("memory_operators", o.n_operators)
+    net, record = fit_tdnn(x, target, progress=o.progress, **opts)
+    info["training"] = record.to_dict()
+    info["tdnn_options"] = opts
+    return _LogFit(net, net.to_params(), x, target)
+
+
+def fit_rdpi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any]) -> _LogFit:
+    """The registry's rate-dependent PI fitter (Zhu et al., Actuators 2024): one direction."""
+    from piezoid.hysteresis.rdpi import fit_rdpi
+
+    x, target = io_for(log, direction, o.sigma)
+    fit = fit_rdpi(
+        x,
+        target,
+        log.dt,
+        n_operators=o.n_operators,
+        direction=direction,
+        creep_time_constants=o.creep_time_constants,
+    )
+    info["max_input_rate"] = fit.max_rate
+    info["search_evaluations"] = fit.evaluations
+    return _LogFit(fit.model, fit.model.to_params(), x, target)
+
+
+def _analytic(
+    fwd: Any, params: dict[str, Any], log: Log, direction: str, sigma: float, fitted: Any
+) -> _LogFit:
+    """A forward fit served in either direction (the inverse analytic)."""
+    x, target = io_for(log, direction, sigma)
+    predictor = fwd if direction == "forward" else _Inverted(fwd)
+    return _LogFit(predictor, params, x, target, fitted if direction == "forward" else None)
+
+
+def fit_pi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any]) -> _LogFit:
+    """The registry's classical PI fitter: fitted forward, inverted analytically."""
+    from piezoid.hysteresis.pi import fit_pi
+
+    u, y = io_for(log, "forward", o.sigma)
+    pfit = fit_pi(
+        u,
+        y,
+        n_operators=o.n_operators,
+        initial=o.initial,
+        creep_time_constants=o.creep_time_constants,
+        dt=log.dt,
+    )
+    fwd = pfit.model
+    params = fwd.to_params()
+    if fwd.creep is None:
+        # with creep the inverse is no PI operator (it is solved per sample)
+        params["inverse"] = fwd.inverse().to_params()
+    # the forward training output was already computed by the fit
+    return _analytic(fwd, params, log, direction, o.sigma, pfit.fitted)
+
+
+def fit_mpi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any]) -> _LogFit:
+    """The registry's modified PI fitter (Zareinejad et al. 2009): forward, inverse analytic."""
+    from piezoid.hysteresis.mpi import fit_mpi
+
+    u, y = io_for(log, "forward", o.sigma)
+    mfit = fit_mpi(
+        u,
+        y,
+        n_operators=o.n_operators,
+        n_deadzones=o.n_deadzones,
+        initial=o.initial,
+        refine=o.refine,
+        creep_time_constants=o.creep_time_constants,
+        dt=log.dt,
+    )
+    info["refined"] = mfit.refined
+    info["equation_error_rms"] = mfit.equation_error_rms
+    return _analytic(mfit.model, mfit.model.to_params(), log, direction, o.sigma, None)
 
 
 def _creep_time_constants(
@@ -267,10 +339,14 @@ def _creep_time_constants(
 
     if creep in ("none", 0):
         return np.zeros(0)
-    if model == "tdnn":
-        raise ParameterError("--creep applies to pi, mpi and rdpi, not tdnn")
-    # PI and MPI identify the forward model (inverted analytically); RDPI its direction
-    x, _ = io_for(log, direction if model == "rdpi" else "forward", sigma)
+    spec = hysteresis_spec(model)
+    if not spec.creep:
+        names = [n for n, s in HYSTERESIS_MODELS.items() if s.creep]
+        raise ParameterError(
+            f"--creep applies to {', '.join(names[:-1])} and {names[-1]}, not {model}"
+        )
+    # an analytic-inverse model identifies the forward model; the others their direction
+    x, _ = io_for(log, "forward" if spec.analytic_inverse else direction, sigma)
     choice = choose_creep(creep, x, log.dt)
     info["creep"] = {
         "spec": str(creep),
