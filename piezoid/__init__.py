@@ -23,6 +23,7 @@ __version__ = "0.1.0"
 _LAZY: dict[str, str] = {
     "read_log": "piezoid.api",
     "fit_hysteresis": "piezoid.api",
+    "fit_hysteresis_all": "piezoid.api",
     "fit_plant": "piezoid.api",
     "design_controller": "piezoid.api",
     "pipeline": "piezoid.api",

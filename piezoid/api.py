@@ -11,7 +11,7 @@ artifact bytes as the matching CLI command for the same inputs.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 __all__ = [
     "design_controller",
     "fit_hysteresis",
+    "fit_hysteresis_all",
     "fit_plant",
     "load",
     "pipeline",
@@ -67,6 +68,12 @@ def _as_log(log: Any) -> Any:
     return read_log(log) if isinstance(log, (str, Path)) else log
 
 
+#: What the fit functions hand back as they go (warnings): one line of text each.
+Report = Callable[[str], None]
+#: ``(channel, message)`` of a failed channel of a multi-channel run.
+ChannelError = Callable[[Any, str], None]
+
+
 def fit_hysteresis(
     log: Any,
     model: str = "pi",
@@ -84,6 +91,10 @@ def fit_hysteresis(
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
+    score_all: bool = False,
+    accept_poor_fit: bool = False,
+    progress: Callable[[int, float, float], None] | None = None,
+    report: Report | None = None,
 ) -> HysteresisFit:
     """Fit a hysteresis model to a log (``piezoid fit-hysteresis``).
 
@@ -115,48 +126,218 @@ def fit_hysteresis(
     seed : int
         Seed of the bootstrap resampling and, unless ``tdnn`` sets one, of the TDNN
         initialisation (as ``--seed``).
+    score_all : bool
+        Score held-out logs from their first sample (``--score-all``; default: from
+        where the input has visited its extremes, so the unknown initial state no
+        longer matters).
+    accept_poor_fit : bool
+        Keep a fit whose training R² is below 0.5, the reason in the artifact's
+        ``warnings`` (``--accept-poor-fit``); without it such a fit raises
+        :class:`~piezoid.errors.PoorFitError`.
+    progress : callable, optional
+        TDNN training progress ``(epoch, mse, mu)``.
+    report : callable, optional
+        Called with each warning as it arises (creep not identifiable, held-out rates
+        beyond the identification's); the artifact records them either way.
 
     Returns
     -------
     HysteresisFit
     """
-    from piezoid.hysteresis.bootstrap import check_bootstrap
-    from piezoid.hysteresis.fitting import fit_log
-    from piezoid.results import hysteresis_artifact
-
-    check_bootstrap(bootstrap, level)
+    if direction not in ("forward", "inverse"):
+        raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
     lg = _as_log(log)
-    train = lg.between(*train_range)
-    held = [_as_log(v) for v in validate]
-    tdnn_opts = {**TDNN_DEFAULTS, "seed": seed, **(tdnn or {})}
-    fit = fit_log(
-        train,
+    found = fit_hysteresis_all(
+        lg,
         model,
         direction,
+        channel=None,
+        validate=validate,
+        train_range=train_range,
         n_operators=n_operators,
         n_deadzones=n_deadzones,
         smooth_sigma=smooth_sigma,
         initial=initial,
         refine=refine,
-        tdnn=tdnn_opts,
+        tdnn=tdnn,
         creep=creep,
+        bootstrap=bootstrap,
+        level=level,
+        seed=seed,
+        score_all=score_all,
+        accept_poor_fit=accept_poor_fit,
+        progress=progress,
+        report=report,
     )
-    uncertainty = None
-    if bootstrap:
-        from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
+    return found[None][0]
 
-        uncertainty = bootstrap_hysteresis(
+
+def fit_hysteresis_all(
+    log: Any,
+    model: str = "pi",
+    direction: str = "forward",
+    *,
+    channel: str | None = "all",
+    validate: Sequence[Any] = (),
+    train_range: tuple[float | None, float | None] = (None, None),
+    n_operators: int | None = None,
+    n_deadzones: int = 15,
+    smooth_sigma: float | None = None,
+    initial: str = "zero",
+    refine: bool = True,
+    tdnn: dict[str, Any] | None = None,
+    creep: str | int = "none",
+    bootstrap: int = 0,
+    level: float = 0.9,
+    seed: int = 0,
+    score_all: bool = False,
+    accept_poor_fit: bool = False,
+    progress: Callable[[int, float, float], None] | None = None,
+    report: Report | None = None,
+    outputs: Callable[[str | None], dict[str, str]] | None = None,
+    jobs: int = 1,
+    on_channel_error: ChannelError | None = None,
+) -> dict[str | None, list[HysteresisFit]]:
+    """Fit a hysteresis model to every channel of a log, in one or both directions.
+
+    What ``piezoid fit-hysteresis`` runs (``--channel all``, ``--direction both``,
+    ``--jobs``); :func:`fit_hysteresis` is its one-channel, one-direction case. The
+    options are those of :func:`fit_hysteresis`; the others:
+
+    Parameters
+    ----------
+    direction : {"forward", "inverse", "both"}
+        ``both``: the forward and the inverse model of each channel (for PI and modified
+        PI the bootstrap intervals of the shared forward parameters are computed once).
+    channel : str or None
+        ``"all"``: every channel of a multi-channel log (a held-out log with the same
+        channels is split alike); a name: that channel; None: the log as it is (one
+        channel).
+    outputs : callable, optional
+        ``outputs(channel) -> {direction: path}``: save each channel's artifacts there,
+        once all its directions are fitted (so a failed channel writes nothing and the
+        others still write theirs).
+    jobs : int
+        Worker processes, one channel each; the artifacts are the same bytes as with 1.
+    on_channel_error : callable, optional
+        ``(channel, message)`` for each failed channel (the others still run); a
+        :class:`~piezoid.errors.PiezoidError` naming all failures follows.
+
+    Returns
+    -------
+    dict
+        Channel (None for the log as it is) -> the fits, in direction order
+        (forward first for ``both``).
+    """
+    from piezoid.channels import channel_names, run_per_channel
+    from piezoid.hysteresis.bootstrap import check_bootstrap
+
+    if direction not in ("forward", "inverse", "both"):
+        raise ParameterError(f"direction must be forward, inverse or both, got {direction!r}")
+    directions = ["forward", "inverse"] if direction == "both" else [direction]
+    check_bootstrap(bootstrap, level)
+    lg = _as_log(log)
+    if channel not in (None, "all"):
+        lg = lg.channel(channel)
+    held = [_as_log(v) for v in validate]
+    options = {
+        "model": model,
+        "directions": directions,
+        "train_range": tuple(train_range),
+        "fit": {
+            "n_operators": n_operators,
+            "n_deadzones": n_deadzones,
+            "smooth_sigma": smooth_sigma,
+            "initial": initial,
+            "refine": refine,
+            "tdnn": {**TDNN_DEFAULTS, "seed": seed, **(tdnn or {})},
+            "creep": creep,
+        },
+        "bootstrap": bootstrap,
+        "level": level,
+        "seed": seed,
+        "score_all": score_all,
+        "accept_poor_fit": accept_poor_fit,
+    }
+    say = report or (lambda _message: None)
+
+    def work(ch: str | None) -> list[HysteresisFit]:
+        train = (lg.channel(ch) if ch else lg).between(*train_range)
+        held_out = [v.channel(ch) if ch and v.n_channels > 1 else v for v in held]
+        fits = _fit_directions(train, held_out, options, progress, say)
+        if outputs is not None:
+            paths = outputs(ch)
+            for fit in fits:
+                fit.save(paths[fit.direction])
+        return fits
+
+    return run_per_channel(channel_names(lg, channel), work, jobs, on_error=on_channel_error)
+
+
+def _fit_directions(
+    train: Any,
+    held_out: list[Any],
+    o: dict[str, Any],
+    progress: Any,
+    say: Report,
+) -> list[HysteresisFit]:
+    """One channel's fits, one per direction: fit, check, score, bootstrap, artifact."""
+    from piezoid.checks import hysteresis_fit_problems
+    from piezoid.errors import PoorFitError
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.registry import hysteresis_spec
+    from piezoid.results import hysteresis_artifact
+
+    directions = o["directions"]
+    shared: dict[str, Any] = {}
+    out = []
+    for direction in directions:
+        fit = fit_log(train, o["model"], direction, progress=progress, **o["fit"])
+        poor = hysteresis_fit_problems(fit.train)
+        if poor and not o["accept_poor_fit"]:
+            raise PoorFitError(
+                f"{train.source}: {direction} {fit.model_name}: {'; '.join(poor)}; "
+                "nothing written (--accept-poor-fit keeps it)"
+            )
+        creep_warning = fit.info.get("creep", {}).get("warning")
+        if creep_warning and direction == directions[0]:
+            say(f"warning: {train.source}: {creep_warning}")
+        validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
+        for v in validation:
+            if "warning" in v:
+                say(f"warning: {v['file']}: {v['warning']}")
+        uncertainty = None
+        if o["bootstrap"] and "uncertainty" in shared:
+            # an analytic-inverse model stores the forward parameters in both directions
+            uncertainty = shared["uncertainty"]
+        elif o["bootstrap"]:
+            from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
+
+            uncertainty = bootstrap_hysteresis(
+                fit,
+                train,
+                o["bootstrap"],
+                level=o["level"],
+                seed=o["seed"],
+                n_deadzones=o["fit"]["n_deadzones"],
+                refine=o["fit"]["refine"],
+                tdnn={k: v for k, v in o["fit"]["tdnn"].items() if k != "seed"},
+            )
+            if hysteresis_spec(o["model"]).analytic_inverse:
+                shared["uncertainty"] = uncertainty
+        doc = hysteresis_artifact(
             fit,
             train,
-            bootstrap,
-            level=level,
-            seed=seed,
-            n_deadzones=n_deadzones,
-            refine=refine,
-            tdnn={k: v for k, v in tdnn_opts.items() if k != "seed"},
+            held_out,
+            validation,
+            o["train_range"],
+            uncertainty=uncertainty,
+            warnings=poor,
         )
-    doc = hysteresis_artifact(fit, train, held, None, tuple(train_range), uncertainty=uncertainty)
-    return HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held)
+        out.append(
+            HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held_out, fit=fit)
+        )
+    return out
 
 
 def fit_plant(

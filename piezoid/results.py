@@ -189,6 +189,8 @@ class HysteresisFit(_Result):
     predictor: Any = None
     train_log: Any = None
     held_out: list[Any] = field(default_factory=list)
+    #: The library fit (:class:`piezoid.hysteresis.fitting.HysteresisFit`) when fresh.
+    fit: Any = None
 
     @property
     def model(self) -> str:

@@ -9,22 +9,22 @@ from typing import Any
 
 import click
 
-from piezoid.errors import PiezoidError
+from piezoid.channels import channel_names, run_per_channel
+
+__all__ = [
+    "channel_error",
+    "channel_names",
+    "column_table",
+    "jobs_option",
+    "per_channel_path",
+    "run_channels",
+]
 
 
 def per_channel_path(path: str, channel: str) -> str:
     """``NAME.json`` -> ``NAME.<channel>.json``: where channel results go."""
     p = Path(path)
     return str(p.with_name(f"{p.stem}.{channel}{p.suffix or '.json'}"))
-
-
-def channel_names(log: Any, option: str | None) -> list[str | None]:
-    """The channels to process: all of them, one, or the log as it is (None)."""
-    if option != "all":
-        return [None]
-    if log.n_channels == 1:
-        return [None]
-    return list(log.channels)
 
 
 def _default_jobs() -> int:
@@ -42,54 +42,16 @@ def jobs_option(f: Callable[..., Any]) -> Callable[..., Any]:
     )(f)
 
 
-def _describe(exc: Exception) -> str:
-    return str(exc) if isinstance(exc, PiezoidError) else f"{type(exc).__name__}: {exc}"
-
-
 def run_channels(
     channels: list[str | None], work: Callable[[str | None], Any], jobs: int = 1
 ) -> dict[str | None, Any]:
-    """Run ``work`` for every channel; a failing channel is reported and the others still run.
+    """:func:`piezoid.channels.run_per_channel`, each failed channel named on stderr."""
+    return run_per_channel(channels, work, jobs, on_error=channel_error)
 
-    With ``jobs > 1`` (and fork available) the channels run in worker processes; each
-    computes exactly what the sequential run computes, so the artifacts are the same
-    bytes. Results come back in channel order either way.
 
-    Raises
-    ------
-    PiezoidError
-        After all channels ran, naming the failed ones.
-    """
-    from piezoid.parallel import can_fork, map_outcomes
-
-    results: dict[str | None, Any] = {}
-    failed: list[str] = []
-    parallel = jobs > 1 and len(channels) > 1 and can_fork()
-    if parallel:
-        outcomes = [(ok, v if ok else _describe(v)) for ok, v in map_outcomes(work, channels, jobs)]
-    else:
-        outcomes = []
-        for ch in channels:
-            try:
-                outcomes.append((True, work(ch)))
-            except Exception as exc:  # one channel's failure must not hide the others
-                if len(channels) == 1:
-                    raise
-                outcomes.append((False, _describe(exc)))
-                click.echo(f"piezoid: error: channel {ch}: {outcomes[-1][1]}", err=True)
-    for ch, (ok, value) in zip(channels, outcomes, strict=True):
-        if ok:
-            results[ch] = value
-            continue
-        failed.append(f"channel {ch}: {value}")
-        if parallel:
-            click.echo(f"piezoid: error: channel {ch}: {value}", err=True)
-    if failed:
-        ok_names = ", ".join(str(c) for c in results) or "none"
-        raise PiezoidError(
-            f"{len(failed)} channel(s) failed ({'; '.join(failed)}); done: {ok_names}"
-        )
-    return results
+def channel_error(channel: str | None, message: str) -> None:
+    """The stderr line of a failed channel (the others still run)."""
+    click.echo(f"piezoid: error: channel {channel}: {message}", err=True)
 
 
 def column_table(

@@ -8,11 +8,11 @@ from typing import Any
 import click
 
 from piezoid.cli.channels import (
+    channel_error,
     channel_names,
     column_table,
     jobs_option,
     per_channel_path,
-    run_channels,
 )
 from piezoid.cli.options import (
     check_outputs,
@@ -186,155 +186,99 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         check_outputs(
             *outputs_for(None).values(), opts["plot"], overwrite=opts["overwrite"], inputs=inputs
         )
-    t0, t1 = parse_range(opts["train_range"], "--train-range")
+    train_range = parse_range(opts["train_range"], "--train-range")
 
-    from piezoid.artifacts import save_artifact
-    from piezoid.hysteresis.fitting import evaluate, fit_log
-    from piezoid.results import hysteresis_artifact
+    from piezoid.api import fit_hysteresis_all
 
     log = read_log_from_options(log_path, opts)
-    channels = channel_names(log, opts["channel"])
     if all_channels:
         check_outputs(
-            *[p for ch in channels for p in outputs_for(ch).values()],
+            *[p for ch in channel_names(log, "all") for p in outputs_for(ch).values()],
             opts["plot"],
             overwrite=opts["overwrite"],
             inputs=inputs,
         )
     held_all = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
-
-    def work(ch: str | None) -> dict[str, Any]:
-        train = (log.channel(ch) if ch else log).between(t0, t1)
-        held_out = [v.channel(ch) if ch and v.n_channels > 1 else v for v in held_all]
-        outputs = outputs_for(ch)
-        docs, fits, results = [], [], []
-        boot: dict[str, Any] = {}
-        for direction in directions:
-            fit = fit_log(
-                train,
-                opts["model"],
-                direction,
-                n_operators=opts["operators"],
-                n_deadzones=opts["deadzones"],
-                smooth_sigma=opts["smooth"],
-                initial=opts["initial"],
-                refine=opts["refine"],
-                tdnn={
-                    "delays": opts["delays"],
-                    "hidden": opts["hidden"],
-                    "epochs": opts["epochs"],
-                    "seed": opts["seed"],
-                    "division": opts["division"],
-                    "memory_operators": opts["memory_operators"],
-                },
-                progress=_progress() if opts["model"] == "tdnn" else None,
-                creep=opts["creep"],
-            )
-            from piezoid.checks import hysteresis_fit_problems
-
-            poor = hysteresis_fit_problems(fit.train)
-            if poor and not opts["accept_poor_fit"]:
-                from piezoid.errors import PoorFitError
-
-                raise PoorFitError(
-                    f"{train.source}: {direction} {fit.model_name}: {'; '.join(poor)}; "
-                    "nothing written (--accept-poor-fit keeps it)"
-                )
-            creep_warning = fit.info.get("creep", {}).get("warning")
-            if creep_warning and direction == directions[0]:
-                note(ctx, f"warning: {train.source}: {creep_warning}")
-            validation = [evaluate(fit, v, score_all=opts["score_all"]) for v in held_out]
-            for v in validation:
-                if "warning" in v:
-                    note(ctx, f"warning: {v['file']}: {v['warning']}")
-            uncertainty = None
-            if opts["bootstrap"] and "uncertainty" in boot:
-                # pi and mpi store the forward parameters in both directions: same intervals
-                uncertainty = boot["uncertainty"]
-            elif opts["bootstrap"]:
-                from piezoid.hysteresis.bootstrap import bootstrap_hysteresis
-
-                uncertainty = bootstrap_hysteresis(
-                    fit,
-                    train,
-                    opts["bootstrap"],
-                    level=opts["level"],
-                    seed=opts["seed"],
-                    n_deadzones=opts["deadzones"],
-                    refine=opts["refine"],
-                    tdnn={
-                        "delays": opts["delays"],
-                        "hidden": opts["hidden"],
-                        "epochs": opts["epochs"],
-                        "division": opts["division"],
-                        "memory_operators": opts["memory_operators"],
-                    },
-                )
-                if opts["model"] in ("pi", "mpi"):
-                    boot["uncertainty"] = uncertainty
-            body = hysteresis_artifact(
-                fit,
-                train,
-                held_out,
-                validation,
-                (t0, t1),
-                uncertainty=uncertainty,
-                warnings=poor,
-            )
-            docs.append((outputs[direction], body))
-            fits.append(fit)
-            results.append(
-                {
-                    "output": outputs[direction],
-                    "direction": direction,
-                    "channel": ch,
-                    "metrics": body["metrics"],
-                    "fit": fit.info,
-                    "uncertainty": body.get("uncertainty"),
-                }
-            )
-        for path, doc in docs:
-            save_artifact(path, doc)
-        return {"fits": fits, "results": results, "train": train, "held": held_out}
-
-    done = run_channels(channels, work, opts["jobs"])
+    done = fit_hysteresis_all(
+        log,
+        opts["model"],
+        opts["direction"],
+        channel="all" if all_channels else None,
+        validate=held_all,
+        train_range=train_range,
+        n_operators=opts["operators"],
+        n_deadzones=opts["deadzones"],
+        smooth_sigma=opts["smooth"],
+        initial=opts["initial"],
+        refine=opts["refine"],
+        tdnn={k: opts[k] for k in ("delays", "hidden", "epochs", "division", "memory_operators")},
+        creep=opts["creep"],
+        bootstrap=opts["bootstrap"],
+        level=opts["level"],
+        seed=opts["seed"],
+        score_all=opts["score_all"],
+        accept_poor_fit=opts["accept_poor_fit"],
+        progress=_progress(),
+        report=lambda message: note(ctx, message),
+        outputs=outputs_for,
+        jobs=opts["jobs"],
+        on_channel_error=channel_error,
+    )
     if opts["plot"]:
         first = next(iter(done.values()))
-        _plot(opts["plot"], first["fits"], first["train"], first["held"])
+        _plot(opts["plot"], first)
     if opts["as_json"]:
         echo_json(
-            {"model": opts["model"], "results": [r for d in done.values() for r in d["results"]]}
+            {
+                "model": opts["model"],
+                "results": [
+                    _json_entry(fit, outputs_for(ch)[fit.direction], ch)
+                    for ch, fits in done.items()
+                    for fit in fits
+                ],
+            }
         )
         return
     if len(done) == 1:
-        d = next(iter(done.values()))
-        for res, fit in zip(d["results"], d["fits"], strict=True):
-            _table(res, fit, d["train"])
+        ch, fits = next(iter(done.items()))
+        for fit in fits:
+            _table(fit, outputs_for(ch)[fit.direction])
         return
     names = [str(c) for c in done]
     for k, direction in enumerate(directions):
         unit = "um" if direction == "forward" else "V"
-        first = next(iter(done.values()))["results"][k]
+        per = [fits[k] for fits in done.values()]
         rows = [
-            ("train RMSE", [d["results"][k]["metrics"]["train"]["rmse"] for d in done.values()])
+            ("train RMSE", [f.metrics["train"]["rmse"] for f in per]),
+            ("train max", [f.metrics["train"]["max_error"] for f in per]),
         ]
-        rows.append(
-            ("train max", [d["results"][k]["metrics"]["train"]["max_error"] for d in done.values()])
-        )
-        for i, v in enumerate(first["metrics"]["validation"]):
-            vals = [
-                d["results"][k]["metrics"]["validation"][i]["metrics"]["rmse"]
-                for d in done.values()
-            ]
-            rows.append((f"{v['file']} RMSE", vals))
-        if opts["model"] == "rdpi":
-            for key in ("c1", "c2", "c3", "c4"):
-                rows.append((key, [d["fits"][k].params[key] for d in done.values()]))
+        for i, v in enumerate(per[0].metrics["validation"]):
+            rows.append(
+                (f"{v['file']} RMSE", [f.metrics["validation"][i]["metrics"]["rmse"] for f in per])
+            )
+        if all(key in per[0].fit.params for key in RATE_PARAMS):
+            for key in RATE_PARAMS:
+                rows.append((key, [f.fit.params[key] for f in per]))
         column_table(
             f"{opts['model']} {direction} models [{unit}], one column per actuator", rows, names
         )
         for ch in done:
             click.echo(f"  {ch}: {outputs_for(ch)[direction]}")
+
+
+#: Rate-dependent PI coefficients shown per actuator (Zhu et al., Actuators 2024).
+RATE_PARAMS = ("c1", "c2", "c3", "c4")
+
+
+def _json_entry(fit: Any, output: str, channel: str | None) -> dict[str, Any]:
+    return {
+        "output": output,
+        "direction": fit.direction,
+        "channel": channel,
+        "metrics": fit.metrics,
+        "fit": fit.fit.info,
+        "uncertainty": fit.doc.get("uncertainty"),
+    }
 
 
 def _progress() -> Any:
@@ -350,29 +294,31 @@ def _progress() -> Any:
     return show
 
 
-def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
-    unit = "um" if res["direction"] == "forward" else "V"
-    click.echo(f"{fit.model_name} {res['direction']} model -> {res['output']}")
+def _table(result: Any, output: str) -> None:
+    fit, train = result.fit, result.train_log
+    metrics = result.metrics
+    unit = "um" if fit.direction == "forward" else "V"
+    click.echo(f"{fit.model_name} {fit.direction} model -> {output}")
     click.echo(
         f"  {'data':<24} {'RMSE':>9} {'max':>9} {'RMSE%':>7} {'max%':>7} {'R2':>8}   [{unit}]"
     )
-    rows = [(f"train ({train.source})", res["metrics"]["train"])]
-    rows += [(v["file"], v["metrics"]) for v in res["metrics"]["validation"]]
+    rows = [(f"train ({train.source})", metrics["train"])]
+    rows += [(v["file"], v["metrics"]) for v in metrics["validation"]]
     for name, m in rows:
         click.echo(
             f"  {name[:24]:<24} {m['rmse']:9.4g} {m['max_error']:9.4g} {m['rmse_pct']:7.3f} "
             f"{m['max_error_pct']:7.3f} {m['r2']:8.5f}"
         )
-    for v in res["metrics"]["validation"]:
+    for v in metrics["validation"]:
         click.echo(f"  {v['file']}: scored from t = {v['scored_from_s']:.6g} s")
-    if fit.model_name == "tdnn":
+    if "training" in fit.info:  # a neural network's training record
         tr = fit.info["training"]
         click.echo(
             f"  {tr['epochs']} epochs, best validation at epoch {tr['best_epoch']}: "
             f"{tr['stop_reason']}"
         )
-    if fit.model_name == "rdpi":
-        p = fit.params
+    p = fit.params
+    if all(key in p for key in RATE_PARAMS):
         click.echo(
             f"  c1 {p['c1']:.4g}  c2 {p['c2']:.4g}  c3 {p['c3']:.4g} s  "
             f"c4 {p['c4']:.4g} s  c0 {p['c0']:.4g}"
@@ -387,8 +333,8 @@ def _table(res: dict[str, Any], fit: Any, train: Any) -> None:
         )
     elif "creep" in fit.info:
         click.echo("  creep: none fitted")
-    if res.get("uncertainty"):
-        _intervals(res["uncertainty"])
+    if result.doc.get("uncertainty"):
+        _intervals(result.doc["uncertainty"])
 
 
 def _creep_params(params: dict[str, Any]) -> dict[str, Any] | None:
@@ -419,14 +365,15 @@ def _intervals(unc: dict[str, Any]) -> None:
         click.echo(f"    {name}: {cells}")
 
 
-def _plot(path: str, fits: list[Any], train: Any, held_out: list[Any]) -> None:
+def _plot(path: str, fits: list[Any]) -> None:
+    """Loop plots of the first direction's model on the training and held-out logs."""
     from piezoid.artifacts import write_atomic
     from piezoid.hysteresis.fitting import io_for
     from piezoid.validate.plots import figure_png, plot_hysteresis_fits
 
-    fit = fits[0]
+    fit = fits[0].fit
     panels = []
-    for lg in [train, *held_out]:
+    for lg in [fits[0].train_log, *fits[0].held_out]:
         x, target = io_for(lg, fit.direction, float(fit.info.get("smooth_sigma_samples", 0.0)))
         panels.append((lg.source, x, target, fit.predictor.predict(x, lg.dt)))
     fwd = fit.direction == "forward"
