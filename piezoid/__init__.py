@@ -25,6 +25,7 @@ _LAZY: dict[str, str] = {
     "fit_hysteresis": "piezoid.api",
     "fit_hysteresis_all": "piezoid.api",
     "fit_plant": "piezoid.api",
+    "fit_plant_all": "piezoid.api",
     "design_controller": "piezoid.api",
     "pipeline": "piezoid.api",
     "load": "piezoid.results",

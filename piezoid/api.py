@@ -23,6 +23,7 @@ __all__ = [
     "fit_hysteresis",
     "fit_hysteresis_all",
     "fit_plant",
+    "fit_plant_all",
     "load",
     "pipeline",
     "read_log",
@@ -356,6 +357,8 @@ def fit_plant(
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
+    accept_poor_fit: bool = False,
+    report: Report | None = None,
 ) -> PlantFit:
     """Estimate the frequency response and fit ``B(s)/A(s)`` (``piezoid fit-plant``).
 
@@ -384,92 +387,244 @@ def fit_plant(
         Coverage of the bootstrap intervals.
     seed : int
         Bootstrap seed.
+    accept_poor_fit : bool
+        Keep a fit that explains nothing (relative error > 0.5, or coherence < 0.5 at
+        90 % of the frequencies), the reason in the artifact's ``warnings``
+        (``--accept-poor-fit``); without it such a fit raises
+        :class:`~piezoid.errors.PoorFitError`.
+    report : callable, optional
+        Called with the fit's notes (e.g. an order reduction that does not apply).
 
     Returns
     -------
     PlantFit
     """
-    from piezoid.plant.frf import FRF
-    from piezoid.plant.identify import fit_plant as _fit
-    from piezoid.plant.identify import frf_and_full_range
-    from piezoid.results import plant_artifact
-
-    band = tuple(band_hz)
-    delay_text = str(delay)
-    low = delay_text.strip().lower()
-    tau: float | str | None = None if low in ("none", "0") else "auto" if low == "auto" else None
-    if low not in ("none", "0", "auto"):
-        try:
-            tau = float(low)
-        except ValueError:
-            raise ParameterError(f"delay must be none, auto or seconds, got {delay!r}") from None
-        if not (0 <= tau < float("inf")):
-            raise ParameterError(f"delay must be a finite number of seconds >= 0, got {delay!r}")
-    src = log_or_frf
-    full = None
-    if isinstance(src, (str, Path)):
-        from piezoid.plant.frfio import is_frf_file, read_frf
-
-        if method in ("auto", "frf") and is_frf_file(src):
-            import hashlib
-
-            frf = read_frf(src)
-            sha = hashlib.sha256(Path(src).read_bytes()).hexdigest()
-            prov: dict[str, Any] = {"file": Path(src).name, "sha256": sha, "kind": "frf"}
-            src = None
-            method = "frf"
-        else:
-            src = read_log(src)
-    if isinstance(src, FRF):
-        frf, prov, method = src, {"kind": "frf"}, "frf"
-    if method == "frf":
-        if band != (None, None):
-            full, frf = frf, frf.band(*band)
-    else:
-        if method == "auto":
-            method = "stepped-sine" if src.frequency_hz is not None else "broadband"
-        frf, full = frf_and_full_range(src, method, settle_cycles=settle_cycles, band_hz=band)
-        prov = src.provenance()
-    if weights == "auto":
-        weights = "coherence" if frf.coherence is not None else "ones"
-    pf = _fit(
-        frf,
+    return fit_plant_all(
+        log_or_frf,
         nb,
         na,
+        channel=None,
+        method=method,
         weights=weights,
+        band_hz=band_hz,
+        settle_cycles=settle_cycles,
         max_iter=max_iter,
         tol=tol,
         allow_unstable=allow_unstable,
-        delay=tau,
-        full=full,
-    )
+        delay=delay,
+        bootstrap=bootstrap,
+        level=level,
+        seed=seed,
+        accept_poor_fit=accept_poor_fit,
+        report=report,
+    )[None]
+
+
+def _parse_delay(delay: float | str) -> float | str | None:
+    """``delay=``: None (no dead time), ``"auto"``, or seconds (finite, >= 0)."""
+    low = str(delay).strip().lower()
+    if low in ("none", "0"):
+        return None
+    if low == "auto":
+        return "auto"
+    try:
+        tau = float(low)
+    except ValueError:
+        raise ParameterError(f"delay must be none, auto or seconds, got {delay!r}") from None
+    if not (0 <= tau < float("inf")):
+        raise ParameterError(f"delay must be a finite number of seconds >= 0, got {delay!r}")
+    return tau
+
+
+def fit_plant_all(
+    log_or_frf: Any,
+    nb: int = 2,
+    na: int = 3,
+    *,
+    channel: str | None = "all",
+    method: str = "auto",
+    weights: str = "auto",
+    band_hz: tuple[float | None, float | None] = (None, None),
+    settle_cycles: float = 2.0,
+    max_iter: int = 50,
+    tol: float = 1e-8,
+    allow_unstable: bool = False,
+    delay: float | str = "none",
+    bootstrap: int = 0,
+    level: float = 0.9,
+    seed: int = 0,
+    accept_poor_fit: bool = False,
+    report: Report | None = None,
+    outputs: Callable[[str | None], dict[str, str | None]] | None = None,
+    jobs: int = 1,
+    on_channel_error: ChannelError | None = None,
+    name: str | None = None,
+) -> dict[str | None, PlantFit]:
+    """Fit a plant to every channel of a log (``piezoid fit-plant --channel all``).
+
+    :func:`fit_plant` is its one-channel case; the options are the same. The others:
+
+    Parameters
+    ----------
+    channel : str or None
+        ``"all"``: every channel of a multi-channel log; a name: that channel; None:
+        the log (or FRF) as it is.
+    outputs : callable, optional
+        ``outputs(channel) -> {"output": path, "frf_out": path or None, "plot": path or
+        None}``: save each channel's artifact there, and its FRF estimate as CSV and a
+        Bode plot (PNG) where a path is given.
+    jobs : int
+        Worker processes, one channel each (same bytes as with 1).
+    on_channel_error : callable, optional
+        ``(channel, message)`` for each failed channel (the others still run).
+    name : str, optional
+        How error messages name the input (default its path, or the log's source).
+
+    Returns
+    -------
+    dict
+        Channel (None for the input as it is) -> :class:`~piezoid.results.PlantFit`.
+    """
+    from piezoid.channels import channel_names, run_per_channel
+    from piezoid.checks import check_band_in_log
+    from piezoid.plant.frf import FRF
+    from piezoid.plant.identify import frf_and_full_range
+
+    band = tuple(band_hz)
+    options = {
+        "nb": nb,
+        "na": na,
+        "weights": weights,
+        "max_iter": max_iter,
+        "tol": tol,
+        "allow_unstable": allow_unstable,
+        "delay": _parse_delay(delay),
+        "delay_text": str(delay),
+        "bootstrap": bootstrap,
+        "level": level,
+        "seed": seed,
+        "accept_poor_fit": accept_poor_fit,
+        "band": band,
+    }
+    src = log_or_frf
+    label = name or (str(src) if isinstance(src, (str, Path)) else getattr(src, "source", ""))
+    frf_input: tuple[Any, dict[str, Any]] | None = None
+    if isinstance(src, (str, Path)):
+        from piezoid.plant.frfio import is_frf_file, read_frf
+
+        if method == "frf" or (method == "auto" and is_frf_file(src)):
+            import hashlib
+
+            sha = hashlib.sha256(Path(src).read_bytes()).hexdigest()
+            frf_input = (read_frf(src), {"file": Path(src).name, "sha256": sha, "kind": "frf"})
+        else:
+            src = read_log(src)
+    if isinstance(src, FRF):
+        frf_input = (src, {"kind": "frf"})
+    if frf_input is not None:
+        if channel == "all":
+            raise ParameterError(f"{label}: channel='all' needs a log, not an FRF")
+        method, channels = "frf", [None]
+    else:
+        if channel not in (None, "all"):
+            src = src.channel(channel)
+        if method == "auto":
+            method = "stepped-sine" if src.frequency_hz is not None else "broadband"
+        check_band_in_log(band, src.fs, src.duration)
+        channels = channel_names(src, channel)
+    say = report or (lambda _message: None)
+
+    def work(ch: str | None) -> PlantFit:
+        full = None
+        if frf_input is not None:
+            frf, prov = frf_input
+            if band != (None, None):
+                full, frf = frf, frf.band(*band)
+        else:
+            lg = src.channel(ch) if ch else src
+            frf, full = frf_and_full_range(lg, method, settle_cycles=settle_cycles, band_hz=band)
+            prov = lg.provenance()
+        result = _fit_one_plant(frf, full, method, prov, options, label)
+        if outputs is not None:
+            _save_plant(result, outputs(ch), method, prov, str(ch or ""))
+        for w in result.fit.warnings:
+            say(f"note: {w}")
+        return result
+
+    return run_per_channel(channels, work, jobs, on_error=on_channel_error)
+
+
+def _fit_one_plant(
+    frf: Any, full: Any, method: str, prov: dict[str, Any], o: dict[str, Any], label: str
+) -> PlantFit:
+    """Fit, poor-fit check, bootstrap and artifact of one FRF estimate."""
+    from piezoid.checks import plant_fit_problems
+    from piezoid.errors import PoorFitError
+    from piezoid.plant.identify import fit_plant as _fit
+    from piezoid.results import plant_artifact
+
+    weights = o["weights"]
+    if weights == "auto":
+        weights = "coherence" if frf.coherence is not None else "ones"
+    fit_opts = {
+        "weights": weights,
+        "max_iter": o["max_iter"],
+        "tol": o["tol"],
+        "allow_unstable": o["allow_unstable"],
+        "delay": o["delay"],
+    }
+    pf = _fit(frf, o["nb"], o["na"], full=full, **fit_opts)
+    poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
+    if poor and not o["accept_poor_fit"]:
+        raise PoorFitError(
+            f"{label}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
+        )
     uncertainty = None
-    if bootstrap:
+    if o["bootstrap"]:
         from piezoid.plant.bootstrap import bootstrap_plant
 
         uncertainty = bootstrap_plant(
             pf,
-            bootstrap,
-            nb=nb,
-            na=na,
-            weights=weights,
-            max_iter=max_iter,
-            tol=tol,
-            allow_unstable=allow_unstable,
-            delay=tau,
-            level=level,
-            seed=seed,
+            o["bootstrap"],
+            nb=o["nb"],
+            na=o["na"],
+            level=o["level"],
+            seed=o["seed"],
+            **fit_opts,
         )
     doc = plant_artifact(
         pf,
         method,
         prov,
         weights=weights,
-        band_hz=band,
-        extra={"delay": delay_text},
+        band_hz=o["band"],
+        extra={"delay": o["delay_text"]},
         uncertainty=uncertainty,
+        warnings=poor,
     )
     return PlantFit(doc, fit=pf)
+
+
+def _save_plant(
+    result: PlantFit, paths: dict[str, str | None], method: str, prov: dict[str, Any], title: str
+) -> None:
+    """The artifact, and the FRF estimate (CSV) and Bode plot (PNG) where asked."""
+    result.save(paths["output"])  # type: ignore[arg-type]
+    pf = result.fit
+    if paths.get("frf_out"):
+        from piezoid.plant.frfio import write_frf
+
+        write_frf(
+            paths["frf_out"],
+            pf.frf,
+            comments=[f"piezoid fit-plant: {method} FRF of {prov['file']}"],
+        )
+    if paths.get("plot"):
+        from piezoid.artifacts import write_atomic
+        from piezoid.validate.plots import figure_png, plot_bode
+
+        fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=title)
+        write_atomic(paths["plot"], figure_png(fig))
 
 
 def _plant(plant: Any) -> PlantFit:

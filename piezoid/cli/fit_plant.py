@@ -7,11 +7,11 @@ from typing import Any
 import click
 
 from piezoid.cli.channels import (
+    channel_error,
     channel_names,
     column_table,
     jobs_option,
     per_channel_path,
-    run_channels,
 )
 from piezoid.cli.options import (
     check_outputs,
@@ -121,133 +121,68 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             inputs=[path],
         )
     band = parse_range(opts["band"], "--band")
-    delay = _parse_delay(opts["delay"])
+    _parse_delay(opts["delay"])
 
-    from piezoid.artifacts import save_artifact
-    from piezoid.plant.frfio import is_frf_file, read_frf, write_frf
-    from piezoid.plant.identify import fit_plant, frf_and_full_range
-    from piezoid.results import plant_artifact
+    from piezoid.api import fit_plant_all
+    from piezoid.plant.frfio import is_frf_file
 
-    method = opts["method"]
-    if method == "auto":
-        method = "frf" if is_frf_file(path) else None
-    log = None
-    if method == "frf":
+    is_frf = opts["method"] == "frf" or (opts["method"] == "auto" and is_frf_file(path))
+    if is_frf:
         if all_channels:
             raise click.UsageError("--channel all needs a log, not an FRF file")
+        source: Any = path
         channels: list[str | None] = [None]
     else:
-        log = read_log_from_options(path, opts)
-        if method is None:
-            method = "stepped-sine" if log.frequency_hz is not None else "broadband"
-        channels = channel_names(log, opts["channel"])
+        source = read_log_from_options(path, opts)
+        channels = channel_names(source, opts["channel"])
         from piezoid.checks import check_band_in_log
 
-        check_band_in_log(band, log.fs, log.duration)
+        check_band_in_log(band, source.fs, source.duration)
 
-    def path_for(p: str | None, ch: str | None) -> str | None:
-        return per_channel_path(p, ch) if (p and ch) else p
+    def paths_for(ch: str | None) -> dict[str, str | None]:
+        return {
+            k: per_channel_path(opts[k], ch) if (opts[k] and ch) else opts[k]
+            for k in ("output", "frf_out", "plot")
+        }
 
     if all_channels:
         check_outputs(
-            *[path_for(opts[k], ch) for ch in channels for k in ("output", "frf_out", "plot")],
+            *[p for ch in channels for p in paths_for(ch).values()],
             overwrite=opts["overwrite"],
             inputs=[path],
         )
-
-    def work(ch: str | None) -> dict[str, Any]:
-        full = None
-        if log is None:
-            frf = read_frf(path)
-            if band != (None, None):
-                full, frf = frf, frf.band(*band)
-            import hashlib
-            from pathlib import Path
-
-            sha = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-            prov: dict[str, Any] = {"file": Path(path).name, "sha256": sha, "kind": "frf"}
-        else:
-            lg = log.channel(ch) if ch else log
-            frf, full = frf_and_full_range(lg, method, settle_cycles=opts["settle"], band_hz=band)
-            prov = lg.provenance()
-        weights = opts["weights"]
-        if weights == "auto":
-            weights = "coherence" if frf.coherence is not None else "ones"
-        pf = fit_plant(
-            frf,
-            opts["nb"],
-            opts["na"],
-            weights=weights,
-            max_iter=opts["max_iter"],
-            tol=opts["tol"],
-            allow_unstable=opts["allow_unstable"],
-            delay=delay,
-            full=full,
-        )
-        uncertainty = None
-        from piezoid.checks import plant_fit_problems
-
-        poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
-        if poor and not opts["accept_poor_fit"]:
-            from piezoid.errors import PoorFitError
-
-            raise PoorFitError(
-                f"{path}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
-            )
-        if opts["bootstrap"]:
-            from piezoid.plant.bootstrap import bootstrap_plant
-
-            uncertainty = bootstrap_plant(
-                pf,
-                opts["bootstrap"],
-                nb=opts["nb"],
-                na=opts["na"],
-                weights=weights,
-                max_iter=opts["max_iter"],
-                tol=opts["tol"],
-                allow_unstable=opts["allow_unstable"],
-                delay=delay,
-                level=opts["level"],
-                seed=opts["seed"],
-            )
-        doc = plant_artifact(
-            pf,
-            method,
-            prov,
-            weights=weights,
-            band_hz=band,
-            extra={"delay": opts["delay"]},
-            uncertainty=uncertainty,
-            warnings=poor,
-        )
-        out = path_for(opts["output"], ch)
-        save_artifact(out, doc)
-        if opts["frf_out"]:
-            write_frf(
-                path_for(opts["frf_out"], ch),
-                frf,
-                comments=[f"piezoid fit-plant: {method} FRF of {prov['file']}"],
-            )
-        if opts["plot"]:
-            from piezoid.artifacts import write_atomic
-            from piezoid.validate.plots import figure_png, plot_bode
-
-            fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=str(ch or ""))
-            write_atomic(path_for(opts["plot"], ch), figure_png(fig))
-        for w in pf.warnings:
-            note(ctx, f"note: {w}")
-        return {"doc": doc, "frf": frf, "output": out}
-
-    done = run_channels(channels, work, opts["jobs"])
+    done = fit_plant_all(
+        source,
+        opts["nb"],
+        opts["na"],
+        channel="all" if all_channels else None,
+        method=opts["method"],
+        weights=opts["weights"],
+        band_hz=band,
+        settle_cycles=opts["settle"],
+        max_iter=opts["max_iter"],
+        tol=opts["tol"],
+        allow_unstable=opts["allow_unstable"],
+        delay=opts["delay"],
+        bootstrap=opts["bootstrap"],
+        level=opts["level"],
+        seed=opts["seed"],
+        accept_poor_fit=opts["accept_poor_fit"],
+        report=lambda message: note(ctx, message),
+        outputs=paths_for,
+        jobs=opts["jobs"],
+        on_channel_error=channel_error,
+        name=path,
+    )
     if opts["as_json"]:
-        entries = [_json_entry(ch, d) for ch, d in done.items()]
+        entries = [_json_entry(ch, d.doc, paths_for(ch)["output"]) for ch, d in done.items()]
         echo_json(entries[0] if len(entries) == 1 else {"plants": entries})
         return
     if len(done) == 1:
-        d = next(iter(done.values()))
-        _print(d["doc"], d["output"], d["frf"])
+        ch, d = next(iter(done.items()))
+        _print(d.doc, paths_for(ch)["output"], d.fit.frf)
         return
-    _print_columns(done)
+    _print_columns({ch: (d.doc, paths_for(ch)["output"]) for ch, d in done.items()})
 
 
 def _parse_delay(text: str) -> float | str | None:
@@ -270,11 +205,10 @@ def _parse_delay(text: str) -> float | str | None:
     return tau
 
 
-def _json_entry(ch: str | None, d: dict[str, Any]) -> dict[str, Any]:
-    doc = d["doc"]
+def _json_entry(ch: str | None, doc: dict[str, Any], output: str | None) -> dict[str, Any]:
     return {
         "channel": ch,
-        "output": d["output"],
+        "output": output,
         "tf": doc["tf"],
         "poles": doc["poles"],
         "resonances": doc["resonances"],
@@ -285,9 +219,9 @@ def _json_entry(ch: str | None, d: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:
+def _print_columns(done: dict[str | None, tuple[dict[str, Any], str | None]]) -> None:
     names = [str(c) for c in done]
-    docs = [d["doc"] for d in done.values()]
+    docs = [doc for doc, _ in done.values()]
 
     def red(key: str, field: str) -> list[Any]:
         return [doc["reduced"][key].get(field, "-") for doc in docs]
@@ -306,8 +240,8 @@ def _print_columns(done: dict[str | None, dict[str, Any]]) -> None:
         ("relative fit error", [doc["diagnostics"]["rel_error"] for doc in docs]),
     ]
     column_table("plants, one column per actuator (Zhu et al. 2024 Tables 2 and 4)", rows, names)
-    for ch, d in done.items():
-        click.echo(f"  {ch}: {d['output']}")
+    for ch, (_, out) in done.items():
+        click.echo(f"  {ch}: {out}")
 
 
 def _poly(c: list[float]) -> str:
@@ -320,7 +254,7 @@ def _poly(c: list[float]) -> str:
     return " + ".join(terms).replace("+ -", "- ")
 
 
-def _print(doc: dict[str, Any], out: str, frf: Any) -> None:
+def _print(doc: dict[str, Any], out: str | None, frf: Any) -> None:
     d = doc["diagnostics"]
     click.echo(
         f"plant ({doc['method']}, {frf.freq_hz.size} points, "
