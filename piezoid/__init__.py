@@ -27,6 +27,7 @@ _LAZY: dict[str, str] = {
     "fit_plant": "piezoid.api",
     "fit_plant_all": "piezoid.api",
     "design_controller": "piezoid.api",
+    "design_controller_all": "piezoid.api",
     "pipeline": "piezoid.api",
     "load": "piezoid.results",
     "HysteresisFit": "piezoid.results",

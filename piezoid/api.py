@@ -20,10 +20,12 @@ from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
     "design_controller",
+    "design_controller_all",
     "fit_hysteresis",
     "fit_hysteresis_all",
     "fit_plant",
     "fit_plant_all",
+    "label_plants",
     "load",
     "pipeline",
     "read_log",
@@ -631,10 +633,9 @@ def _plant(plant: Any) -> PlantFit:
     if isinstance(plant, PlantFit):
         return plant
     if isinstance(plant, (str, Path)):
-        loaded = load(plant)
-        if not isinstance(loaded, PlantFit):
-            raise ParameterError(f"{plant}: a {loaded.doc['piezoid']} artifact, not a plant-model")
-        return loaded
+        from piezoid.artifacts import load_artifact
+
+        return PlantFit(load_artifact(plant, "plant-model"), path=str(plant))
     if isinstance(plant, dict):
         return PlantFit(plant)
     from piezoid.design.api import plant_document
@@ -654,6 +655,11 @@ def design_controller(
     multirate_n: int = 10,
     discretisation: str = "tustin",
     allow_unstable: bool = False,
+    sensor_hz: float | None = None,
+    max_accel: float | None = None,
+    max_velocity: float | None = None,
+    bootstrap_plant: bool = False,
+    report: Report | None = None,
 ) -> Design:
     """Design a controller on a plant (``piezoid design-controller``).
 
@@ -670,44 +676,198 @@ def design_controller(
         Reference period [s] (rc).
     v_range : (float, float)
         Amplifier range [V].
-    hysteresis : HysteresisFit or str, optional
-        Feedforward model (multirate); its file name is recorded.
+    hysteresis : HysteresisFit or path, optional
+        Feedforward model (multirate); its file name is recorded (a path is checked to
+        be a hysteresis-model artifact).
     multirate_n : int
         Feedforward updates per feedback sample.
     discretisation : {"tustin", "zoh"}
     allow_unstable : bool
         Keep a design that is unstable on the full identified plant.
+    sensor_hz : float, optional
+        Sensor low-pass cut-off [Hz] in the feedback path (``--sensor-lowpass``).
+    max_accel, max_velocity : float, optional
+        fhan limits [µm/s², µm/s] (``--max-accel``, ``--max-velocity``).
+    bootstrap_plant : bool
+        Also design on each bootstrap replicate of the plant (a plant fitted with
+        ``bootstrap=N``); the spread goes to the artifact's ``uncertainty``.
+    report : callable, optional
+        Called with each design warning as it arises (also kept in the artifact).
 
     Returns
     -------
     Design
     """
-    from piezoid.design.api import controller_artifact, controller_body, design_method
-
-    pl = _plant(plant)
-    doc = pl.doc
-    step = ts if ts is not None else pl.dt
-    if step is None:
-        raise ParameterError("the plant came from an FRF with no sample period; pass ts=")
-    hyst = hysteresis.name if isinstance(hysteresis, HysteresisFit) else hysteresis
-    if isinstance(hyst, Path) or (isinstance(hyst, str) and ("/" in hyst or "\\" in hyst)):
-        hyst = Path(hyst).name
-    design = design_method(
-        doc,
-        method,
-        float(step),
+    done = design_controller_all(
+        {"": _plant(plant)},
+        [method],
+        ts=ts,
         omega_b=omega_b,
         period_s=period_s,
         v_range=v_range,
-        hysteresis=hyst,
+        hysteresis=hysteresis,
         multirate_n=multirate_n,
+        discretisation=discretisation,
+        allow_unstable=allow_unstable,
+        sensor_hz=sensor_hz,
+        max_accel=max_accel,
+        max_velocity=max_velocity,
+        bootstrap_plant=bootstrap_plant,
+        report=report,
     )
+    return done[""][method]  # type: ignore[return-value]
+
+
+def label_plants(plants: Sequence[Any]) -> dict[str, PlantFit]:
+    """Plants by actuator label: the channel a plant was fitted on, else ``plantK``.
+
+    Parameters
+    ----------
+    plants : sequence of PlantFit, path or plant-model artifact dict
+        Loaded (and checked) in order; the K of ``plantK`` and of a repeated label's
+        ``-K`` suffix counts from 1.
+    """
+    out: dict[str, PlantFit] = {}
+    for k, p in enumerate(plants):
+        pl = _plant(p)
+        chans = [c for c in pl.provenance.get("channels", []) if c]
+        label = chans[0] if len(chans) == 1 else f"plant{k + 1}"
+        if label in out:
+            label = f"{label}-{k + 1}"
+        out[label] = pl
+    return out
+
+
+def design_controller_all(
+    plants: dict[str, Any],
+    methods: Sequence[str],
+    *,
+    ts: float | None = None,
+    omega_b: float | None = None,
+    period_s: float = 0.2,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    hysteresis: Any = None,
+    multirate_n: int = 10,
+    discretisation: str = "tustin",
+    allow_unstable: bool = False,
+    sensor_hz: float | None = None,
+    max_accel: float | None = None,
+    max_velocity: float | None = None,
+    bootstrap_plant: bool = False,
+    report: Report | None = None,
+    outputs: Callable[[str, str], str] | None = None,
+    on_channel_error: ChannelError | None = None,
+) -> dict[str, dict[str, Design | str]]:
+    """Design several methods on several plants (``piezoid design-controller``).
+
+    :func:`design_controller` is its one-plant, one-method case; the options are the
+    same. With one method its failure raises; with several, a failed method is reported
+    (``report``) and recorded by its reason, and the plant fails only when no method
+    succeeded.
+
+    Parameters
+    ----------
+    plants : dict
+        Label -> plant (PlantFit, path or artifact dict), e.g. from
+        :func:`label_plants`; each is designed on its own.
+    methods : sequence of str
+        Names of :data:`piezoid.registry.DESIGN_METHODS`.
+    outputs : callable, optional
+        ``outputs(label, method) -> path``: save each plant's designs there once all its
+        methods ran.
+    on_channel_error : callable, optional
+        ``(label, message)`` for each failed plant (the others still run).
+
+    Returns
+    -------
+    dict
+        Label -> method -> :class:`~piezoid.results.Design`, or the reason (str) it
+        failed.
+    """
+    from piezoid.channels import run_per_channel
+
+    hyst = hysteresis.name if isinstance(hysteresis, HysteresisFit) else hysteresis
+    if isinstance(hyst, (str, Path)):
+        from piezoid.artifacts import load_artifact
+
+        load_artifact(hyst, "hysteresis-model")
+        hyst = Path(hyst).name
+    typed = {label: _plant(p) for label, p in plants.items()}
+    design_options = {
+        "omega_b": omega_b,
+        "period_s": period_s,
+        "v_range": v_range,
+        "hysteresis": hyst,
+        "multirate_n": multirate_n,
+    }
+    extra = {"sensor_hz": sensor_hz, "max_accel": max_accel, "max_velocity": max_velocity}
+    say = report or (lambda _message: None)
+
+    def work(label: str) -> dict[str, Design | str]:
+        pl = typed[label]
+        step = ts if ts is not None else pl.dt
+        if step is None:
+            raise ParameterError(
+                f"{pl.path or 'plant'}: the plant came from an FRF file with no sample period; "
+                "pass --ts"
+            )
+        out: dict[str, Design | str] = {}
+        for m in methods:
+            try:
+                out[m] = _design_one(
+                    pl, m, step, design_options, extra, discretisation, bootstrap_plant, say
+                )
+            except (FitError, ParameterError) as exc:
+                if len(methods) == 1:
+                    raise
+                say(f"warning: {m}: {exc}")
+                out[m] = str(exc)
+                continue
+            body = out[m].doc  # type: ignore[union-attr]
+            if body["stable_on_full_plant"] is False and not allow_unstable:
+                msg = (
+                    f"{m}: the design is unstable on the full identified plant; "
+                    "pass --allow-unstable to keep it"
+                )
+                if len(methods) == 1:
+                    raise FitError(msg)
+                say(f"warning: {msg}")
+                out[m] = msg
+        if not any(isinstance(d, Design) for d in out.values()):
+            raise FitError("no design succeeded")
+        if outputs is not None:
+            for m, d in out.items():
+                if isinstance(d, Design):
+                    d.save(outputs(label, m))
+        return out
+
+    return run_per_channel(list(typed), work, on_error=on_channel_error)
+
+
+def _design_one(
+    pl: PlantFit,
+    method: str,
+    step: float,
+    design_options: dict[str, Any],
+    extra: dict[str, Any],
+    discretisation: str,
+    bootstrap_plant: bool,
+    say: Report,
+) -> Design:
+    """One method on one plant: gains, discretised blocks, checks, artifact."""
+    from piezoid.design.api import controller_artifact, controller_body, design_method
+
+    doc = pl.doc
+    design = design_method(doc, method, float(step), **design_options, **extra)
     body = controller_body(design, doc, float(step), discretisation)
-    if body["stable_on_full_plant"] is False and not allow_unstable:
-        raise FitError(
-            f"{method}: the design is unstable on the full identified plant; "
-            "pass allow_unstable=True to keep it"
+    if bootstrap_plant:
+        from piezoid.design.bootstrap import bootstrap_designs
+
+        body["uncertainty"] = bootstrap_designs(
+            doc, method, float(step), discretisation, design_options=design_options
         )
+    for w in body["warnings"]:
+        say(f"warning: {method}: {w}")
     return Design(controller_artifact(body, doc, pl.name, step))
 
 

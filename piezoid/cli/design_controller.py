@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from piezoid.cli.channels import column_table, per_channel_path, run_channels
+from piezoid.cli.channels import channel_error, column_table, per_channel_path
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 from piezoid.registry import DESIGN_METHODS
 
@@ -101,19 +101,10 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     check_positive(opts["wb"], "--wb")
     check_positive(opts["ts"], "--ts")
     check_positive(opts["period"], "--period")
-    from piezoid.artifacts import load_artifact, save_artifact
-    from piezoid.design.api import controller_artifact, controller_body, design_method
-    from piezoid.errors import FitError, ParameterError
+    from piezoid.api import design_controller_all, label_plants
 
     several = len(plant_paths) > 1
-    plants = {}
-    for k, path in enumerate(plant_paths):
-        doc = load_artifact(path, "plant-model")
-        chans = [c for c in doc.get("provenance", {}).get("channels", []) if c]
-        label = chans[0] if len(chans) == 1 else f"plant{k + 1}"
-        if label in plants:
-            label = f"{label}-{k + 1}"
-        plants[label] = (path, doc)
+    plants = label_plants(plant_paths)
 
     def outputs_for(label: str) -> dict[str, str]:
         base = per_channel_path(opts["output"], label) if several else opts["output"]
@@ -124,105 +115,59 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
         overwrite=opts["overwrite"],
         inputs=[*plant_paths, opts["hysteresis"]],
     )
-    hyst = None
-    if opts["hysteresis"]:
-        load_artifact(opts["hysteresis"], "hysteresis-model")
-        hyst = Path(opts["hysteresis"]).name
-
-    def work(label: str) -> dict[str, Any]:
-        plant_path, doc = plants[label]
-        outputs = outputs_for(label)
-        ts = opts["ts"] if opts["ts"] is not None else doc.get("provenance", {}).get("dt_s")
-        if ts is None:
-            raise ParameterError(
-                f"{plant_path}: the plant came from an FRF file with no sample period; pass --ts"
-            )
-        docs, rows = [], []
-        for m in methods:
-            try:
-                design = design_method(
-                    doc,
-                    m,
-                    float(ts),
-                    omega_b=opts["wb"],
-                    period_s=opts["period"],
-                    v_range=(opts["vmin"], opts["vmax"]),
-                    hysteresis=hyst,
-                    multirate_n=opts["multirate_n"],
-                    sensor_hz=opts["sensor_lowpass"],
-                    max_accel=opts["max_accel"],
-                    max_velocity=opts["max_velocity"],
-                )
-            except (FitError, ParameterError) as exc:
-                if len(methods) == 1:
-                    raise
-                note(ctx, f"warning: {m}: {exc}")
-                rows.append({"method": m, "error": str(exc)})
-                continue
-            body = controller_body(design, doc, float(ts), opts["discretise"])
-            if opts["bootstrap_plant"]:
-                from piezoid.design.bootstrap import bootstrap_designs
-
-                body["uncertainty"] = bootstrap_designs(
-                    doc,
-                    m,
-                    float(ts),
-                    opts["discretise"],
-                    design_options={
-                        "omega_b": opts["wb"],
-                        "period_s": opts["period"],
-                        "v_range": (opts["vmin"], opts["vmax"]),
-                        "hysteresis": hyst,
-                        "multirate_n": opts["multirate_n"],
-                    },
-                )
-            for w in body["warnings"]:
-                note(ctx, f"warning: {m}: {w}")
-            if body["stable_on_full_plant"] is False and not opts["allow_unstable"]:
-                msg = (
-                    f"{m}: the design is unstable on the full identified plant; "
-                    "pass --allow-unstable to keep it"
-                )
-                if len(methods) == 1:
-                    raise FitError(msg)
-                note(ctx, f"warning: {msg}")
-                rows.append({"method": m, "error": msg})
-                continue
-            artifact = controller_artifact(body, doc, Path(plant_path).name, ts)
-            docs.append((outputs[m], artifact))
-            rows.append(_row(body, outputs[m]))
-        if not docs:
-            raise FitError("no design succeeded")
-        for path, d in docs:
-            save_artifact(path, d)
-        return {"rows": rows, "ts": float(ts)}
-
-    done = run_channels(list(plants), work)
+    done = design_controller_all(
+        plants,
+        methods,
+        ts=opts["ts"],
+        omega_b=opts["wb"],
+        period_s=opts["period"],
+        v_range=(opts["vmin"], opts["vmax"]),
+        hysteresis=opts["hysteresis"],
+        multirate_n=opts["multirate_n"],
+        discretisation=opts["discretise"],
+        allow_unstable=opts["allow_unstable"],
+        sensor_hz=opts["sensor_lowpass"],
+        max_accel=opts["max_accel"],
+        max_velocity=opts["max_velocity"],
+        bootstrap_plant=opts["bootstrap_plant"],
+        report=lambda message: note(ctx, message),
+        outputs=lambda label, m: outputs_for(label)[m],
+        on_channel_error=channel_error,
+    )
+    rows = {
+        label: [
+            {"method": m, "error": d} if isinstance(d, str) else _row(d.doc, outputs_for(label)[m])
+            for m, d in designs.items()
+        ]
+        for label, designs in done.items()
+    }
     if opts["as_json"]:
         if several:
-            echo_json({"designs": {label: d["rows"] for label, d in done.items()}})
+            echo_json({"designs": rows})
         else:
-            echo_json({"designs": next(iter(done.values()))["rows"]})
+            echo_json({"designs": next(iter(rows.values()))})
         return
     if not several:
-        d = next(iter(done.values()))
-        _table(d["rows"], d["ts"])
+        label = next(iter(done))
+        plant = plants[label]
+        ts = opts["ts"] if opts["ts"] is not None else plant.dt
+        _table(rows[label], float(ts))
         return
     for k, m in enumerate(methods):
-        per = [d["rows"][k] for d in done.values()]
+        per = [r[k] for r in rows.values()]
         if any("error" in r for r in per):
             for label, r in zip(done, per, strict=True):
                 if "error" in r:
                     click.echo(f"  {m} {label}: failed: {r['error']}")
             continue
         keys = [g for g, v in per[0]["gains"].items() if isinstance(v, (int, float))]
-        rows = [(g, [r["gains"].get(g) for r in per]) for g in keys]
-        rows += [
+        table = [(g, [r["gains"].get(g) for r in per]) for g in keys]
+        table += [
             ("bandwidth [Hz]", [r["bandwidth_hz"] for r in per]),
             ("stable on full plant", [str(r["stable_on_full_plant"]) for r in per]),
         ]
         column_table(
-            f"{m}, one column per actuator (Zhu et al. 2024 Table 3 for pavpf)", rows, list(done)
+            f"{m}, one column per actuator (Zhu et al. 2024 Table 3 for pavpf)", table, list(done)
         )
         for label, r in zip(done, per, strict=True):
             click.echo(f"  {label}: {r['output']}")
