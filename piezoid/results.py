@@ -176,6 +176,16 @@ class _Result:
         """The file name other artifacts record for this one (empty when never saved)."""
         return Path(self.path).name if self.path else ""
 
+    @property
+    def uncertainty(self) -> dict[str, Any] | None:
+        """Bootstrap intervals (``bootstrap=N``; ``bootstrap_plant=True`` for a design).
+
+        ``params`` maps each parameter to ``{"low", "high"}`` (in its own unit; vectors
+        element by element) at coverage ``level``; ``n`` replicates from ``seed``.
+        None when no bootstrap was asked for.
+        """
+        return self.doc.get("uncertainty")
+
 
 @dataclass
 class HysteresisFit(_Result):
