@@ -19,6 +19,7 @@ from piezoid.errors import FitError, ParameterError
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
+    "compare_hysteresis",
     "design_controller",
     "design_controller_all",
     "fit_hysteresis",
@@ -341,6 +342,93 @@ def _fit_directions(
             HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held_out, fit=fit)
         )
     return out
+
+
+def compare_hysteresis(
+    log: Any,
+    models: Sequence[str] = ("pi", "mpi", "rdpi", "tdnn"),
+    direction: str = "forward",
+    *,
+    validate: Sequence[Any] = (),
+    score_all: bool = False,
+    epochs: int = 1000,
+    seed: int = 0,
+    creep: str | int = "none",
+    report: Report | None = None,
+) -> dict[str, Any]:
+    """Fit several hysteresis models on one log and score them (``piezoid compare-hysteresis``).
+
+    Every row is kept, also a fit that explains nothing (its ``warnings`` say so).
+
+    Parameters
+    ----------
+    log : Log or path
+        Identification data, one channel.
+    models : sequence of str
+        Names of :data:`piezoid.registry.HYSTERESIS_MODELS`.
+    direction : {"forward", "inverse"}
+    validate : sequence of Log or path
+        Held-out logs.
+    score_all : bool
+        Score held-out logs from their first sample (as in :func:`fit_hysteresis`).
+    epochs, seed : int
+        TDNN epoch limit and initialisation seed.
+    creep : "none", "auto" or int
+        When not ``none``, each model that can identify creep is fitted twice, without
+        and with these lags (rows ``pi`` and ``pi+creep``).
+    report : callable, optional
+        Called with each warning (a poor fit, creep not identifiable) as it arises.
+
+    Returns
+    -------
+    dict
+        ``train_file``, ``direction`` and ``models``: one row per fit with
+        ``fit_seconds`` (wall time [s], approximate: it depends on the machine's
+        load), ``train`` and ``validation`` metrics, and the creep time constants.
+    """
+    import time
+
+    from piezoid.checks import hysteresis_fit_problems
+    from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.registry import hysteresis_spec
+
+    for m in models:
+        hysteresis_spec(m)
+    lg = _as_log(log)
+    held = [_as_log(v) for v in validate]
+    say = report or (lambda _message: None)
+    variants = [(m, "none") for m in models]
+    if creep != "none":
+        variants = [
+            v
+            for m in models
+            for v in ([(m, "none")] + ([(m, creep)] if hysteresis_spec(m).creep else []))
+        ]
+        import scipy.signal  # noqa: F401  (the creep lags' filter: imported outside the timing)
+    rows = []
+    for m, c in variants:
+        t0 = time.perf_counter()
+        fit = fit_log(lg, m, direction, tdnn={"epochs": epochs, "seed": seed}, creep=c)
+        seconds = time.perf_counter() - t0
+        row: dict[str, Any] = {
+            "model": m if c == "none" else f"{m}+creep",
+            "creep": str(c),
+            "fit_seconds": seconds,
+            "train": fit.train,
+            "validation": [evaluate(fit, v, score_all=score_all) for v in held],
+        }
+        poor = hysteresis_fit_problems(fit.train)
+        if poor:  # a comparison keeps every row, but says which fits explain nothing
+            row["warnings"] = poor
+            say(f"warning: {row['model']}: {lg.source}: {'; '.join(poor)}")
+        info = fit.info.get("creep")
+        if info:
+            row["creep_time_constants_s"] = info["time_constants_s"]
+            if "warning" in info:
+                row["creep_warning"] = info["warning"]
+                say(f"warning: {m}: {lg.source}: {info['warning']}")
+        rows.append(row)
+    return {"train_file": lg.source, "direction": direction, "models": rows}
 
 
 def fit_plant(

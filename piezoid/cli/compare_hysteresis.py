@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import click
@@ -16,6 +15,7 @@ from piezoid.cli.options import (
     note,
     read_log_from_options,
 )
+from piezoid.registry import HYSTERESIS_MODELS
 
 
 @click.command("compare-hysteresis")
@@ -63,61 +63,31 @@ def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> No
     creep lags, one row each (``pi`` and ``pi+creep``).
     """
     models = [m.strip() for m in opts["models"].split(",") if m.strip()]
-    from piezoid.hysteresis.fitting import MODELS
-
-    unknown = [m for m in models if m not in MODELS]
+    unknown = [m for m in models if m not in HYSTERESIS_MODELS]
     if unknown:
         raise click.BadParameter(
-            f"unknown model {unknown[0]!r}; models are {', '.join(MODELS)}", param_hint="--models"
+            f"unknown model {unknown[0]!r}; models are {', '.join(HYSTERESIS_MODELS)}",
+            param_hint="--models",
         )
     check_outputs(
         opts["output"], overwrite=opts["overwrite"], inputs=[log_path, *opts["validate_paths"]]
     )
-    from piezoid.hysteresis.fitting import evaluate, fit_log
+    from piezoid.api import compare_hysteresis
 
     log = read_log_from_options(log_path, opts)
     held = [read_log_from_options(p, opts) for p in opts["validate_paths"]]
-    rows = []
-    variants = [(m, "none") for m in models]
-    if opts["creep"] != "none":
-        variants = [
-            v
-            for m in models
-            for v in ([(m, "none")] + ([(m, opts["creep"])] if m != "tdnn" else []))
-        ]
-    if opts["creep"] != "none":
-        import scipy.signal  # noqa: F401  (the creep lags' filter: imported outside the timing)
-    for m, creep in variants:
-        t0 = time.perf_counter()
-        fit = fit_log(
-            log,
-            m,
-            opts["direction"],
-            tdnn={"epochs": opts["epochs"], "seed": opts["seed"]},
-            creep=creep,
-        )
-        seconds = time.perf_counter() - t0
-        from piezoid.checks import hysteresis_fit_problems
-
-        row = {
-            "model": m if creep == "none" else f"{m}+creep",
-            "creep": str(creep),
-            "fit_seconds": seconds,
-            "train": fit.train,
-            "validation": [evaluate(fit, v, score_all=opts["score_all"]) for v in held],
-        }
-        poor = hysteresis_fit_problems(fit.train)
-        if poor:  # a comparison keeps every row, but says which fits explain nothing
-            row["warnings"] = poor
-            note(ctx, f"warning: {row['model']}: {log.source}: {'; '.join(poor)}")
-        info = fit.info.get("creep")
-        if info:
-            row["creep_time_constants_s"] = info["time_constants_s"]
-            if "warning" in info:
-                row["creep_warning"] = info["warning"]
-                note(ctx, f"warning: {m}: {log.source}: {info['warning']}")
-        rows.append(row)
-    doc = {"train_file": log.source, "direction": opts["direction"], "models": rows}
+    doc = compare_hysteresis(
+        log,
+        models,
+        opts["direction"],
+        validate=held,
+        score_all=opts["score_all"],
+        epochs=opts["epochs"],
+        seed=opts["seed"],
+        creep=opts["creep"],
+        report=lambda message: note(ctx, message),
+    )
+    rows = doc["models"]
     if opts["output"]:
         import json
 
