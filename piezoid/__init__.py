@@ -22,6 +22,8 @@ __version__ = "0.1.0"
 #: public name -> module that defines it
 _LAZY: dict[str, str] = {
     "read_log": "piezoid.api",
+    "compensate": "piezoid.api",
+    "compensate_pose": "piezoid.api",
     "compare_hysteresis": "piezoid.api",
     "fit_hysteresis": "piezoid.api",
     "fit_hysteresis_all": "piezoid.api",

@@ -20,6 +20,8 @@ from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
     "compare_hysteresis",
+    "compensate",
+    "compensate_pose",
     "design_controller",
     "design_controller_all",
     "fit_hysteresis",
@@ -957,6 +959,203 @@ def _design_one(
     for w in body["warnings"]:
         say(f"warning: {method}: {w}")
     return Design(controller_artifact(body, doc, pl.name, step))
+
+
+def _hysteresis_doc(model: Any) -> tuple[dict[str, Any], str]:
+    """A hysteresis-model document and how to name it, from a result, path or dict."""
+    if isinstance(model, HysteresisFit):
+        return model.doc, model.path or f"<{model.model} model>"
+    if isinstance(model, dict):
+        return model, f"<{model.get('model')} model>"
+    from piezoid.artifacts import load_artifact
+
+    return load_artifact(model, "hysteresis-model"), str(model)
+
+
+def compensate(
+    model: Any,
+    reference: Any,
+    *,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    stage: str | None = None,
+    seed: int = 0,
+    time_col: str | None = None,
+    ref_col: str | None = None,
+    fs: float | None = None,
+    report: Report | None = None,
+) -> Any:
+    """Feedforward drive for a desired displacement (``piezoid compensate``).
+
+    PI and modified PI models are inverted analytically; a rate-dependent PI or TDNN
+    needs its identified inverse (``direction="inverse"``).
+
+    Parameters
+    ----------
+    model : HysteresisFit, path or artifact dict
+    reference : path or piezoid.data.Reference
+        Desired displacement [µm] over time.
+    v_range : (float, float)
+        Amplifier range [V]; the drive is clamped to it.
+    stage : str, optional
+        Also run the drive through this virtual stage (name or stage JSON) and report
+        the open-loop loop-width reduction.
+    seed : int
+        Sensor-noise seed of the stage run.
+    time_col, ref_col, fs
+        How to read a reference file (:func:`piezoid.data.read_reference`).
+    report : callable, optional
+        Called with each clamping warning (reference beyond the identified range,
+        drive beyond the amplifier).
+
+    Returns
+    -------
+    piezoid.results.Compensation
+        ``.save(path)`` writes ``t_s, ref_um, u_V``.
+    """
+    from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.results import Compensation
+
+    doc, where = _hysteresis_doc(model)
+    model_from_artifact(doc, "inverse")  # refuse a model without an inverse before any work
+    st = None
+    if stage:
+        from piezoid.stage import load_stage
+
+        st = load_stage(stage)
+    if isinstance(reference, (str, Path)):
+        from piezoid.data import read_reference
+
+        reference = read_reference(reference, time_col=time_col, ref_col=ref_col, fs=fs)
+    say = report or (lambda _message: None)
+    ff = _feedforward(doc, reference.r, reference.dt, v_range, "", say)
+    summary: dict[str, Any] = {
+        "model": doc["model"],
+        "n": int(reference.r.size),
+        "reference_clamped": ff.n_reference_clamped,
+        "drive_clamped": ff.n_drive_clamped,
+    }
+    if st is not None:
+        from piezoid.validate.openloop import open_loop_check
+
+        summary["stage"] = st.name
+        summary["open_loop"] = open_loop_check(
+            st, ff.reference, ff.u, 1.0 / reference.dt, seed=seed
+        )
+    return Compensation(
+        {"t_s": reference.t, "ref_um": reference.r, "u_V": ff.u},
+        summary,
+        f"piezoid compensate: {doc['model']} inverse of {where}, reference {reference.source}",
+    )
+
+
+def compensate_pose(
+    models: Sequence[Any],
+    pose: Any,
+    *,
+    v_range: tuple[float, float] = (0.0, 150.0),
+    stage: str | None = None,
+    seed: int = 0,
+    l_mm: float = 89.0,
+    h_mm: float = 77.0,
+    fs: float | None = None,
+    report: Report | None = None,
+) -> Any:
+    """Feedforward for a three-actuator stage from a pose (``piezoid compensate --pose``).
+
+    Parameters
+    ----------
+    models : sequence of three HysteresisFit, path or artifact dict
+        The actuators' models (PEA1, PEA2, PEA3), each named by the channel it was
+        fitted on.
+    pose : path or piezoid.data.Pose
+        Δz [µm], θx, θy [mrad in a file] over time.
+    v_range : (float, float)
+        Amplifier range [V].
+    stage : str, optional
+        A three-actuator virtual stage to run the drives on open loop.
+    seed : int
+        Sensor-noise seed of the stage run.
+    l_mm, h_mm : float
+        Stage geometry [mm] (Zhu et al., Actuators 2024).
+    fs : float, optional
+        Sample rate [Hz] of a pose file without a time column.
+    report : callable, optional
+        Called with each clamping warning.
+
+    Returns
+    -------
+    piezoid.results.Compensation
+        ``.save(path)`` writes ``t_s``, ``ref_<name>_um`` and ``u_<name>_V`` per actuator.
+    """
+    from piezoid.kinematics import pose_to_strokes
+    from piezoid.results import Compensation
+
+    if len(models) != 3:
+        raise ParameterError(f"--pose needs three models (PEA1,PEA2,PEA3), got {len(models)}")
+    found = [_hysteresis_doc(m) for m in models]
+    if isinstance(pose, (str, Path)):
+        from piezoid.data import read_pose
+
+        pose = read_pose(pose, fs=fs)
+    strokes = pose_to_strokes(pose.pose, l_mm=l_mm, h_mm=h_mm)
+    say = report or (lambda _message: None)
+    names = []
+    cols: dict[str, Any] = {"t_s": pose.t}
+    drives = []
+    for i, (doc, _) in enumerate(found):
+        chans = [c for c in doc.get("provenance", {}).get("channels", []) if c]
+        name = chans[0] if len(chans) == 1 else f"PEA{i + 1}"
+        names.append(name)
+        ff = _feedforward(doc, strokes[:, i], pose.dt, v_range, f"{name}: ", say)
+        cols[f"ref_{name}_um"] = ff.reference
+        drives.append(ff.u)
+    for name, u in zip(names, drives, strict=True):
+        cols[f"u_{name}_V"] = u
+    summary: dict[str, Any] = {"actuators": names, "n": int(pose.t.size)}
+    if stage:
+        from piezoid.stage import load_stage
+        from piezoid.validate.openloop import pose_open_loop
+
+        st = load_stage(stage)
+        if len(st.actuators) != 3:
+            raise ParameterError(
+                f"--pose --stage needs a three-actuator stage; {st.name} has {len(st.actuators)}"
+            )
+        summary.update(
+            pose_open_loop(
+                st, strokes, drives, 1.0 / pose.dt, names, l_mm=l_mm, h_mm=h_mm, seed=seed
+            )
+        )
+    where = ", ".join(w for _, w in found)
+    return Compensation(cols, summary, f"piezoid compensate --pose: {where}; pose {pose.source}")
+
+
+def _feedforward(
+    doc: dict[str, Any], ref: Any, dt: float, v_range: tuple[float, float], who: str, say: Report
+) -> Any:
+    """The inverse model's drive for a reference, with its clamping warnings."""
+    from piezoid.hysteresis.compensation import feedforward
+    from piezoid.hysteresis.fitting import displacement_range, model_from_artifact
+
+    ff = feedforward(
+        model_from_artifact(doc, "inverse"),
+        ref,
+        dt,
+        v_range=v_range,
+        model_range=displacement_range(doc),
+    )
+    n = len(ref)
+    if ff.n_reference_clamped:
+        say(
+            f"warning: {who}{ff.n_reference_clamped} of {n} reference samples lie outside "
+            "the displacement range the model was fitted on; clamped to it"
+        )
+    if ff.n_drive_clamped:
+        say(
+            f"warning: {who}{ff.n_drive_clamped} of {n} drive samples clamped to the "
+            f"amplifier range {v_range[0]:g}..{v_range[1]:g} V"
+        )
+    return ff
 
 
 def validate(

@@ -20,6 +20,7 @@ from typing import Any
 from piezoid.errors import ParameterError
 
 __all__ = [
+    "Compensation",
     "Design",
     "HysteresisFit",
     "PlantFit",
@@ -459,6 +460,33 @@ class Validation(_Result):
         write_atomic(html_path, self.html)
         self.path = str(json_path)
         return html_path
+
+
+@dataclass
+class Compensation:
+    """Feedforward drive from an inverse hysteresis model (``piezoid compensate``).
+
+    Not an artifact: a CSV log of time [s], reference [µm] and drive [V] columns.
+    """
+
+    #: Column name -> samples, in file order (``t_s``, ``ref_um``, ``u_V`` or per actuator).
+    columns: dict[str, Any]
+    #: Sample counts, clamping counts and, with a stage, the open-loop check.
+    summary: dict[str, Any]
+    #: The header comment line of the CSV.
+    comment: str = ""
+
+    def save(self, path: str | Path) -> Path:
+        """Write the CSV atomically (10 significant digits); returns the path."""
+        from piezoid.data import write_log
+
+        write_log(
+            path,
+            self.columns,
+            dict.fromkeys(self.columns, "%.10g"),
+            comments=[self.comment] if self.comment else [],
+        )
+        return Path(path)
 
 
 _KIND_CLASS = {
