@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from piezoid.data import numeric_column, read_table, write_log
+from piezoid.data.csvio import _sniff as sniff_delimiter
 from piezoid.errors import DataError
 from piezoid.plant.frf import FRF
 
@@ -25,7 +26,8 @@ def is_frf_csv(path: str | Path) -> bool:
         with Path(path).open(encoding="utf-8-sig") as fh:
             for line in fh:
                 if line.strip() and not line.lstrip().startswith("#"):
-                    names = {c.strip().lower() for c in line.replace(";", ",").split(",")}
+                    sep, _ = sniff_delimiter(line)  # the delimiter the log reader would split on
+                    names = {c.strip().strip('"').lower() for c in line.split(sep)}
                     return {"re", "im"} <= names and bool(names & {"freq_hz", "w_rad_s", "omega"})
     except (OSError, UnicodeDecodeError):  # the log reader names the problem
         return False
