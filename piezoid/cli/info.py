@@ -21,6 +21,12 @@ def _is_frf(path: str) -> bool:
     return is_frf_file(path)
 
 
+def _is_drive(path: str) -> bool:
+    from piezoid.excitation.drivefile import is_drive_file
+
+    return is_drive_file(path)
+
+
 @click.command("info")
 @click.argument("path", type=click.Path(dir_okay=False))
 @log_options
@@ -30,7 +36,8 @@ def _is_frf(path: str) -> bool:
 def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **opts: object) -> None:
     """Summarise a log (CSV, instrument export or .mat), an FRF or an artifact (JSON).
 
-    For a log: samples, sample rate, duration, channels and the range of every
+    For a drive file written by ``piezoid excitation``: samples, rate, voltage range
+    and largest slew. For a log: samples, sample rate, duration, channels and the range of every
     signal. For an FRF (freq_hz|w_rad_s, re, im; or a .mat with a frequency vector and
     a response): points, band, peak magnitude and its frequency. For an artifact: kind,
     schema, version and provenance.
@@ -54,6 +61,19 @@ def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **op
             f"{summary['f_min_hz']:.6g}-{summary['f_max_hz']:.6g} Hz",
             f"  peak magnitude {summary['peak_magnitude']:.6g} "
             f"({summary['peak_magnitude_db']:.4g} dB) at {summary['peak_freq_hz']:.6g} Hz",
+        ]
+    elif _is_drive(path):
+        from piezoid.excitation.drivefile import drive_summary, read_drive
+
+        summary = {"file": Path(path).name, **drive_summary(read_drive(path))}
+        chans = ", ".join(summary["channels"]) or "(single)"
+        lo, hi = summary["range_v"]
+        lines = [
+            f"{path}: drive file (piezoid excitation), {summary['n']} samples at "
+            f"{summary['fs_hz']:.6g} Hz ({summary['duration_s']:.6g} s), channels {chans}",
+            f"  u {lo:.6g} to {hi:.6g} V, max |du/dt| {summary['max_slew_v_per_s']:.6g} V/s"
+            + (", stepped sine" if summary["stepped_sine"] else ""),
+            "  no measured output: run it on the stage, then fit the log it records",
         ]
     else:
         from piezoid.data import summarize_log

@@ -10,7 +10,10 @@ import numpy as np
 from piezoid.errors import DataError, ParameterError
 from piezoid.excitation.limits import Drive, _v
 
-__all__ = ["check_drive", "drive_columns", "read_drive"]
+__all__ = ["check_drive", "drive_columns", "drive_summary", "is_drive_file", "read_drive"]
+
+#: First comment line of every drive file ``piezoid excitation`` writes.
+DRIVE_MARK = "piezoid excitation"
 
 
 def drive_columns(drive: Drive) -> tuple[dict[str, np.ndarray], dict[str, str]]:
@@ -91,6 +94,39 @@ def read_drive(
         source=source,
         params={"columns": inputs, "sha256": sha},
     )
+
+
+def is_drive_file(path: str | Path) -> bool:
+    """Whether a CSV is a drive file written by ``piezoid excitation`` (its first comment).
+
+    A drive file has no measured output, so it is summarised as a drive, not as a log.
+    """
+    try:
+        with Path(path).open(encoding="utf-8-sig") as fh:
+            for line in fh:
+                s = line.strip()
+                if s:
+                    return s.startswith("#") and s.lstrip("#").strip().startswith(DRIVE_MARK)
+    except (OSError, UnicodeDecodeError):  # the reader names the problem
+        return False
+    return False
+
+
+def drive_summary(drive: Drive) -> dict[str, Any]:
+    """Samples, rate [Hz], duration [s], channels, range [V] and largest slew [V/s]."""
+    from piezoid.excitation.limits import max_slew
+
+    u2 = drive.u.reshape(drive.t.size, -1)
+    return {
+        "kind": "drive",
+        "n": int(drive.t.size),
+        "fs_hz": drive.fs_hz,
+        "duration_s": float(drive.t.size / drive.fs_hz),
+        "channels": [c for c in drive.channels if c],
+        "range_v": [float(u2.min()), float(u2.max())],
+        "max_slew_v_per_s": max_slew(drive.u, drive.fs_hz),
+        "stepped_sine": drive.frequency_hz is not None,
+    }
 
 
 def check_drive(drive: Drive, stage: Any) -> np.ndarray:

@@ -276,3 +276,27 @@ def test_default_plan_recorded_on_stack_a_is_the_sample_dataset(
     drive = default_plan / f"{name}.drive.csv"
     _ok(runner.invoke(cli, ["simulate", "--drive", str(drive), "-o", str(log)]))
     assert _rows(log) == _rows(DATASETS / "stack-a" / f"{name}.csv")
+
+
+def test_info_summarises_a_drive_file_as_a_drive(runner, tmp_path):
+    out = tmp_path / "d.csv"
+    args = ["excitation", "--signal", "triangle", "--freq", "4", "--duration", "0.5"]
+    r = runner.invoke(cli, [*args, "--low", "10", "--high", "90", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(cli, ["info", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.output)
+    drive = read_drive(out)
+    assert s["kind"] == "drive" and s["n"] == drive.t.size == 2500
+    # the summary is computed from the file as read back: exact
+    assert s["range_v"] == [float(drive.u.min()), float(drive.u.max())]
+    assert s["max_slew_v_per_s"] == max_slew(drive.u, drive.fs_hz)
+    r = runner.invoke(cli, ["info", str(out)])
+    assert "drive file" in r.output and "no measured output" in r.output
+
+
+def test_a_log_without_the_drive_mark_still_needs_an_output(runner, tmp_path):
+    p = tmp_path / "t.csv"
+    p.write_text("# recorded by hand\nt,u\n0,1\n0.001,2\n")
+    r = runner.invoke(cli, ["info", str(p)])
+    assert r.exit_code == 1 and "no output column found" in r.output
