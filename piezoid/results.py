@@ -370,7 +370,7 @@ class PlantFit(_Result):
         """Bode plot of the measured FRF and the fitted model; returns the figure."""
         from piezoid.validate.plots import plot_bode
 
-        return plot_bode(self.frf, self.num, self.den, title=title)
+        return plot_bode(self.frf, self.num, self.den, title=title, delay_s=self.delay_s)
 
 
 @dataclass

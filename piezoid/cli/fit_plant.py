@@ -232,7 +232,9 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
             from piezoid.artifacts import write_atomic
             from piezoid.validate.plots import figure_png, plot_bode
 
-            fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=str(ch or ""))
+            fig = plot_bode(
+                pf.frf, pf.fit.num, pf.fit.den, title=str(ch or ""), delay_s=pf.fit.delay_s
+            )
             write_atomic(path_for(opts["plot"], ch), figure_png(fig))
         for w in pf.warnings:
             note(ctx, f"note: {w}")

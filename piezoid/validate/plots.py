@@ -81,8 +81,12 @@ def figure_png(fig, dpi: int = 110) -> bytes:
     return buf.getvalue()
 
 
-def plot_bode(frf, num, den, *, title: str = ""):
-    """Bode plot of a measured FRF and a fitted model, with the coherence when present."""
+def plot_bode(frf, num, den, *, title: str = "", delay_s: float = 0.0):
+    """Bode plot of a measured FRF and a fitted model, with the coherence when present.
+
+    ``delay_s`` is the model's dead time [s]: its phase ``-ω τ`` is drawn with the model,
+    so a fit with a delay is compared with the data as it was fitted.
+    """
     from piezoid.plant.invfreqs import freqresp
 
     plt = _pyplot()
@@ -90,9 +94,10 @@ def plot_bode(frf, num, den, *, title: str = ""):
     fig, axes = plt.subplots(rows, 1, figsize=(6.4, 2.4 * rows), sharex=True)
     f = frf.freq_hz
     fine = np.geomspace(f.min(), f.max(), 600)
-    model = freqresp(num, den, 2 * np.pi * fine)
+    model = freqresp(num, den, 2 * np.pi * fine) * np.exp(-2j * np.pi * fine * delay_s)
+    label = f"model (dead time {delay_s * 1e6:.4g} µs)" if delay_s > 0 else "model"
     axes[0].semilogx(f, frf.mag_db, ".", color="0.4", ms=3, label=f"measured ({frf.method})")
-    axes[0].semilogx(fine, 20 * np.log10(np.abs(model)), color="C0", lw=1.2, label="model")
+    axes[0].semilogx(fine, 20 * np.log10(np.abs(model)), color="C0", lw=1.2, label=label)
     axes[0].set_ylabel("magnitude [dB]")
     axes[0].legend(fontsize=8)
     phase_m = np.degrees(np.unwrap(np.angle(model)))
@@ -280,7 +285,10 @@ def report_images(
         coh,
         f.get("method", "file"),
     )
-    images["bode.png"] = figure_png(plot_bode(frf, plant_doc["tf"]["num"], plant_doc["tf"]["den"]))
+    tf = plant_doc["tf"]
+    images["bode.png"] = figure_png(
+        plot_bode(frf, tf["num"], tf["den"], delay_s=float(tf.get("delay_s", 0.0) or 0.0))
+    )
     from piezoid.design.butterworth import pattern_poles
 
     designs, patterns = {}, {}

@@ -248,7 +248,13 @@ def pose_images(names, vals, pose, traces, plant_docs, ts) -> dict[str, bytes]:
             f.get("method", ""),
         )
         images[f"bode_{ch}.png"] = figure_png(
-            plot_bode(frf, d["tf"]["num"], d["tf"]["den"], title=ch)
+            plot_bode(
+                frf,
+                d["tf"]["num"],
+                d["tf"]["den"],
+                title=ch,
+                delay_s=float(d["tf"].get("delay_s", 0.0) or 0.0),
+            )
         )
     t = np.arange(pose.shape[0]) * ts
     outs = {name: pose[:, 0] - ep[:, 0] for name, ep in traces.items()}
