@@ -52,7 +52,8 @@ def run_pose_validation(
     ----------
     channels : list of dict
         Per actuator (PEA1, PEA2, PEA3 order): ``plant`` (num, den), ``controllers``
-        (artifacts), ``hysteresis`` and ``feedforward`` (models or None).
+        (artifacts), ``hysteresis`` and ``feedforward`` (models or None), and optionally
+        ``delay_s``, the plant's dead time [s] (simulated in every loop).
     pose : ndarray, shape (n, 3)
         Δz [µm], θx [rad], θy [rad].
 
@@ -81,6 +82,7 @@ def run_pose_validation(
                 noise_rms=noise_rms,
                 seed=seed + i,
                 channel=i,
+                delay_s=float(ch.get("delay_s", 0.0)),
             )
         )
     common = [c for c in vals[0].config_names if all(c in v.traces["pose"] for v in vals)]

@@ -181,6 +181,7 @@ def run_pose_report(
     from piezoid.artifacts import load_artifact, make_artifact
     from piezoid.data import read_pose
     from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.plant.identify import plant_delay
     from piezoid.registry import hysteresis_spec
     from piezoid.validate.pose import (
         default_pose,
@@ -225,6 +226,7 @@ def run_pose_report(
         per.append(
             {
                 "plant": (pdoc["tf"]["num"], pdoc["tf"]["den"]),
+                "delay_s": plant_delay(pdoc),
                 "controllers": cs,
                 "hysteresis": fwd,
                 "feedforward": inv,

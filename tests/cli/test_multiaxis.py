@@ -194,3 +194,24 @@ class _Gain:
 
     def predict(self, x, dt=None):
         return np.asarray(x) * self.k
+
+
+def test_pose_validation_simulates_each_plants_dead_time(work, tmp_path):
+    """A dead time in the plant artifacts changes the pose loops (it used to be dropped)."""
+    rmse = {}
+    for tau in (0.0, 300e-6):
+        args = ["validate", "-o", tmp_path / f"r{tau}.html"]
+        for ch in CHANNELS:
+            doc = load_artifact(work / f"p.{ch}.json", "plant-model")
+            doc["tf"]["delay_s"] = tau
+            p = tmp_path / f"p{tau}.{ch}.json"
+            p.write_text(json.dumps(doc))
+            args += ["--plant", p, "--controller", work / f"c.{ch}.json"]
+            args += ["--hysteresis", work / f"h.{ch}.json"]
+        r = run(*args)
+        assert r.exit_code == 0, r.output
+        rep = load_artifact(tmp_path / f"r{tau}.json", "report")
+        rmse[tau] = rep["pose"]["pavpf + feedforward"]["dz_rmse_um"]
+    # 300 us of dead time (1.5 samples at 5 kHz) in a PAVPF loop worsens tracking visibly
+    # (measured 0.083 -> 0.116 um dz RMSE); without it the two runs are identical
+    assert rmse[300e-6] > 1.2 * rmse[0.0], rmse
