@@ -458,7 +458,7 @@ def _creep(x: np.ndarray, dt: float, c: Creep) -> np.ndarray:
     for k_i, tau in zip(c.gains, c.taus_s, strict=True):
         a = np.exp(-dt / tau)
         # ZOH-exact first-order lag, at rest at x[0]
-        z, _ = lfilter([0.0, 1.0 - a], [1.0, -a], x, zi=[a * x[0]])
+        z, _ = lfilter([0.0, 1.0 - a], [1.0, -a], x, zi=[x[0]])
         w += k_i * z
     return w
 

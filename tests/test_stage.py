@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -93,3 +94,18 @@ def test_stage_files(tmp_path):
         stage_from_dict({"actuators": [{"num": [1.0], "den": [1.0, -1.0]}]})
     with pytest.raises(ParameterError, match=r"unknown built-in stage|no such stage file"):
         load_stage("stack-z")
+
+
+@pytest.mark.parametrize("u0", [0.0, 40.0, 120.0])
+def test_a_constant_drive_leaves_the_stage_at_rest(u0):
+    """The creep lags start at rest under the first voltage: no drift under a constant drive.
+
+    (They used to start at exp(-dt/tau) times the rest value, a creep transient of up to
+    2 % of the creep gain at t = 0 for a 10 ms lag.)
+    """
+    d = json.loads((Path(__file__).parent / "data" / "stage_r400.json").read_text())
+    d["actuators"][0]["creep"] = {"gains": [0.03, 0.02], "taus_s": [0.01, 1.0]}
+    st = stage_from_dict({**d, "noise_rms_um": 0.0})
+    res = simulate(st, np.full(4000, u0), 5000.0)
+    # noise-free and at rest: every sample equals the first to float rounding
+    assert_allclose(res.y_true[:, 0], res.y_true[0, 0], rtol=1e-12, atol=1e-12)
