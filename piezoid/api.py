@@ -715,7 +715,7 @@ def _save_plant(
         from piezoid.artifacts import write_atomic
         from piezoid.validate.plots import figure_png, plot_bode
 
-        fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=title)
+        fig = plot_bode(pf.frf, pf.fit.num, pf.fit.den, title=title, delay_s=pf.fit.delay_s)
         write_atomic(paths["plot"], figure_png(fig))
 
 
