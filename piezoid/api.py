@@ -1168,12 +1168,24 @@ def validate(
     noise_rms: float = 0.015,
     seed: int = 0,
     criteria: dict[str, float] | None = None,
+    feedback_ts: float | None = None,
+    pose: str | Path | None = None,
+    l_mm: float = 89.0,
+    h_mm: float = 77.0,
+    ptp: str | Sequence[float] | None = None,
+    settle_band: float = 0.025,
+    gains: str | dict[str, float] | None = None,
 ) -> Validation:
     """Simulate the closed loops and build the report (``piezoid validate``).
 
+    One plant with a finite DC gain: feedforward, each controller and each with the
+    feedforward on the standard references. Several plants (or ``pose``): the
+    three-actuator stage, per actuator and in pose. A type-1 plant (a walking stage):
+    point-to-point moves shaped by fhan and a sine, without hysteresis.
+
     Parameters
     ----------
-    plant : PlantFit or path
+    plant : PlantFit or path, or a sequence of them (one per actuator)
     controllers : sequence of Design or path
     hysteresis : sequence of HysteresisFit or path
         Forward model (the simulated actuator) and inverse (the feedforward).
@@ -1187,12 +1199,82 @@ def validate(
         Sensor-noise seed.
     criteria : dict, optional
         ``max_rmse``, ``max_error``, ``max_mean_error`` [µm].
+    feedback_ts : float, optional
+        Slower feedback period [s] of the multirate comparison (default 5 x the plant's).
+    pose : path, optional
+        Pose reference CSV (t, dz [µm], theta_x, theta_y [mrad]) for a three-actuator
+        stage.
+    l_mm, h_mm : float
+        Stage geometry [mm] of the pose report.
+    ptp : str or sequence of float, optional
+        Point-to-point moves [µm] of a type-1 plant (``"1,10,100"`` or numbers).
+    settle_band : float
+        Settling band [µm] of those moves.
+    gains : str or dict, optional
+        Extra gains simulated on a type-1 plant (``kp=...,ki=...``, see ``--gains``).
+
+    Several plants, a pose or a type-1 plant need artifact paths (the reports name
+    the files).
 
     Returns
     -------
     Validation
         ``.save("report.html")`` writes the HTML and ``report.json``.
     """
+    plants = list(plant) if isinstance(plant, (list, tuple)) else [plant]
+    crit = dict(criteria or {})
+
+    def paths(items: Sequence[Any], what: str) -> list[str]:
+        if not all(isinstance(x, (str, Path)) for x in items):
+            raise ParameterError(f"this report needs the {what} as artifact paths")
+        return [str(x) for x in items]
+
+    if pose is not None or len(plants) > 1:
+        from piezoid.validate.run import run_pose_report
+
+        doc, html = run_pose_report(
+            plant_paths=paths(plants, "plants"),
+            controller_paths=paths(controllers, "controllers"),
+            hysteresis_paths=paths(hysteresis, "hysteresis models"),
+            pose_path=None if pose is None else str(pose),
+            stage=stage,
+            noise_rms=noise_rms,
+            seed=seed,
+            criteria=crit,
+            l_mm=l_mm,
+            h_mm=h_mm,
+        )
+        return Validation(doc, html=html)
+    first = plants[0]
+    if isinstance(first, (str, Path)):
+        from piezoid.validate.type1 import is_type1_plant
+
+        plant_doc = _plant(first).doc
+        if is_type1_plant(plant_doc):
+            return _validate_walking(
+                str(first), controllers, hysteresis, stage, reference, noise_rms, seed, crit,
+                ptp, settle_band, gains,
+            )  # fmt: skip
+        for name, value in (("ptp", ptp), ("gains", gains)):
+            if value:
+                raise ParameterError(
+                    f"--{name} is for type-1 (walking-stage) plants; {first} has a finite DC gain"
+                )
+        if all(isinstance(x, (str, Path)) for x in [*controllers, *hysteresis]):
+            from piezoid.validate.run import run_report
+
+            doc, html = run_report(
+                plant_path=str(first),
+                controller_paths=[str(c) for c in controllers],
+                hysteresis_paths=[str(h) for h in hysteresis],
+                stage=stage,
+                reference_path=None if reference is None else str(reference),
+                noise_rms=noise_rms,
+                seed=seed,
+                criteria=crit,
+                feedback_ts=feedback_ts,
+            )
+            return Validation(doc, html=html)
     from piezoid.validate.run import report_from_documents
 
     def typed(x: Any, cls: type) -> Any:
@@ -1201,7 +1283,7 @@ def validate(
             raise ParameterError(f"expected a {cls.__name__}, got {type(out).__name__}")
         return out
 
-    pl = typed(plant, PlantFit)
+    pl = typed(first, PlantFit)
     cs = [typed(c, Design) for c in controllers]
     hs = [typed(h, HysteresisFit) for h in hysteresis]
     doc, html = report_from_documents(
@@ -1217,7 +1299,57 @@ def validate(
         reference_path=None if reference is None else str(reference),
         noise_rms=noise_rms,
         seed=seed,
-        criteria=dict(criteria or {}),
+        criteria=crit,
+        feedback_ts=feedback_ts,
+    )
+    return Validation(doc, html=html)
+
+
+def _no_paths(what: str) -> Any:
+    raise ParameterError(f"this report needs the {what} as artifact paths")
+
+
+def _validate_walking(
+    plant_path: str,
+    controllers: Sequence[Any],
+    hysteresis: Sequence[Any],
+    stage: str | None,
+    reference: Any,
+    noise_rms: float,
+    seed: int,
+    criteria: dict[str, float],
+    ptp: str | Sequence[float] | None,
+    settle_band: float,
+    gains: str | dict[str, float] | None,
+) -> Validation:
+    """The type-1 (walking stage) report: no hysteresis, PTP moves and the sine."""
+    from piezoid.validate.type1 import parse_gains, run_walking_report
+
+    if hysteresis:
+        raise ParameterError(
+            f"{plant_path} is a type-1 (walking) plant, validated without hysteresis: "
+            "drop --hysteresis"
+        )
+    moves = None
+    if ptp:
+        try:
+            items = str(ptp).split(",") if isinstance(ptp, str) else list(ptp)
+            moves = tuple(float(v) for v in items if str(v).strip())
+        except ValueError:
+            raise ParameterError(f"--ptp must be numbers of um, got {ptp!r}") from None
+    doc, html = run_walking_report(
+        plant_path=plant_path,
+        controller_paths=[str(c) for c in controllers if isinstance(c, (str, Path))]
+        if all(isinstance(c, (str, Path)) for c in controllers)
+        else _no_paths("controllers"),
+        gains=parse_gains(gains) if isinstance(gains, str) and gains else (gains or None),
+        stage=stage,
+        reference_path=None if reference is None else str(reference),
+        moves_um=moves,
+        band_um=settle_band,
+        noise_rms=noise_rms,
+        seed=seed,
+        criteria=criteria,
     )
     return Validation(doc, html=html)
 

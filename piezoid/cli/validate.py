@@ -128,98 +128,32 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
             stage_file,
         ],
     )
-    from piezoid.validate.run import run_pose_report, run_report
+    from piezoid.api import validate
 
     criteria = {
         k: v
         for k, v in (("max_rmse", opts["max_rmse"]), ("max_error", opts["max_error"]))
         if v is not None
     }
-    if opts["pose_path"] or len(opts["plant_paths"]) > 1:
-        doc, html_text = run_pose_report(
-            plant_paths=list(opts["plant_paths"]),
-            controller_paths=list(opts["controller_paths"]),
-            hysteresis_paths=list(opts["hysteresis_paths"]),
-            pose_path=opts["pose_path"],
-            stage=opts["stage"],
-            noise_rms=opts["noise"],
-            seed=opts["seed"],
-            criteria=criteria,
-            l_mm=opts["l_mm"],
-            h_mm=opts["h_mm"],
-        )
-        _finish(ctx, opts, doc, html_text, out_json)
-        return
-    if _walking(ctx, opts, criteria, out_json):
-        return
-    doc, html_text = run_report(
-        plant_path=opts["plant_paths"][0],
-        controller_paths=list(opts["controller_paths"]),
-        hysteresis_paths=list(opts["hysteresis_paths"]),
+    report = validate(
+        list(opts["plant_paths"]),
+        list(opts["controller_paths"]),
+        hysteresis=list(opts["hysteresis_paths"]),
         stage=opts["stage"],
-        reference_path=opts["reference_path"],
+        reference=opts["reference_path"],
         noise_rms=opts["noise"],
         seed=opts["seed"],
         criteria=criteria,
         feedback_ts=opts["feedback_ts"],
+        pose=opts["pose_path"],
+        l_mm=opts["l_mm"],
+        h_mm=opts["h_mm"],
+        ptp=opts["ptp"],
+        settle_band=opts["settle_band"],
+        gains=opts["gains"],
     )
-    _finish(ctx, opts, doc, html_text, out_json)
-
-
-def _walking(
-    ctx: click.Context, opts: dict[str, Any], criteria: dict[str, float], out_json: str
-) -> bool:
-    """The type-1 (walking stage) path: no hysteresis, PTP moves and the sine; True if taken."""
-    from piezoid.artifacts import load_artifact
-    from piezoid.errors import ParameterError
-    from piezoid.validate.type1 import is_type1_plant, parse_gains, run_walking_report
-
-    plant_path = opts["plant_paths"][0]
-    if not is_type1_plant(load_artifact(plant_path, "plant-model")):
-        for name in ("ptp", "gains"):
-            if opts[name]:
-                raise ParameterError(
-                    f"--{name} is for type-1 (walking-stage) plants; {plant_path} has a finite "
-                    "DC gain"
-                )
-        return False
-    if opts["hysteresis_paths"]:
-        raise ParameterError(
-            f"{plant_path} is a type-1 (walking) plant, validated without hysteresis: "
-            "drop --hysteresis"
-        )
-    moves = None
-    if opts["ptp"]:
-        try:
-            moves = tuple(float(v) for v in str(opts["ptp"]).split(",") if v.strip())
-        except ValueError:
-            raise ParameterError(f"--ptp must be numbers of um, got {opts['ptp']!r}") from None
-    doc, html_text = run_walking_report(
-        plant_path=plant_path,
-        controller_paths=list(opts["controller_paths"]),
-        gains=parse_gains(opts["gains"]) if opts["gains"] else None,
-        stage=opts["stage"],
-        reference_path=opts["reference_path"],
-        moves_um=moves,
-        band_um=opts["settle_band"],
-        noise_rms=opts["noise"],
-        seed=opts["seed"],
-        criteria=criteria,
-    )
-    _finish(ctx, opts, doc, html_text, out_json)
-    return True
-
-
-def _finish(
-    ctx: click.Context, opts: dict[str, Any], doc: dict[str, Any], html_text: str, out_json: str
-) -> None:
-    """Write report.json and report.html, print the summary, exit 3 on failed criteria."""
-    from piezoid.artifacts import save_artifact, write_atomic
-    from piezoid.errors import AcceptanceError
-
-    save_artifact(out_json, doc)
-    write_atomic(opts["output"], html_text)
-    s = doc["summary"]
+    report.save(opts["output"])
+    s = report.summary
     if opts["as_json"]:
         echo_json({"report": opts["output"], "json": out_json, "summary": s})
     else:
@@ -229,6 +163,8 @@ def _finish(
         for c in s["criteria"]:
             click.echo(f"  {c}")
     if not s["pass"]:
+        from piezoid.errors import AcceptanceError
+
         note(ctx, "acceptance criteria failed")
         raise AcceptanceError(
             "acceptance criteria failed: " + "; ".join(c for c in s["criteria"] if "FAIL" in c)
