@@ -31,12 +31,14 @@ _LAZY: dict[str, str] = {
     "fit_plant_all": "piezoid.api",
     "design_controller": "piezoid.api",
     "design_controller_all": "piezoid.api",
+    "label_plants": "piezoid.api",
     "pipeline": "piezoid.api",
     "load": "piezoid.results",
     "HysteresisFit": "piezoid.results",
     "PlantFit": "piezoid.results",
     "Design": "piezoid.results",
     "Validation": "piezoid.results",
+    "Compensation": "piezoid.results",
     "Log": "piezoid.data",
 }
 

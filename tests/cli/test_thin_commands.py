@@ -1,0 +1,168 @@
+"""Each command parses its options, calls one API function and prints what it returns.
+
+The API function is wrapped by a spy: the test fails if a command stops calling it (and
+so grew its own fitting again), calls it twice, or hands it other option values than
+the ones parsed. The spy then alters one number of the result, and the printed table
+must show the altered number: the command prints the API's result, it does not compute
+its own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from click.testing import CliRunner
+
+from piezoid import api
+from piezoid.cli.main import cli
+
+STAGE_B = Path(__file__).parents[1] / "data" / "stage_b.json"
+
+
+def _run(*args: str) -> Any:
+    r = CliRunner().invoke(cli, [str(a) for a in args])
+    assert r.exit_code == 0, r.output
+    return r
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory) -> dict[str, Path]:
+    """Short logs of a made-up stage (tests/data/stage_b.json, not the sample stage)."""
+    d = tmp_path_factory.mktemp("thin")
+    st = str(STAGE_B)
+    out = {"hyst": d / "two_tone.csv", "held": d / "sine.csv", "noise": d / "noise.csv"}
+    _run("simulate", "--stage", st, "--signal", "two-tone", "--duration", "1", "-o", out["hyst"])
+    _run("simulate", "--stage", st, "--signal", "sine", "--freq", "5", "--duration", "0.6",
+         "-o", out["held"])  # fmt: skip
+    _run("simulate", "--stage", st, "--signal", "noise", "--duration", "1", "--fs", "10000",
+         "-o", out["noise"])  # fmt: skip
+    return out
+
+
+def _spy(monkeypatch, name: str, alter=None) -> list[tuple[tuple, dict]]:
+    real = getattr(api, name)
+    calls: list[tuple[tuple, dict]] = []
+
+    def wrapper(*args, **kwargs):
+        calls.append((args, kwargs))
+        out = real(*args, **kwargs)
+        return alter(out) if alter else out
+
+    monkeypatch.setattr(api, name, wrapper)
+    return calls
+
+
+def test_fit_hysteresis_calls_fit_hysteresis_all_once(monkeypatch, logs, tmp_path):
+    def alter(done):
+        next(iter(done.values()))[0].doc["metrics"]["train"]["rmse"] = 123.456
+        return done
+
+    calls = _spy(monkeypatch, "fit_hysteresis_all", alter)
+    r = _run("fit-hysteresis", logs["hyst"], "--model", "mpi", "--operators", "7",
+             "--deadzones", "5", "--direction", "both", "--seed", "3", "--score-all",
+             "--train-range", "0:0.8", "--validate", logs["held"], "--no-refine",
+             "-o", tmp_path / "m.json")  # fmt: skip
+    assert len(calls) == 1
+    (log, model, direction), kw = calls[0]
+    assert (model, direction, log.source) == ("mpi", "both", "two_tone.csv")
+    assert kw["n_operators"] == 7 and kw["n_deadzones"] == 5 and kw["refine"] is False
+    assert kw["seed"] == 3 and kw["score_all"] is True and kw["train_range"] == (0.0, 0.8)
+    assert [v.source for v in kw["validate"]] == ["sine.csv"] and kw["channel"] is None
+    assert kw["outputs"](None) == {
+        "forward": str(tmp_path / "m.json"),
+        "inverse": str(tmp_path / "m.inverse.json"),
+    }
+    # the table shows the API's (altered) training RMSE
+    assert "    123.5 " in r.output.splitlines()[2]
+    assert (tmp_path / "m.json").exists() and (tmp_path / "m.inverse.json").exists()
+
+
+def test_fit_plant_calls_fit_plant_all_once(monkeypatch, logs, tmp_path):
+    def alter(done):
+        next(iter(done.values())).doc["dc_gain"] = 42.5
+        return done
+
+    calls = _spy(monkeypatch, "fit_plant_all", alter)
+    r = _run("fit-plant", logs["noise"], "--nb", "1", "--na", "2", "--band", "5:2000",
+             "--weights", "ones", "--delay", "auto", "--iter", "20", "-o",
+             tmp_path / "p.json")  # fmt: skip
+    assert len(calls) == 1
+    (src, nb, na), kw = calls[0]
+    assert (src.source, nb, na) == ("noise.csv", 1, 2)
+    assert kw["band_hz"] == (5.0, 2000.0) and kw["weights"] == "ones"
+    assert kw["delay"] == "auto" and kw["max_iter"] == 20 and kw["name"] == str(logs["noise"])
+    assert "DC gain 42.5;" in r.output
+
+
+def test_design_controller_calls_design_controller_all_once(monkeypatch, logs, tmp_path):
+    plant = tmp_path / "p.json"
+    api.fit_plant(logs["noise"]).save(plant)
+
+    def alter(done):
+        next(iter(done.values()))["pid"].doc["gains"]["kp"] = 7.25
+        return done
+
+    calls = _spy(monkeypatch, "design_controller_all", alter)
+    r = _run("design-controller", plant, "--method", "pid", "--vmin", "-5", "--vmax", "100",
+             "--ts", "2e-4", "-o", tmp_path / "c.json")  # fmt: skip
+    assert len(calls) == 1
+    (plants, methods), kw = calls[0]
+    assert list(methods) == ["pid"] and [p.path for p in plants.values()] == [str(plant)]
+    assert kw["v_range"] == (-5.0, 100.0) and kw["ts"] == 2e-4
+    assert "kp 7.25" in r.output
+
+
+def test_compare_hysteresis_calls_compare_hysteresis_once(monkeypatch, logs):
+    def alter(doc):
+        doc["models"][0]["train"]["rmse"] = 98.7
+        return doc
+
+    calls = _spy(monkeypatch, "compare_hysteresis", alter)
+    r = _run("compare-hysteresis", logs["hyst"], "--models", "pi,mpi", "--epochs", "7",
+             "--seed", "2", "--validate", logs["held"], "--score-all")  # fmt: skip
+    assert len(calls) == 1
+    (log, models, direction), kw = calls[0]
+    assert (log.source, models, direction) == ("two_tone.csv", ["pi", "mpi"], "forward")
+    assert kw["epochs"] == 7 and kw["seed"] == 2 and kw["score_all"] is True
+    assert "   98.7 /" in r.output
+
+
+def test_compensate_calls_compensate_once(monkeypatch, logs, tmp_path):
+    model = tmp_path / "h.json"
+    api.fit_hysteresis(logs["hyst"]).save(model)
+
+    def alter(comp):
+        comp.summary["n"] = 31337
+        return comp
+
+    calls = _spy(monkeypatch, "compensate", alter)
+    r = _run("compensate", model, logs["held"], "--vmin", "1", "--vmax", "120", "--seed", "4",
+             "-o", tmp_path / "ff.csv")  # fmt: skip
+    assert len(calls) == 1
+    (m, ref), kw = calls[0]
+    assert (m, ref) == (str(model), str(logs["held"]))
+    assert kw["v_range"] == (1.0, 120.0) and kw["seed"] == 4 and kw["stage"] is None
+    assert "31337 samples" in r.output
+
+
+def test_validate_calls_validate_once(monkeypatch, logs, tmp_path):
+    plant, ctl = tmp_path / "p.json", tmp_path / "pid.json"
+    pl = api.fit_plant(logs["noise"])
+    pl.save(plant)
+    api.design_controller(pl, method="pid").save(ctl)
+
+    def alter(report):
+        report.doc["summary"]["items"] = {"made-up item": 0.5}
+        return report
+
+    calls = _spy(monkeypatch, "validate", alter)
+    r = _run("validate", "--plant", plant, "--controller", ctl, "--noise", "0.02",
+             "--seed", "5", "--max-rmse", "1.0", "-o", tmp_path / "r.html")  # fmt: skip
+    assert len(calls) == 1
+    (plants, controllers), kw = calls[0]
+    assert plants == [str(plant)] and controllers == [str(ctl)]
+    assert kw["noise_rms"] == 0.02 and kw["seed"] == 5 and kw["criteria"] == {"max_rmse": 1.0}
+    assert "  made-up item: 0.5" in r.output
+    assert (tmp_path / "r.json").exists() and (tmp_path / "r.html").exists()
