@@ -512,7 +512,7 @@ def fit_plant(
     )[None]
 
 
-def _parse_delay(delay: float | str) -> float | str | None:
+def parse_delay(delay: float | str) -> float | str | None:
     """``delay=``: None (no dead time), ``"auto"``, or seconds (finite, >= 0)."""
     low = str(delay).strip().lower()
     if low in ("none", "0"):
@@ -522,7 +522,9 @@ def _parse_delay(delay: float | str) -> float | str | None:
     try:
         tau = float(low)
     except ValueError:
-        raise ParameterError(f"delay must be none, auto or seconds, got {delay!r}") from None
+        raise ParameterError(
+            f"delay must be none, auto or a number of seconds, got {delay!r}"
+        ) from None
     if not (0 <= tau < float("inf")):
         raise ParameterError(f"delay must be a finite number of seconds >= 0, got {delay!r}")
     return tau
@@ -590,7 +592,7 @@ def fit_plant_all(
         "max_iter": max_iter,
         "tol": tol,
         "allow_unstable": allow_unstable,
-        "delay": _parse_delay(delay),
+        "delay": parse_delay(delay),
         "delay_text": str(delay),
         "bootstrap": bootstrap,
         "level": level,

@@ -45,28 +45,34 @@ def compensate_cmd(ctx: click.Context, model_path: str, ref_path: str, **opts: A
         overwrite=opts["overwrite"],
         inputs=[*model_path.split(","), ref_path, opts["stage"]],
     )
-    if opts["pose"]:
-        _compensate_pose(ctx, model_path, ref_path, opts)
-        return
-    from piezoid.api import compensate
+    from piezoid.api import compensate, compensate_pose
 
-    comp = compensate(
-        model_path,
-        ref_path,
-        v_range=(opts["vmin"], opts["vmax"]),
-        stage=opts["stage"],
-        seed=opts["seed"],
-        time_col=opts["time_col"],
-        ref_col=opts["ref_col"],
-        fs=opts["fs"],
-        report=lambda message: note(ctx, message),
-    )
+    common = {
+        "v_range": (opts["vmin"], opts["vmax"]),
+        "stage": opts["stage"],
+        "seed": opts["seed"],
+        "fs": opts["fs"],
+        "report": lambda message: note(ctx, message),
+    }
+    if opts["pose"]:
+        paths = [p for p in model_path.split(",") if p]
+        geometry = {"l_mm": opts["l_mm"], "h_mm": opts["h_mm"]}
+        comp = compensate_pose(paths, ref_path, **geometry, **common)
+    else:
+        columns = {"time_col": opts["time_col"], "ref_col": opts["ref_col"]}
+        comp = compensate(model_path, ref_path, **columns, **common)
     summary: dict[str, Any] = {"output": opts["output"], **comp.summary}
     comp.save(opts["output"])
     if opts["as_json"]:
         echo_json(summary)
-        return
-    click.echo(f"wrote {opts['output']}: {summary['n']} samples of feedforward voltage")
+    elif opts["pose"]:
+        _print_pose(summary, opts["stage"])
+    else:
+        _print(summary)
+
+
+def _print(summary: dict[str, Any]) -> None:
+    click.echo(f"wrote {summary['output']}: {summary['n']} samples of feedforward voltage")
     if "open_loop" in summary:
         ol = summary["open_loop"]
         click.echo(
@@ -82,36 +88,15 @@ def _pct(value: float | None, digits: int) -> str:
     return "n/a" if value is None else f"{value:.{digits}f} %"
 
 
-def _compensate_pose(
-    ctx: click.Context, model_paths: str, pose_path: str, opts: dict[str, Any]
-) -> None:
-    """Three inverse models, one pose trajectory: the three actuators' feedforward."""
-    from piezoid.api import compensate_pose
-
-    comp = compensate_pose(
-        [p for p in model_paths.split(",") if p],
-        pose_path,
-        v_range=(opts["vmin"], opts["vmax"]),
-        stage=opts["stage"],
-        seed=opts["seed"],
-        l_mm=opts["l_mm"],
-        h_mm=opts["h_mm"],
-        fs=opts["fs"],
-        report=lambda message: note(ctx, message),
-    )
-    summary: dict[str, Any] = {"output": opts["output"], **comp.summary}
-    comp.save(opts["output"])
-    if opts["as_json"]:
-        echo_json(summary)
-        return
+def _print_pose(summary: dict[str, Any], stage: str | None) -> None:
     names = summary["actuators"]
     click.echo(
-        f"wrote {opts['output']}: feedforward for {', '.join(names)} ({summary['n']} samples)"
+        f"wrote {summary['output']}: feedforward for {', '.join(names)} ({summary['n']} samples)"
     )
     if "pose_rmse" in summary:
         pr = summary["pose_rmse"]
         per = ", ".join(f"{n} {v:.4g} um" for n, v in summary["actuators_rmse_um"].items())
         click.echo(
-            f"  open loop on {opts['stage']}: RMSE {per}; dz {pr['dz_um']:.4g} um, "
+            f"  open loop on {stage}: RMSE {per}; dz {pr['dz_um']:.4g} um, "
             f"theta_x {pr['theta_x_mrad']:.4g} mrad, theta_y {pr['theta_y_mrad']:.4g} mrad"
         )

@@ -187,22 +187,13 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
 
 def _parse_delay(text: str) -> float | str | None:
     """``--delay``: none, auto, or a number of seconds (finite, >= 0)."""
-    low = text.strip().lower()
-    if low in ("none", "0"):
-        return None
-    if low == "auto":
-        return "auto"
+    from piezoid.api import parse_delay
+    from piezoid.errors import ParameterError
+
     try:
-        tau = float(low)
-    except ValueError:
-        raise click.BadParameter(
-            f"must be none, auto or a number of seconds, got {text!r}", param_hint="--delay"
-        ) from None
-    if not (tau >= 0 and tau < float("inf")):
-        raise click.BadParameter(
-            f"must be a finite number of seconds >= 0, got {text!r}", param_hint="--delay"
-        )
-    return tau
+        return parse_delay(text)
+    except ParameterError as exc:
+        raise click.BadParameter(str(exc).removeprefix("delay "), param_hint="--delay") from None
 
 
 def _json_entry(ch: str | None, doc: dict[str, Any], output: str | None) -> dict[str, Any]:
