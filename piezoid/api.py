@@ -243,9 +243,10 @@ def fit_hysteresis_all(
     directions = ["forward", "inverse"] if direction == "both" else [direction]
     check_bootstrap(bootstrap, level)
     lg = _as_log(log)
+    held = [_as_log(v) for v in validate]
     if channel not in (None, "all"):
         lg = lg.channel(channel)
-    held = [_as_log(v) for v in validate]
+        held = [v.channel(channel) if v.n_channels > 1 else v for v in held]
     options = {
         "model": model,
         "directions": directions,

@@ -54,6 +54,12 @@ def test_fit_hysteresis_all_is_the_command_and_the_one_channel_fit(ttp, tmp_path
         # the one-channel, one-direction function on that channel: the same artifact
         one = pz.fit_hysteresis(log.channel(ch), "pi", "inverse")
         assert one.to_artifact() == fits[1].to_artifact()
+    # one named channel, its held-out log split alike
+    named = pz.fit_hysteresis_all(log, "pi", channel="PEA3", validate=[log])[None][0]
+    assert named.provenance["channels"] == ["PEA3"]
+    assert named.metrics["validation"][0]["metrics"]["rmse"] == pytest.approx(
+        done["PEA3"][0].metrics["train"]["rmse"], rel=0.05
+    )  # the training log itself, scored after the wiping-out start: close to the train RMSE
 
 
 def test_fit_plant_all_is_the_command(ttp, tmp_path):
