@@ -22,15 +22,23 @@ __version__ = "0.1.0"
 #: public name -> module that defines it
 _LAZY: dict[str, str] = {
     "read_log": "piezoid.api",
+    "compensate": "piezoid.api",
+    "compensate_pose": "piezoid.api",
+    "compare_hysteresis": "piezoid.api",
     "fit_hysteresis": "piezoid.api",
+    "fit_hysteresis_all": "piezoid.api",
     "fit_plant": "piezoid.api",
+    "fit_plant_all": "piezoid.api",
     "design_controller": "piezoid.api",
+    "design_controller_all": "piezoid.api",
+    "label_plants": "piezoid.api",
     "pipeline": "piezoid.api",
     "load": "piezoid.results",
     "HysteresisFit": "piezoid.results",
     "PlantFit": "piezoid.results",
     "Design": "piezoid.results",
     "Validation": "piezoid.results",
+    "Compensation": "piezoid.results",
     "Log": "piezoid.data",
 }
 

@@ -20,6 +20,7 @@ from typing import Any
 from piezoid.errors import ParameterError
 
 __all__ = [
+    "Compensation",
     "Design",
     "HysteresisFit",
     "PlantFit",
@@ -176,6 +177,16 @@ class _Result:
         """The file name other artifacts record for this one (empty when never saved)."""
         return Path(self.path).name if self.path else ""
 
+    @property
+    def uncertainty(self) -> dict[str, Any] | None:
+        """Bootstrap intervals (``bootstrap=N``; ``bootstrap_plant=True`` for a design).
+
+        ``params`` maps each parameter to ``{"low", "high"}`` (in its own unit; vectors
+        element by element) at coverage ``level``; ``n`` replicates from ``seed``.
+        None when no bootstrap was asked for.
+        """
+        return self.doc.get("uncertainty")
+
 
 @dataclass
 class HysteresisFit(_Result):
@@ -189,6 +200,8 @@ class HysteresisFit(_Result):
     predictor: Any = None
     train_log: Any = None
     held_out: list[Any] = field(default_factory=list)
+    #: The library fit (:class:`piezoid.hysteresis.fitting.HysteresisFit`) when fresh.
+    fit: Any = None
 
     @property
     def model(self) -> str:
@@ -370,7 +383,7 @@ class PlantFit(_Result):
         """Bode plot of the measured FRF and the fitted model; returns the figure."""
         from piezoid.validate.plots import plot_bode
 
-        return plot_bode(self.frf, self.num, self.den, title=title)
+        return plot_bode(self.frf, self.num, self.den, title=title, delay_s=self.delay_s)
 
 
 @dataclass
@@ -447,6 +460,33 @@ class Validation(_Result):
         write_atomic(html_path, self.html)
         self.path = str(json_path)
         return html_path
+
+
+@dataclass
+class Compensation:
+    """Feedforward drive from an inverse hysteresis model (``piezoid compensate``).
+
+    Not an artifact: a CSV log of time [s], reference [µm] and drive [V] columns.
+    """
+
+    #: Column name -> samples, in file order (``t_s``, ``ref_um``, ``u_V`` or per actuator).
+    columns: dict[str, Any]
+    #: Sample counts, clamping counts and, with a stage, the open-loop check.
+    summary: dict[str, Any]
+    #: The header comment line of the CSV.
+    comment: str = ""
+
+    def save(self, path: str | Path) -> Path:
+        """Write the CSV atomically (10 significant digits); returns the path."""
+        from piezoid.data import write_log
+
+        write_log(
+            path,
+            self.columns,
+            dict.fromkeys(self.columns, "%.10g"),
+            comments=[self.comment] if self.comment else [],
+        )
+        return Path(path)
 
 
 _KIND_CLASS = {
