@@ -39,6 +39,8 @@ K2_TS_GRID = (0.25, 0.5)
 K1_GRID = (0.15, 0.5, 1.0)
 KI_GRID = (0.1, 0.3)
 BETA_GRID = (0.1, 1.0)
+#: Candidate disturbance-observer bandwidths omega_o / omega_m (0: no observer).
+OMEGA_O_GRID = (0.1, 0.3)
 
 
 def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
@@ -49,8 +51,13 @@ def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range)
     return float(np.max(np.abs(d)))
 
 
-def _bs_doc(second: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
-    return {"method": "backstepping", "gains": g, "extra": {"second_order": second}}
+def _bs_doc(second: dict[str, float], g: dict[str, float], full_plant) -> dict[str, Any]:
+    fp = {"num": list(full_plant[0]), "den": list(full_plant[1])}
+    return {
+        "method": "backstepping",
+        "gains": g,
+        "extra": {"second_order": second, "full_plant": fp},
+    }
 
 
 def design_backstepping(
@@ -83,13 +90,22 @@ def design_backstepping(
     wm = second["omega_m"]
     bound = _model_error_bound(second, full_plant, ts, v_range)
     cands = [
-        {"k1": float(a), "k2": float(k2), "ki": float(c * a * a), "beta": float(b * bound)}
+        {
+            "k1": float(a),
+            "k2": float(k2),
+            "ki": float(c * a * a),
+            "beta": float(b * bound),
+            "omega_o": float(o * wm),
+        }
+        for o in OMEGA_O_GRID
         for k2 in (h / ts for h in K2_TS_GRID)
         for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
         for c in KI_GRID
         for b in BETA_GRID
     ]
-    g, cost, n = tune_by_tracking(lambda g: _bs_doc(second, g), cands, full_plant, ts, v_range)
+    g, cost, n = tune_by_tracking(
+        lambda g: _bs_doc(second, g, full_plant), cands, full_plant, ts, v_range
+    )
     if g is None:
         raise FitError(
             "backstepping: no candidate (k1, ki, beta) keeps the loop on the full plant bounded "
@@ -117,6 +133,7 @@ def design_backstepping(
         notes,
         {
             "second_order": second,
+            "full_plant": {"num": list(full_plant[0]), "den": list(full_plant[1])},
             "D_bound": bound,
             "v_range": list(v_range),
             "tracking_cost_um": cost,

@@ -22,9 +22,16 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.errors import ParameterError
+from piezoid.errors import FitError, ParameterError
 
-__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law", "rc_filter_taps"]
+__all__ = [
+    "BacksteppingLaw",
+    "DisturbanceObserver",
+    "SMCLaw",
+    "controller_law",
+    "observer_matrices",
+    "rc_filter_taps",
+]
 
 
 def _sign(x: float) -> float:
@@ -110,6 +117,87 @@ class _Repetitive:
         return self.kr * self.q_ahead
 
 
+#: Damping the observer gives the plant's lightly damped pole pairs (its error dynamics).
+OBSERVER_DAMPING = 0.7
+
+
+def observer_matrices(
+    full: tuple[list[float], list[float]], ts: float, omega_o: float
+) -> dict[str, np.ndarray]:
+    """Disturbance-observer matrices on the full identified plant, sampled by ZOH at ts.
+
+    The plant's state x (a state-space form of the identified num/den, V -> µm) is
+    extended by a constant input disturbance d [V]: ``x+ = A x + B (p + d)``, ``d+ = d``,
+    ``y = C x``. The current-estimate gain L puts the estimation error's poles at the
+    plant's poles with the lightly damped pairs raised to :data:`OBSERVER_DAMPING` (same
+    natural frequency) and the disturbance's at ``-omega_o`` [rad/s], mapped by
+    ``z = exp(s ts)``. Returns ``A``, ``B``, ``C`` (extended), ``L`` and ``x_rest``: the
+    plant state at rest per µm of output (the observer starts there).
+    """
+    from scipy.signal import place_poles
+
+    from piezoid.design.discrete_plant import DiscretePlant
+
+    num, den = list(full[0]), list(full[1])
+    dp = DiscretePlant.from_tf(num, den, ts)
+    if abs(dp.d) > 0 or not np.isfinite(dp.dc) or dp.dc <= 0:
+        raise FitError(
+            "the disturbance observer needs a strictly proper plant with a finite positive DC gain"
+        )
+    n = dp.a.shape[0]
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n], a[:n, n], a[n, n] = dp.a, dp.b, 1.0
+    b = np.r_[dp.b, 0.0]
+    c = np.r_[dp.c, 0.0]
+    poles = []
+    for p in np.roots(np.asarray(den, float)):
+        w = abs(p)
+        if abs(p.imag) > 1e-9 * w:
+            xi = max(-p.real / w, OBSERVER_DAMPING)
+            p = complex(-xi * w, np.sign(p.imag) * w * np.sqrt(1 - xi * xi))
+        poles.append(p)
+    poles.append(complex(-omega_o, 0.0))
+    zp = np.exp(np.asarray(poles) * ts)
+    # place_poles needs distinct poles: nudge any that coincide
+    for i in range(zp.size):
+        while np.any(np.abs(zp[:i] - zp[i]) < 1e-6):
+            zp[i] *= 1 - 1e-4
+    ca = (c @ a).reshape(-1, 1)
+    gain = place_poles(a.T, ca, zp).gain_matrix.ravel()
+    err = np.sort_complex(np.linalg.eigvals(a - np.outer(gain, c @ a)))
+    if not np.allclose(err, np.sort_complex(zp), rtol=1e-3, atol=1e-6):
+        raise FitError("the disturbance observer's poles could not be placed (ill-conditioned)")
+    x_rest = np.r_[dp.steady_state(1.0 / dp.dc), 0.0]
+    return {"A": a, "B": b, "C": c, "L": gain, "x_rest": x_rest, "K": np.array(dp.dc)}
+
+
+class DisturbanceObserver:
+    """The input-disturbance observer of :func:`observer_matrices`, one sample per call.
+
+    ``correct(y)`` folds the measurement y [µm] into the estimate and returns the
+    disturbance estimate d [V] (the first call starts the plant's state at rest at y);
+    ``predict(p)`` moves the estimate one sample on under the model input p [V]: the
+    drive the model sees, ``u - u_ff + r / K`` with a feedforward (the feedforward is
+    meant to make the stage's static output r) and ``u`` without one.
+    """
+
+    def __init__(self, full: tuple[list[float], list[float]], ts: float, omega_o: float) -> None:
+        m = observer_matrices(full, ts, omega_o)
+        self.a, self.b, self.c, self.gain = m["A"], m["B"], m["C"], m["L"]
+        self.x_rest, self.K = m["x_rest"], float(m["K"])
+        self.xbar: np.ndarray | None = None
+        self.xhat = np.zeros(self.a.shape[0])
+
+    def correct(self, y: float) -> float:
+        if self.xbar is None:
+            self.xbar = self.x_rest * y
+        self.xhat = self.xbar + self.gain * (y - float(self.c @ self.xbar))
+        return float(self.xhat[-1])
+
+    def predict(self, p: float) -> None:
+        self.xbar = self.a @ self.xhat + self.b * p
+
+
 class SMCLaw:
     """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
 
@@ -132,8 +220,14 @@ class SMCLaw:
     """
 
     def __init__(
-        self, g: dict[str, float], first: dict[str, float], ts: float, v_range: tuple[float, float]
+        self,
+        g: dict[str, float],
+        first: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
     ):
+        self.obs = observer
         self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
         self.phi = g.get("phi", 0.0)
         self.ki = g.get("ki", 0.0)
@@ -157,10 +251,13 @@ class SMCLaw:
         ui_prev = self.ui
         self.ui = ui_prev + self.ts * self.ki * e
         u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K + self.ui
-        u = (r / self.K if u_ff is None else u_ff) + u_fb
+        dh = 0.0 if self.obs is None else self.obs.correct(y)
+        u = (r / self.K if u_ff is None else u_ff) - dh + u_fb
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.ie, self.ui = ie_prev, ui_prev
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
 
 
@@ -182,8 +279,14 @@ class BacksteppingLaw:
     """
 
     def __init__(
-        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
+        self,
+        g: dict[str, float],
+        second: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
     ):
+        self.obs = observer
         self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
         self.ki = g.get("ki", 0.0)
         self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
@@ -208,10 +311,32 @@ class BacksteppingLaw:
             self.a1 * self.xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * _sign(e2)
         ) / self.delta
         u = w if u_ff is None else w - xr * self.a0 / self.delta + u_ff
+        if self.obs is not None:
+            u -= self.obs.correct(x)
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.z -= self.ts * e1
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + xr / self.obs.K)
         return sat
+
+
+def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
+    """The disturbance observer of an SMC or backstepping document (None without ``omega_o``).
+
+    It runs on the full identified plant stored in ``extra.full_plant`` (``num``, ``den``).
+    """
+    wo = float(doc["gains"].get("omega_o", 0.0) or 0.0)
+    if wo <= 0:
+        return None
+    fp = doc.get("extra", {}).get("full_plant")
+    if not fp:
+        raise ParameterError(
+            f"the {doc['method']} controller has omega_o but no extra.full_plant to observe"
+        )
+    return DisturbanceObserver(
+        ([float(v) for v in fp["num"]], [float(v) for v in fp["den"]]), ts, wo
+    )
 
 
 def controller_law(
@@ -273,12 +398,12 @@ def controller_law(
 
         return law_pid
     if method == "smc":
-        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
+        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
             return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
     if method == "backstepping":
-        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
+        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
             return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)

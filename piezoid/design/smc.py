@@ -40,9 +40,11 @@ ETA_GRID = (0.003,)
 TAU_GRID = (30.0,)
 #: Candidate integral gains, as fractions of the largest with which the linear part keeps
 #: PID's margins (6 dB, 45 deg) on the full plant.
-KI_FRACTIONS = (0.7, 1.0)
+KI_FRACTIONS = (0.0, 1.0)
 #: Candidate boundary-layer widths φ / stroke of the switching term (0: the pure sign).
 PHI_GRID = (0.03, 0.1)
+#: Candidate disturbance-observer bandwidths omega_o / omega_m (the first resonance).
+OMEGA_O_GRID = (0.1, 0.3)
 
 
 def disturbance_bound(
@@ -58,8 +60,9 @@ def disturbance_bound(
     return float(np.max(np.abs(phi)))
 
 
-def _smc_doc(first: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
-    return {"method": "smc", "gains": g, "extra": {"first_order": first}}
+def _smc_doc(first: dict[str, float], g: dict[str, float], full_plant) -> dict[str, Any]:
+    fp = {"num": list(full_plant[0]), "den": list(full_plant[1])}
+    return {"method": "smc", "gains": g, "extra": {"first_order": first, "full_plant": fp}}
 
 
 def _gains(
@@ -154,6 +157,7 @@ def design_smc(
     bound = disturbance_bound(first, full_plant, ts, v_range)
     lams = [lam] if lam is not None else [f / first["T"] for f in LAMBDA_GRID]
     stroke = first["K"] * (v_range[1] - v_range[0])
+    w_o = omega_m if omega_m is not None else 1.0 / first["T"]
     cands = []
     for lm in lams:
         for f in ETA_GRID:
@@ -163,9 +167,14 @@ def design_smc(
                     if not _linear_stable(base, first, full_plant):
                         continue
                     top = _max_ki(base, first, full_plant)
-                    cands += [{**base, "ki": float(c * top)} for c in KI_FRACTIONS if top > 0]
+                    cands += [
+                        {**base, "ki": float(c * top), "omega_o": float(o * w_o)}
+                        for c in KI_FRACTIONS
+                        for o in OMEGA_O_GRID
+                        if top > 0 or c == 0
+                    ]
     g, cost, n = (
-        tune_by_tracking(lambda g: _smc_doc(first, g), cands, full_plant, ts, v_range)
+        tune_by_tracking(lambda g: _smc_doc(first, g, full_plant), cands, full_plant, ts, v_range)
         if cands
         else (None, float("inf"), 0)
     )
@@ -199,6 +208,7 @@ def design_smc(
         notes,
         {
             "first_order": first,
+            "full_plant": {"num": list(full_plant[0]), "den": list(full_plant[1])},
             "phi_bound": bound,
             "v_range": list(v_range),
             "tracking_cost_um": cost,

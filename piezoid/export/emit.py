@@ -251,13 +251,73 @@ static real rc_step(piezoid_ctl_state *s, real e)
     return part
 
 
+def _observer(doc: dict[str, Any], ts: float, lit: Lit, with_ff: bool) -> Part:
+    """The disturbance observer of :func:`piezoid.design.laws.observer_matrices` (omega_o > 0).
+
+    ``obs_correct(s, y)`` returns the disturbance estimate [V], ``obs_predict(s, p)`` moves
+    it one sample on under the model input p [V], as
+    :class:`piezoid.design.laws.DisturbanceObserver`.
+    """
+    from piezoid.design.laws import law_observer
+
+    ob = law_observer(doc, ts)
+    p = Part()
+    if ob is None:
+        return p
+    n = ob.a.shape[0]
+    p.consts += [
+        lit.matrix("OBS_A", ob.a),
+        lit.array("OBS_B", ob.b),
+        lit.array("OBS_C", ob.c),
+        lit.array("OBS_L", ob.gain),
+        lit.array("OBS_XREST", ob.x_rest),
+    ]
+    if with_ff:
+        p.consts.append(lit.const("OBS_K", ob.K))
+    p.fields += [f"real obs_xbar[{n}];", f"real obs_xhat[{n}];", "int obs_started;"]
+    p.reset += [
+        f"for (i = 0; i < {n}; i++) s->obs_xbar[i] = s->obs_xhat[i] = 0;",
+        "s->obs_started = 0;",
+    ]
+    p.funcs.append(
+        """/* disturbance observer on the full identified plant: state extended by a constant
+   input disturbance d [V]; current estimate xhat = xbar + L (y - C xbar), d = xhat[N-1];
+   xbar+ = A xhat + B p; it starts at rest at the first measurement */
+static real obs_correct(piezoid_ctl_state *s, real y)
+{
+    real innov = y;
+    if (!s->obs_started) {
+        for (int i = 0; i < OBS_N; i++) s->obs_xbar[i] = OBS_XREST[i] * y;
+        s->obs_started = 1;
+    }
+    for (int i = 0; i < OBS_N; i++) innov -= OBS_C[i] * s->obs_xbar[i];
+    for (int i = 0; i < OBS_N; i++) s->obs_xhat[i] = s->obs_xbar[i] + OBS_L[i] * innov;
+    return s->obs_xhat[OBS_N - 1];
+}
+
+static void obs_predict(piezoid_ctl_state *s, real p)
+{
+    for (int i = 0; i < OBS_N; i++) {
+        real v = OBS_B[i] * p;
+        for (int j = 0; j < OBS_N; j++) v += OBS_A[i][j] * s->obs_xhat[j];
+        s->obs_xbar[i] = v;
+    }
+}""".replace("OBS_N", str(n))
+    )
+    p.notes.append(
+        f"disturbance observer of {n} states (omega_o = {doc['gains']['omega_o']:.6g} rad/s)"
+    )
+    return p
+
+
 def _smc(
     doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit, with_ff: bool
 ) -> Part:
     from piezoid.design.laws import SMCLaw
 
     law = SMCLaw(doc["gains"], doc["extra"]["first_order"], ts, v_range)
-    p = Part()
+    p = _observer(doc, ts, lit, with_ff)
+    obs = bool(p.funcs)
     p.consts += [
         lit.const("SMC_LAM", law.lam),
         lit.const("SMC_ETA", law.eta),
@@ -272,6 +332,7 @@ def _smc(
     base = "u_ff" if with_ff else "r / SMC_K"
     unused = "" if with_ff else "\n    (void)u_ff;"
     fabs = "fabsf" if lit.single else "fabs"
+    dh, pred = _observer_terms(obs, with_ff)
     p.funcs.append(
         f"""/* integral sliding mode with a boundary layer phi and conditional integration:
    S = e + lam int(e), psi low-passed eta sat(S / phi) (sign(S) for phi = 0),
@@ -295,16 +356,24 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     sw = sv * sv >= SMC_PHI * SMC_PHI ? sign_of(sv) : sv / SMC_PHI;
     s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
     s->smc_ui = ui_prev + TS * SMC_KI * e;
-    u = {base} + (SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K + s->smc_ui);
+    u = {base}{dh} + (SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K + s->smc_ui);
     out = sat(u);
     if (out != u) {{
         s->smc_ie = ie_prev;
         s->smc_ui = ui_prev;
-    }}
+    }}{pred}
     return out;
 }}"""
     )
     return p
+
+
+def _observer_terms(obs: bool, with_ff: bool) -> tuple[str, str]:
+    """C snippets: the disturbance estimate subtracted from u, and the observer's update."""
+    if not obs:
+        return "", ""
+    p = "out - u_ff + r / OBS_K" if with_ff else "out"
+    return " - obs_correct(s, y)", f"\n    obs_predict(s, {p});"
 
 
 def _backstepping(
@@ -313,7 +382,8 @@ def _backstepping(
     from piezoid.design.laws import BacksteppingLaw
 
     law = BacksteppingLaw(doc["gains"], doc["extra"]["second_order"], ts, v_range)
-    p = Part()
+    p = _observer(doc, ts, lit, with_ff)
+    dh, pred = _observer_terms(bool(p.funcs), with_ff)
     p.consts += [
         lit.const("BS_K1", law.k1),
         lit.const("BS_K2", law.k2),
@@ -346,9 +416,9 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     e2 = s->bs_xd - v;
     v_dot = rddot - BS_K1 * (s->bs_xd - rdot) - BS_KI * e1;
     w = (BS_A1 * s->bs_xd + BS_A0 * y + v_dot - BS_K2 * e2 - BS_BETA * sign_of(e2)) / BS_DELTA;
-    u = {u};
+    u = {u}{dh};
     out = sat(u);
-    if (out != u) s->bs_z -= TS * e1;
+    if (out != u) s->bs_z -= TS * e1;{pred}
     return out;
 }}"""
     )
@@ -401,8 +471,8 @@ KNOWN_GAINS: dict[str, frozenset[str]] = {
     "pid": frozenset({"kp", "ki", "kd", "kb", "tau_f", "iae_step", "kf", "ka"}),
     "multirate": frozenset({"kp", "ki", "kd", "kb", "tau_f", "N"}),
     "rc": frozenset({"N", "m1", "m2", "alpha", "kR", "q_order"}),
-    "smc": frozenset({"lam", "eta", "tau", "phi", "ki"}),
-    "backstepping": frozenset({"k1", "k2", "ki", "beta", "m_over_kd"}),
+    "smc": frozenset({"lam", "eta", "tau", "phi", "ki", "omega_o"}),
+    "backstepping": frozenset({"k1", "k2", "ki", "beta", "m_over_kd", "omega_o"}),
 }
 #: Parameters of each hysteresis model that the C inverse implements.
 KNOWN_PARAMS: dict[str, frozenset[str]] = {
