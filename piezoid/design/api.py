@@ -185,7 +185,12 @@ def _multirate(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
 
 
 def _smc(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
-    from piezoid.design.smc import design_smc
+    from piezoid.design.smc import design_smc, design_smc_second_order
+
+    second = doc["reduced"].get("second_order", {})
+    if second and "error" not in second:
+        # a resonance the loop reaches: the surface carries the error's rate (relative degree 2)
+        return design_smc_second_order(second, _full(doc), ts, v_range=o["v_range"])
 
     return design_smc(
         _reduced(doc, "first_order", "smc"),

@@ -43,7 +43,8 @@ BETA_GRID = (0.1, 1.0)
 OMEGA_O_GRID = (0.1, 0.3)
 
 
-def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
+def model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
+    """max |D| = |x'' + a1 x' + a0 x - delta u| of the full plant's full-range 5 Hz sine [µm/s²]."""
     _, u, y = sine_test(full_plant, ts, v_range)
     yd = np.gradient(y, ts)
     ydd = np.gradient(yd, ts)
@@ -88,7 +89,7 @@ def design_backstepping(
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
-    bound = _model_error_bound(second, full_plant, ts, v_range)
+    bound = model_error_bound(second, full_plant, ts, v_range)
     cands = [
         {
             "k1": float(a),

@@ -27,6 +27,7 @@ from piezoid.errors import FitError, ParameterError
 __all__ = [
     "BacksteppingLaw",
     "DisturbanceObserver",
+    "SMC2Law",
     "SMCLaw",
     "controller_law",
     "observer_matrices",
@@ -171,6 +172,14 @@ def observer_matrices(
     return {"A": a, "B": b, "C": c, "L": gain, "x_rest": x_rest, "K": np.array(dp.dc)}
 
 
+def velocity_filter_pole(omega_m2: float, ts: float) -> float:
+    """The velocity estimate's low-pass pole, ``exp(-Ts min(4 omega_m, 0.5 / Ts))``.
+
+    omega_m2 [rad²/s²] is the model's omega_m², ts [s] the sample period.
+    """
+    return float(np.exp(-ts * min(4 * np.sqrt(omega_m2), 0.5 / ts)))
+
+
 class DisturbanceObserver:
     """The input-disturbance observer of :func:`observer_matrices`, one sample per call.
 
@@ -261,6 +270,80 @@ class SMCLaw:
         return sat
 
 
+class SMC2Law:
+    """Integral sliding mode on the second-order model (relative degree two).
+
+    The PI + ISMC paper's surface ``S = e + lam int(e)`` is that of a first-order model; on
+    a stage whose first resonance sits inside the loop's reach the surface has to carry the
+    error's rate too (Slotine's ``S = (d/dt + lam)^2 int(e)``), and the equivalent control
+    is the second-order model's dynamic inversion of the reference. Model
+    ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2, K = delta / a0).
+    State: the previous measurement, the filtered velocity ``xd`` [µm/s], the error
+    integral ``ie`` and the averaged switching term ``psi`` [µm/s²]. Per sample::
+
+        xd = alpha xd + (1 - alpha) (y - y_prev) / Ts
+        e = r - y;  edot = rdot - xd;  ie += Ts e
+        S = edot + 2 lam e + lam^2 ie
+        psi = a psi + (1 - a) eta sat(S / phi)             (a = exp(-Ts / tau))
+        w = (rddot + a1 xd + a0 y + 2 lam edot + lam^2 e + psi) / delta
+        u = sat(w - r / K + u_ff - d)   with a feedforward, else sat(w - d)
+
+    so that on the model ``dS/dt = -psi``: S reaches the boundary layer, and inside it
+    ``e'' + 2 lam e' + lam^2 e = 0`` (a double pole at -lam). d [V] is the disturbance
+    observer's estimate (0 without one). ``ie`` is not updated while the output saturates,
+    nor while the switch is saturated and integrating would push S further out.
+    """
+
+    def __init__(
+        self,
+        g: dict[str, float],
+        second: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
+    ):
+        self.obs = observer
+        self.lam, self.eta, self.tau, self.phi = g["lam"], g["eta"], g["tau"], g["phi"]
+        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
+        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
+        self.a = float(np.exp(-ts / self.tau))
+        self.alpha = velocity_filter_pole(self.a0, ts)
+        self.y_prev: float | None = None
+        self.xd = 0.0
+        self.ie = 0.0
+        self.psi = 0.0
+
+    def __call__(
+        self, r: float, rdot: float, rddot: float, y: float, u_ff: float | None = None
+    ) -> float:
+        raw = 0.0 if self.y_prev is None else (y - self.y_prev) / self.ts
+        self.y_prev = y
+        self.xd = self.alpha * self.xd + (1 - self.alpha) * raw
+        e = r - y
+        edot = rdot - self.xd
+        lam, lam2 = self.lam, self.lam * self.lam
+        ie_prev = self.ie
+        s = edot + 2 * lam * e + lam2 * (ie_prev + self.ts * e)
+        if abs(s) <= max(self.phi, abs(edot + 2 * lam * e + lam2 * ie_prev)):
+            self.ie = ie_prev + self.ts * e
+        else:  # the switch is saturated and integrating would push S further out
+            s = edot + 2 * lam * e + lam2 * ie_prev
+        sw = _sign(s) if s * s >= self.phi * self.phi else s / self.phi
+        self.psi = self.a * self.psi + (1 - self.a) * self.eta * sw
+        w = (rddot + self.a1 * self.xd + self.a0 * y + 2 * lam * edot + lam2 * e + self.psi) / (
+            self.delta
+        )
+        u = w if u_ff is None else w - r * self.a0 / self.delta + u_ff
+        if self.obs is not None:
+            u -= self.obs.correct(y)
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.ie = ie_prev
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
+        return sat
+
+
 class BacksteppingLaw:
     """Discrete backstepping law, integral action, second-order model (del Rio et al. 2025).
 
@@ -294,7 +377,7 @@ class BacksteppingLaw:
         self.x_prev: float | None = None
         self.xd = 0.0
         self.z = 0.0
-        self.alpha = float(np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts)))
+        self.alpha = velocity_filter_pole(self.a0, ts)
 
     def __call__(
         self, xr: float, xr_dot: float, xr_ddot: float, x: float, u_ff: float | None = None
@@ -397,6 +480,11 @@ def controller_law(
             return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
 
         return law_pid
+    if method == "smc" and doc["extra"].get("sliding_surface") == "second_order":
+        smc2 = SMC2Law(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y, u_ff)
+        return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y)
     if method == "smc":
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:

@@ -214,3 +214,92 @@ def design_smc(
             "tracking_cost_um": cost,
         },
     )
+
+
+#: Second-order surface: candidate lam / omega_m, reaching gains (eta / phi) Ts, eta / max|D|.
+LAMBDA2_GRID = (0.2, 0.4, 0.7)
+REACH_TS_GRID = (0.25, 0.5)
+ETA2_GRID = (0.1, 1.0)
+
+
+def design_smc_second_order(
+    second: dict[str, float],
+    full_plant: tuple[list[float], list[float]],
+    ts: float,
+    *,
+    v_range: tuple[float, float] = (0.0, 150.0),
+) -> Design:
+    """Integral sliding mode on the second-order model (:class:`piezoid.design.laws.SMC2Law`).
+
+    The surface ``S = (d/dt + lam)^2 int(e)``, the equivalent control of
+    ``delta / (s^2 + 2 xi omega s + omega^2)`` (the reference's rate and acceleration and
+    the model's damping and stiffness), the averaged switching term of the PI + ISMC
+    paper (``tau`` two samples, boundary layer ``phi``) and the disturbance observer are
+    chosen among candidates by simulated tracking on the full plant
+    (:mod:`piezoid.design.tracking`), as backstepping's are.
+
+    Parameters
+    ----------
+    second : dict
+        Second-order reduction (``delta``, ``two_xi_omega``, ``omega_m2``, ``omega_m``).
+    full_plant : (num, den)
+        The full identified plant (V -> µm), on which the gains are tuned.
+    ts : float
+        Sample period [s].
+    v_range : (float, float)
+        Amplifier range [V].
+    """
+    from piezoid.design.backstepping import model_error_bound
+    from piezoid.design.tracking import tune_by_tracking
+
+    if "error" in second:
+        raise FitError(f"sliding mode needs the second-order reduction: {second['error']}")
+    wm = second["omega_m"]
+    bound = model_error_bound(second, full_plant, ts, v_range)
+    fp = {"num": list(full_plant[0]), "den": list(full_plant[1])}
+    extra = {"second_order": second, "full_plant": fp, "sliding_surface": "second_order"}
+    cands = [
+        {
+            "lam": float(lf * wm),
+            "eta": float(ef * bound),
+            "tau": float(2 * ts),
+            "phi": float(ef * bound / (kr / ts)),
+            "omega_o": float(o * wm),
+        }
+        for o in OMEGA_O_GRID
+        for lf in LAMBDA2_GRID
+        for kr in REACH_TS_GRID
+        for ef in ETA2_GRID
+    ]
+    g, cost, n = tune_by_tracking(
+        lambda g: {"method": "smc", "gains": g, "extra": extra}, cands, full_plant, ts, v_range
+    )
+    if g is None:
+        raise FitError(
+            "sliding mode: no candidate (lam, eta, phi, omega_o) keeps the loop on the full "
+            "plant bounded with 3.5 dB of gain margin"
+        )
+    notes = [
+        "integral sliding surface S = (d/dt + lam)^2 int(e) on the second-order model, "
+        "equivalent control = the model's inversion of the reference (r'', r', r) and of its "
+        "damping and stiffness; the PI + ISMC paper's averaged switching term eta sat(S / phi)",
+        f"lam, eta, phi, omega_o chosen among {n} candidates (lam / omega_m in "
+        f"{list(LAMBDA2_GRID)}, (eta / phi) Ts in {list(REACH_TS_GRID)}, eta / max|D| in "
+        f"{list(ETA2_GRID)}, omega_o / omega_m in {list(OMEGA_O_GRID)}) by simulated tracking "
+        f"on the full plant: worst RMSE {cost:.3g} um on a 5 Hz triangle (20-80 % stroke) with "
+        "the plant gain off by -20 % / +25 %, bounded at 1.5 x the gain",
+        f"max|D| = {bound:.4g} um/s^2 (second-order model error on the full plant, full-range "
+        "5 Hz sine)",
+        "disturbance observer on the full identified plant (bandwidth omega_o): its estimate of "
+        "the input disturbance (what the feedforward and the model leave) is subtracted",
+    ]
+    model = ([second["delta"]], [1.0, second["two_xi_omega"], second["omega_m2"]])
+    return Design(
+        "smc",
+        g,
+        {},
+        "none",
+        model,
+        notes,
+        {**extra, "D_bound": bound, "v_range": list(v_range), "tracking_cost_um": cost},
+    )

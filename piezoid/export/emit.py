@@ -310,11 +310,75 @@ static void obs_predict(piezoid_ctl_state *s, real p)
     return p
 
 
+def _smc2(
+    doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit, with_ff: bool
+) -> Part:
+    from piezoid.design.laws import SMC2Law
+
+    law = SMC2Law(doc["gains"], doc["extra"]["second_order"], ts, v_range)
+    p = _observer(doc, ts, lit, with_ff)
+    dh, pred = _observer_terms(bool(p.funcs), with_ff)
+    p.consts += [
+        lit.const("SMC_LAM", law.lam),
+        lit.const("SMC_ETA", law.eta),
+        lit.const("SMC_PHI", law.phi),
+        lit.const("SMC_A", law.a),
+        lit.const("SMC_A1", law.a1),
+        lit.const("SMC_A0", law.a0),
+        lit.const("SMC_DELTA", law.delta),
+        lit.const("SMC_ALPHA", law.alpha),
+    ]
+    p.fields += ["real smc_y_prev;", "real smc_xd;", "real smc_ie;", "real smc_psi;"]
+    p.fields += ["int smc_started;"]
+    p.reset += ["s->smc_y_prev = 0;", "s->smc_xd = 0;", "s->smc_ie = 0;", "s->smc_psi = 0;"]
+    p.reset += ["s->smc_started = 0;"]
+    u = "w - r * SMC_A0 / SMC_DELTA + u_ff" if with_ff else "w"
+    unused = "" if with_ff else "\n    (void)u_ff;"
+    fabs = "fabsf" if lit.single else "fabs"
+    p.funcs.append(
+        f"""/* integral sliding mode on x'' + a1 x' + a0 x = delta u: velocity by a low-passed
+   difference, e = r - y, S = e' + 2 lam e + lam^2 int(e), psi low-passed eta sat(S / phi),
+   w = (r'' + a1 x' + a0 y + 2 lam e' + lam^2 e + psi) / delta, u = sat({u}{dh});
+   int(e) holds while the output saturates or while integrating would push a saturated
+   switch further out */
+static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y, real u_ff)
+{{
+    real raw = s->smc_started ? (y - s->smc_y_prev) / TS : 0;
+    real lam2 = SMC_LAM * SMC_LAM;
+    real e, edot, ie_prev, sv, lim, sw, w, u, out;{unused}
+    s->smc_started = 1;
+    s->smc_y_prev = y;
+    s->smc_xd = SMC_ALPHA * s->smc_xd + (1 - SMC_ALPHA) * raw;
+    e = r - y;
+    edot = rdot - s->smc_xd;
+    ie_prev = s->smc_ie;
+    sv = edot + 2 * SMC_LAM * e + lam2 * (ie_prev + TS * e);
+    lim = {fabs}(edot + 2 * SMC_LAM * e + lam2 * ie_prev);
+    if (lim < SMC_PHI) lim = SMC_PHI;
+    if ({fabs}(sv) <= lim)
+        s->smc_ie = ie_prev + TS * e;
+    else
+        sv = edot + 2 * SMC_LAM * e + lam2 * ie_prev;
+    sw = sv * sv >= SMC_PHI * SMC_PHI ? sign_of(sv) : sv / SMC_PHI;
+    s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
+    w = (rddot + SMC_A1 * s->smc_xd + SMC_A0 * y + 2 * SMC_LAM * edot + lam2 * e + s->smc_psi)
+        / SMC_DELTA;
+    u = {u}{dh};
+    out = sat(u);
+    if (out != u) s->smc_ie = ie_prev;{pred}
+    return out;
+}}"""
+    )
+    return p
+
+
 def _smc(
     doc: dict[str, Any], ts: float, v_range: tuple[float, float], lit: Lit, with_ff: bool
 ) -> Part:
     from piezoid.design.laws import SMCLaw
 
+    if doc["extra"].get("sliding_surface") == "second_order":
+        return _smc2(doc, ts, v_range, lit, with_ff)
     law = SMCLaw(doc["gains"], doc["extra"]["first_order"], ts, v_range)
     p = _observer(doc, ts, lit, with_ff)
     obs = bool(p.funcs)
