@@ -36,11 +36,13 @@ __all__ = ["BacksteppingLaw", "design_backstepping"]
 ROBUSTNESS = 3.0
 #: k2 Ts (about the largest the sampled law tolerates) and the candidate grids.
 K2_TS_GRID = (0.25, 0.5)
-K1_GRID = (0.15, 0.5, 1.0)
+K1_GRID = (0.15, 0.5)
 KI_GRID = (0.1, 0.3)
-BETA_GRID = (0.1, 1.0)
-#: Candidate disturbance-observer bandwidths omega_o / omega_m (0: no observer).
-OMEGA_O_GRID = (0.1, 0.3)
+#: beta / max|D|: 0 leaves the disturbance to the observer (the pure sign of a noisy
+#: velocity error chatters and, on a lightly damped stage, can lock into a limit cycle).
+BETA_GRID = (0.0, 0.1)
+#: Disturbance-observer bandwidths omega_o / omega_m, tried in turn (the second a fallback).
+OMEGA_O_GRID = (0.3, 0.1)
 
 
 def model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
@@ -84,28 +86,30 @@ def design_backstepping(
     k1 : float, optional
         Fix k1 [1/s]; the others are still tuned.
     """
-    from piezoid.design.tracking import tune_by_tracking
+    from piezoid.design.tracking import tune_with_observer
 
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
     bound = model_error_bound(second, full_plant, ts, v_range)
-    cands = [
-        {
-            "k1": float(a),
-            "k2": float(k2),
-            "ki": float(c * a * a),
-            "beta": float(b * bound),
-            "omega_o": float(o * wm),
-        }
-        for o in OMEGA_O_GRID
-        for k2 in (h / ts for h in K2_TS_GRID)
-        for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
-        for c in KI_GRID
-        for b in BETA_GRID
-    ]
-    g, cost, n = tune_by_tracking(
-        lambda g: _bs_doc(second, g, full_plant), cands, full_plant, ts, v_range
+
+    def cands(o: float) -> list[dict[str, float]]:
+        return [
+            {
+                "k1": float(a),
+                "k2": float(k2),
+                "ki": float(c * a * a),
+                "beta": float(b * bound),
+                "omega_o": float(o * wm),
+            }
+            for k2 in (h / ts for h in K2_TS_GRID)
+            for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
+            for c in KI_GRID
+            for b in BETA_GRID
+        ]
+
+    g, cost, n = tune_with_observer(
+        lambda g: _bs_doc(second, g, full_plant), cands, OMEGA_O_GRID, full_plant, ts, v_range
     )
     if g is None:
         raise FitError(

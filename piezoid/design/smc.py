@@ -219,7 +219,9 @@ def design_smc(
 #: Second-order surface: candidate lam / omega_m, reaching gains (eta / phi) Ts, eta / max|D|.
 LAMBDA2_GRID = (0.2, 0.4, 0.7)
 REACH_TS_GRID = (0.25, 0.5)
-ETA2_GRID = (0.1, 1.0)
+ETA2_GRID = (1.0,)
+#: Disturbance-observer bandwidths omega_o / omega_m, tried in turn (the second a fallback).
+OMEGA_O2_GRID = (0.3, 0.1)
 
 
 def design_smc_second_order(
@@ -250,7 +252,7 @@ def design_smc_second_order(
         Amplifier range [V].
     """
     from piezoid.design.backstepping import model_error_bound
-    from piezoid.design.tracking import tune_by_tracking
+    from piezoid.design.tracking import tune_with_observer
 
     if "error" in second:
         raise FitError(f"sliding mode needs the second-order reduction: {second['error']}")
@@ -258,21 +260,28 @@ def design_smc_second_order(
     bound = model_error_bound(second, full_plant, ts, v_range)
     fp = {"num": list(full_plant[0]), "den": list(full_plant[1])}
     extra = {"second_order": second, "full_plant": fp, "sliding_surface": "second_order"}
-    cands = [
-        {
-            "lam": float(lf * wm),
-            "eta": float(ef * bound),
-            "tau": float(2 * ts),
-            "phi": float(ef * bound / (kr / ts)),
-            "omega_o": float(o * wm),
-        }
-        for o in OMEGA_O_GRID
-        for lf in LAMBDA2_GRID
-        for kr in REACH_TS_GRID
-        for ef in ETA2_GRID
-    ]
-    g, cost, n = tune_by_tracking(
-        lambda g: {"method": "smc", "gains": g, "extra": extra}, cands, full_plant, ts, v_range
+
+    def cands(o: float) -> list[dict[str, float]]:
+        return [
+            {
+                "lam": float(lf * wm),
+                "eta": float(ef * bound),
+                "tau": float(2 * ts),
+                "phi": float(ef * bound / (kr / ts)),
+                "omega_o": float(o * wm),
+            }
+            for lf in LAMBDA2_GRID
+            for kr in REACH_TS_GRID
+            for ef in ETA2_GRID
+        ]
+
+    g, cost, n = tune_with_observer(
+        lambda g: {"method": "smc", "gains": g, "extra": extra},
+        cands,
+        OMEGA_O2_GRID,
+        full_plant,
+        ts,
+        v_range,
     )
     if g is None:
         raise FitError(
@@ -285,9 +294,11 @@ def design_smc_second_order(
         "damping and stiffness; the PI + ISMC paper's averaged switching term eta sat(S / phi)",
         f"lam, eta, phi, omega_o chosen among {n} candidates (lam / omega_m in "
         f"{list(LAMBDA2_GRID)}, (eta / phi) Ts in {list(REACH_TS_GRID)}, eta / max|D| in "
-        f"{list(ETA2_GRID)}, omega_o / omega_m in {list(OMEGA_O_GRID)}) by simulated tracking "
+        f"{list(ETA2_GRID)}, omega_o / omega_m {OMEGA_O2_GRID[0]}, else {OMEGA_O2_GRID[1]}) by "
+        "simulated tracking "
         f"on the full plant: worst RMSE {cost:.3g} um on a 5 Hz triangle (20-80 % stroke) with "
-        "the plant gain off by -20 % / +25 %, bounded at 1.5 x the gain",
+        "the plant gain off by -20 % / +25 % and the resonance by -10 % / +10 %, bounded at "
+        "1.5 x the gain",
         f"max|D| = {bound:.4g} um/s^2 (second-order model error on the full plant, full-range "
         "5 Hz sine)",
         "disturbance observer on the full identified plant (bandwidth omega_o): its estimate of "

@@ -6,7 +6,10 @@ with the static inverse ``r / K`` as its feedforward, while the plant's gain is 
 -20 % and +25 %: a feedforward is never exact (the hysteresis's local slope varies
 about that much along a loop), and the feedback has to remove what it leaves, together
 with an input offset of 3 % of the drive range (creep and drift the feedforward does not
-know). The cost is the worse of the two RMS errors after the first period; a candidate
+know), and, at the nominal gain, while the plant's first resonance is 10 % below and
+above the identified one (the model-based laws invert the model's resonance, so an
+error in it is theirs to survive). The cost is the worst of these RMS errors after the
+first period; a candidate
 whose loop is unbounded, or diverges when the plant's gain is 1.5 times the model's
 (3.5 dB of gain margin, tested by simulation) or when it starts at rest far from the
 reference, is refused. The measurement carries 15 nm RMS of white noise, so the tuning
@@ -27,22 +30,38 @@ __all__ = ["GAIN_SCALES", "margin_ok", "tracking_cost", "tune_by_tracking"]
 #: Plant-gain errors the tuning tracks through, and the one it must stay bounded at.
 GAIN_SCALES = (0.8, 1.25)
 MARGIN_SCALE = 1.5
+#: Errors of the identified resonance frequency the tuning tracks through (the model-based
+#: laws invert the model's resonance; a stage warms up, a load shifts it).
+RESONANCE_SCALES = (0.9, 1.1)
 #: Sensor noise in the tuning runs [µm RMS] (the validation's default, a capacitive sensor's).
 NOISE_RMS_UM = 0.015
 #: An input offset the feedforward misses, as a fraction of the drive range (creep, drift).
 DRIFT = 0.03
 
 
+def shifted_resonance(
+    full: tuple[list[float], list[float]], factor: float
+) -> tuple[list[float], list[float]]:
+    """The plant with its complex poles' natural frequencies times ``factor``, same DC gain."""
+    num, den = np.asarray(full[0], float), np.asarray(full[1], float)
+    poles = np.roots(den)
+    moved = np.where(np.abs(poles.imag) > 0, poles * factor, poles)
+    den2 = np.real(np.poly(moved)) * den[0]
+    return (num * den2[-1] / den[-1]).tolist(), den2.tolist()
+
+
 def _run(
-    doc, plant: DiscretePlant, ts, v_range, r, scale: float, from_rest: bool = False
+    doc, plant: DiscretePlant, ts, v_range, r, scale: float, from_rest: bool = False, true=None
 ) -> np.ndarray:
+    """Close the loop on ``true`` (default: the plant) with its gain times ``scale``."""
     from piezoid.design.laws import controller_law
 
     law = controller_law(doc, ts, v_range, with_feedforward=True)
     rdot = np.gradient(r, ts)
     rddot = np.gradient(rdot, ts)
     u_ff = r / plant.dc
-    scaled = DiscretePlant(plant.a, plant.b * scale, plant.c, plant.d * scale, plant.dc * scale)
+    p = plant if true is None else true
+    scaled = DiscretePlant(p.a, p.b * scale, p.c, p.d * scale, p.dc * scale)
     u0 = v_range[0] if from_rest else float(u_ff[0]) / scale
     nz = NOISE_RMS_UM * np.random.default_rng(0).standard_normal(r.size)
     # a slow drift the feedforward does not know (creep), against the gain error's sign
@@ -72,12 +91,18 @@ def tracking_cost(
     *,
     duration_s: float = 0.4,
 ) -> float:
-    """Worst RMS error [µm] over :data:`GAIN_SCALES` after the first 0.2 s (inf: unbounded)."""
+    """Worst RMS error [µm] after the first 0.2 s (inf: unbounded).
+
+    Over :data:`GAIN_SCALES` and, at the nominal gain, :data:`RESONANCE_SCALES`.
+    """
     plant, stroke, t, r = _setup(full, ts, v_range, duration_s)
     keep = t >= 0.2
     worst = 0.0
-    for s in GAIN_SCALES:
-        ys = _run(doc, plant, ts, v_range, r, s)
+    cases = [(s, None) for s in GAIN_SCALES] + [
+        (1.0, DiscretePlant.from_tf(*shifted_resonance(full, f), ts)) for f in RESONANCE_SCALES
+    ]
+    for s, true in cases:
+        ys = _run(doc, plant, ts, v_range, r, s, true=true)
         if not np.all(np.isfinite(ys)) or np.max(np.abs(ys)) > 10 * stroke:
             return float("inf")
         worst = max(worst, float(np.sqrt(np.mean((r[keep] - ys[keep]) ** 2))))
@@ -127,3 +152,26 @@ def tune_by_tracking(
         if c < best_cost and margin_ok(doc, full, ts, v_range):
             best, best_cost = g, c
     return best, best_cost, n
+
+
+def tune_with_observer(
+    make_doc: Callable[[dict[str, float]], dict[str, Any]],
+    candidates_at: Callable[[float], list[dict[str, float]]],
+    fractions: Iterable[float],
+    full: tuple[list[float], list[float]],
+    ts: float,
+    v_range: tuple[float, float],
+) -> tuple[dict[str, float] | None, float, int]:
+    """:func:`tune_by_tracking` over ``candidates_at(f)`` for each observer bandwidth in turn.
+
+    ``fractions`` are omega_o / omega_m, widest first; the first that yields a candidate
+    passing :func:`margin_ok` is kept (a narrower observer is the fallback, not a rival).
+    Returns (gains or None, cost [µm], number of candidates evaluated over all).
+    """
+    total = 0
+    for f in fractions:
+        g, cost, n = tune_by_tracking(make_doc, candidates_at(f), full, ts, v_range)
+        total += n
+        if g is not None:
+            return g, cost, total
+    return None, float("inf"), total
