@@ -145,11 +145,16 @@ def observer_matrices(
         raise FitError(
             "the disturbance observer needs a strictly proper plant with a finite positive DC gain"
         )
+    from scipy.linalg import matrix_balance
+
+    # a diagonal change of state scale: the companion form's states span many decades,
+    # which makes the pole placement (and a single-precision target) lose digits
+    _, (scale, _) = matrix_balance(dp.a, permute=False, separate=True)
     n = dp.a.shape[0]
     a = np.zeros((n + 1, n + 1))
-    a[:n, :n], a[:n, n], a[n, n] = dp.a, dp.b, 1.0
-    b = np.r_[dp.b, 0.0]
-    c = np.r_[dp.c, 0.0]
+    a[:n, :n], a[:n, n], a[n, n] = dp.a * scale[None, :] / scale[:, None], dp.b / scale, 1.0
+    b = np.r_[dp.b / scale, 0.0]
+    c = np.r_[dp.c * scale, 0.0]
     poles = []
     for p in np.roots(np.asarray(den, float)):
         w = abs(p)
@@ -168,7 +173,7 @@ def observer_matrices(
     err = np.sort_complex(np.linalg.eigvals(a - np.outer(gain, c @ a)))
     if not np.allclose(err, np.sort_complex(zp), rtol=1e-3, atol=1e-6):
         raise FitError("the disturbance observer's poles could not be placed (ill-conditioned)")
-    x_rest = np.r_[dp.steady_state(1.0 / dp.dc), 0.0]
+    x_rest = np.r_[dp.steady_state(1.0 / dp.dc) / scale, 0.0]
     return {"A": a, "B": b, "C": c, "L": gain, "x_rest": x_rest, "K": np.array(dp.dc)}
 
 

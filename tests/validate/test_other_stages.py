@@ -86,32 +86,46 @@ def test_designs_are_bounded_on_the_identified_plant(stage_run):
         assert body["stable_on_full_plant"], m
 
 
-def test_backstepping_and_feedforward_against_pid_and_feedforward(stage_run, request):
+def test_backstepping_and_feedforward_against_pid_and_feedforward(stage_run):
     name, _, run = stage_run
-    if name == "stage_r560":
-        # known shortfall: at 560 Hz and 0.015 damping, sampled at 5 kHz, the tuned law
-        # tracks the triangle about 1.35x worse than PID (strict: a fix makes this fail)
-        request.applymarker(pytest.mark.xfail(strict=True, reason="backstepping at 560 Hz"))
     ratios = {}
     for ref in ("triangle_5hz", "sine_1hz", "sine_5hz"):
         ratios[ref] = run(ref, "backstepping")[1] / run(ref, "pid")[1]
-    # seed 004's ordering on the triangle and 5 Hz; at 1 Hz both are at the noise floor
-    assert ratios["triangle_5hz"] <= 0.9 and ratios["sine_5hz"] <= 0.9, (name, ratios)
-    assert ratios["sine_1hz"] <= 1.0, (name, ratios)
+    # del Rio et al., Micromachines 2025, Table 6's ordering: backstepping + the inverse model
+    # well below PID + it. Measured 0.26-0.49 on stage_r400 and 0.11-0.31 on stage_r560
+    # (the disturbance observer on the full plant; before it 0.68-0.95 and 1.3-1.55)
+    assert all(v <= 0.9 for v in ratios.values()), (name, ratios)
 
 
 def test_smc_and_feedforward_against_pid_and_feedforward(stage_run):
     name, _, run = stage_run
-    refs = ("triangle_5hz", "sine_5hz", "sine_10hz")
-    if name == "stage_r400":
-        refs += ("sine_1hz",)
+    refs = ("triangle_5hz", "sine_1hz", "sine_5hz", "sine_10hz")
     ratios = {ref: run(ref, "smc")[1] / run(ref, "pid")[1] for ref in refs}
-    # measured 0.88-0.94 on stage_r400 and 0.69-0.79 on stage_r560 (the integral term
-    # at the largest gain that keeps 6 dB / 45 deg); the margin to 1.0 on stage_r400 is
-    # thin (6 %). Known shortfall: on stage_r560 the 1 Hz sine, scored from 0.12 s, is
-    # dominated by the start-up transient (2.6x PID), and on stack-a the integral gain
-    # the margins allow is a third of PID's (no derivative damping), so it is not asserted.
+    # the integral sliding surface on the second-order model with the observer: measured
+    # 0.19-0.55 on stage_r400 and 0.07-0.22 on stage_r560 (the first-order law of the
+    # PI + ISMC paper had 0.88-0.94 and, on stage_r560's 1 Hz sine, 2.6)
     assert all(v <= 1.0 for v in ratios.values()), (name, ratios)
+
+
+def test_model_based_laws_survive_a_resonance_error(stage_run):
+    """The laws invert the identified resonance; 10 % off it they still track (no limit cycle)."""
+    from piezoid.design.discrete_plant import DiscretePlant
+    from piezoid.design.tracking import _run, _setup, shifted_resonance
+
+    name, ctl, _ = stage_run
+    for m in ("smc", "backstepping"):
+        fp = ctl[m]["extra"]["full_plant"]
+        full = (fp["num"], fp["den"])
+        ts = ctl[m]["discrete"]["ts"]
+        plant, _, t, r = _setup(full, ts, (0.0, 150.0), 0.4)
+        rms = {}
+        for f in (0.9, 1.0, 1.1):
+            true = DiscretePlant.from_tf(*shifted_resonance(full, f), ts)
+            ys = _run(ctl[m], plant, ts, (0.0, 150.0), r, 1.0, true=true)
+            rms[f] = float(np.sqrt(np.mean((r - ys)[t >= 0.2] ** 2)))
+        # within 1.5x of the nominal figure (backstepping on stage_r560 was 14x at +10 %,
+        # a limit cycle of its switching term, before the tuning tracked through it)
+        assert max(rms[0.9], rms[1.1]) <= 1.5 * rms[1.0], (name, m, rms)
 
 
 def test_repetitive_control_learns_the_periodic_triangle(stage_run):

@@ -200,3 +200,13 @@ def test_feedback_ts_below_the_sample_period_is_refused(out, tmp_path):
     assert r.exit_code != 0
     assert "--feedback-ts must be at least the plant's sample period" in r.output
     assert "Traceback" not in r.output and not target.exists()
+
+
+def test_smc_with_feedforward_beats_pid_with_feedforward(out):
+    runs = load_artifact(out / "report.json")["runs"]
+    ratios = {
+        ref: runs[ref]["smc + feedforward"]["rmse"] / runs[ref]["pid + feedforward"]["rmse"]
+        for ref in ("triangle_5hz", "sine_1hz", "sine_5hz", "sine_10hz")
+    }
+    # measured 0.16-0.8 (the first-order law of the PI + ISMC paper: 2.4-3.7)
+    assert all(v <= 1.0 for v in ratios.values()), ratios
