@@ -17,6 +17,16 @@ must outweigh), ki and β are chosen among a few candidates by simulated trackin
 full plant (:mod:`piezoid.design.tracking`), with β relative to max|D| estimated on the
 full plant's response to a full-range 5 Hz sine. Del Rio et al. 2025: k1 = 500,
 k2 = 30000, β = 1000.
+
+A disturbance observer on the full identified plant (bandwidth ω_o = 0.3 ωm, else 0.1 ωm;
+:class:`piezoid.design.laws.DisturbanceObserver`) estimates the drive error that the
+feedforward's residual and creep amount to, and the law subtracts it; β = 0 is then a candidate
+(the observer carries the disturbance, and the pure sign of a noisy velocity error
+chatters: on a stage at 560 Hz with damping 0.015 it locked into a limit cycle when the
+resonance was 10 % above the identified one). The law already uses the reference's rate
+and acceleration and the model's inversion (``v̇``, ``a1 ẋ + a0 x``). Velocity: a low-passed
+difference of the measurement (the observer's velocity estimate was tried and tracked
+worse with these gains).
 """
 
 from __future__ import annotations
@@ -118,15 +128,18 @@ def design_backstepping(
         )
     g["m_over_kd"] = 1.0 / second["delta"]
     notes = [
-        f"k2, k1, ki, beta chosen among {n} candidates (k2 Ts in {list(K2_TS_GRID)}, "
+        f"k2, k1, ki, beta, omega_o chosen among {n} candidates (k2 Ts in {list(K2_TS_GRID)}, "
         "k1 k2 / omega_m^2 in "
         f"{[ROBUSTNESS * f for f in K1_GRID]}, ki / k1^2 in {list(KI_GRID)}, beta / max|D| in "
-        f"{list(BETA_GRID)}) by simulated tracking on the full plant: worst RMSE {cost:.3g} um "
-        "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded "
-        "at 1.5 x the gain",
+        f"{list(BETA_GRID)}, omega_o / omega_m {OMEGA_O_GRID[0]}, else {OMEGA_O_GRID[1]}) by "
+        f"simulated tracking on the full plant: worst RMSE {cost:.3g} um "
+        "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 % and the "
+        "resonance by -10 % / +10 %, bounded at 1.5 x the gain",
         f"max|D| = {bound:.4g} um/s^2 (second-order model error on the full plant, full-range "
         "5 Hz sine)",
         "integral action: v = xr' - k1 e1 - ki int(e1) (no steady error)",
+        f"disturbance observer on the full identified plant, omega_o = {g['omega_o']:.4g} rad/s: "
+        "its estimate of the drive error the feedforward leaves is subtracted",
     ]
     model = ([second["delta"]], [1.0, second["two_xi_omega"], second["omega_m2"]])
     return Design(

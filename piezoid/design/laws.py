@@ -13,6 +13,17 @@ model, ``r / K`` (K the model's DC gain [µm/V]); with a feedforward
 inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and del Rio et al. 2025 its
 inverse network in front of backstepping. Each law is a small state machine (a class
 whose ``__call__`` is one sample) so it can be written out for a target as it stands.
+
+SMC and backstepping designs carry a disturbance observer (gain ``omega_o`` [rad/s], the
+full identified plant in ``extra.full_plant``): a state observer of the full plant extended
+by a constant input disturbance, whose estimate [V] is subtracted from the drive. The
+feedforward leaves an error of about 1 µm RMS on the sample stage (hysteresis and creep the
+inverse model misses), almost all of it below 30 Hz; that is what limits every loop on the
+validation's references, and the observer removes it at the observer's bandwidth rather
+than at the integral gain a lightly damped resonance allows. An SMC design on a plant with
+a second-order reduction uses :class:`SMC2Law` (the sliding surface of the second-order
+model, ``extra.sliding_surface = "second_order"``), else the PI + ISMC paper's
+first-order law :class:`SMCLaw`.
 """
 
 from __future__ import annotations

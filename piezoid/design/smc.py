@@ -1,4 +1,17 @@
-"""Integral sliding-mode control on the first-order model (the PI + ISMC paper).
+"""Integral sliding-mode control: the PI + ISMC paper's first-order law, and its second-order form.
+
+The design used when the plant has a second-order reduction is
+:func:`design_smc_second_order`: the surface ``S = (d/dt + λ)² ∫e`` of the second-order model
+(relative degree two: the surface carries the error's rate, which damps the resonance the
+first-order law cannot see), the equivalent control of that model (the reference's
+acceleration and rate, the model's damping and stiffness: its dynamic inversion), the
+paper's averaged switching term with a boundary layer, and a disturbance observer on the
+full plant (:class:`piezoid.design.laws.DisturbanceObserver`). Why: on the sample stage the
+first-order law tracked 2.4-3.7 times worse than PID + feedforward; the resonance at
+207 Hz, not modelled by ``K / (T s + 1)``, caps its gains (the start-up excites it and the
+loop rings for half a second), and the feedforward's residual error is below 30 Hz, where
+only loop gain helps. The first-order law below stays for plants without a resonance
+(and for artifacts that use it).
 
 Model ``ẏ = -y/T + K u/T + φ``; sliding variable ``S = e + λ ∫e`` (e = y_d - y);
 law ``u = (T (ẏ_d + λ e) + y_d + T ψ_av) / K + k_i ∫e`` with the switching term
@@ -186,11 +199,13 @@ def design_smc(
     notes = [
         f"lam, eta, ki chosen among {n} candidates (lam T in {list(LAMBDA_GRID)}, eta T / "
         f"stroke in {list(ETA_GRID)}, phi / stroke in {list(PHI_GRID)}, tau / T in "
-        f"{list(TAU_GRID)}, ki in {list(KI_FRACTIONS)} x the largest keeping 6 dB / 45 deg) "
+        f"{list(TAU_GRID)}, ki in {list(KI_FRACTIONS)} x the largest keeping 6 dB / 45 deg, "
+        f"disturbance observer omega_o / omega_m in {list(OMEGA_O_GRID)}) "
         "by simulated tracking on the "
         f"full plant: worst RMSE {cost:.3g} um on "
-        "a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded at "
-        "1.5 x the gain, linear part stable on the full plant with 6 dB / 45 deg",
+        "a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 % and the "
+        "resonance by -10 % / +10 %, bounded at 1.5 x the gain, linear part (without the "
+        "disturbance observer) stable on the full plant with 6 dB / 45 deg",
         f"max|phi| = {bound:.4g} um/s (first-order model residual on the full plant, "
         "full-range 5 Hz sine)",
         "predicted closed-loop figures are those of the law's linear feedback part T lam / K; "

@@ -203,7 +203,8 @@ def run_validation(
     )
     notes.append(
         "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
-        "own static model inverse (u = u_ff + u_fb)"
+        "own static model inverse (u = u_ff + u_fb); both subtract a disturbance observer's "
+        "estimate of what the feedforward leaves (observer on the full identified plant)"
     )
     notes.append(
         "multirate + feedforward runs on "
