@@ -90,10 +90,13 @@ def tracking_cost(
     v_range: tuple[float, float],
     *,
     duration_s: float = 0.4,
+    stop_above: float = float("inf"),
 ) -> float:
     """Worst RMS error [µm] after the first 0.2 s (inf: unbounded).
 
-    Over :data:`GAIN_SCALES` and, at the nominal gain, :data:`RESONANCE_SCALES`.
+    Over :data:`GAIN_SCALES` and, at the nominal gain, :data:`RESONANCE_SCALES`. Once the
+    worst so far reaches ``stop_above`` [µm] the rest is not run and that (a lower bound of
+    the cost) is returned: enough to know the candidate loses.
     """
     plant, stroke, t, r = _setup(full, ts, v_range, duration_s)
     keep = t >= 0.2
@@ -106,6 +109,8 @@ def tracking_cost(
         if not np.all(np.isfinite(ys)) or np.max(np.abs(ys)) > 10 * stroke:
             return float("inf")
         worst = max(worst, float(np.sqrt(np.mean((r[keep] - ys[keep]) ** 2))))
+        if worst >= stop_above:
+            break
     return worst
 
 
@@ -148,7 +153,7 @@ def tune_by_tracking(
     for g in candidates:
         n += 1
         doc = make_doc(g)
-        c = tracking_cost(doc, full, ts, v_range)
+        c = tracking_cost(doc, full, ts, v_range, stop_above=best_cost)
         if c < best_cost and margin_ok(doc, full, ts, v_range):
             best, best_cost = g, c
     return best, best_cost, n
