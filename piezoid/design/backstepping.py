@@ -17,6 +17,16 @@ must outweigh), ki and β are chosen among a few candidates by simulated trackin
 full plant (:mod:`piezoid.design.tracking`), with β relative to max|D| estimated on the
 full plant's response to a full-range 5 Hz sine. Del Rio et al. 2025: k1 = 500,
 k2 = 30000, β = 1000.
+
+A disturbance observer on the full identified plant (bandwidth ω_o = 0.3 ωm, else 0.1 ωm;
+:class:`piezoid.design.laws.DisturbanceObserver`) estimates the drive error that the
+feedforward's residual and creep amount to, and the law subtracts it; β = 0 is then a candidate
+(the observer carries the disturbance, and the pure sign of a noisy velocity error
+chatters: on a stage at 560 Hz with damping 0.015 it locked into a limit cycle when the
+resonance was 10 % above the identified one). The law already uses the reference's rate
+and acceleration and the model's inversion (``v̇``, ``a1 ẋ + a0 x``). Velocity: a low-passed
+difference of the measurement (the observer's velocity estimate was tried and tracked
+worse with these gains).
 """
 
 from __future__ import annotations
@@ -36,12 +46,17 @@ __all__ = ["BacksteppingLaw", "design_backstepping"]
 ROBUSTNESS = 3.0
 #: k2 Ts (about the largest the sampled law tolerates) and the candidate grids.
 K2_TS_GRID = (0.25, 0.5)
-K1_GRID = (0.15, 0.5, 1.0)
+K1_GRID = (0.15, 0.5)
 KI_GRID = (0.1, 0.3)
-BETA_GRID = (0.1, 1.0)
+#: beta / max|D|: 0 leaves the disturbance to the observer (the pure sign of a noisy
+#: velocity error chatters and, on a lightly damped stage, can lock into a limit cycle).
+BETA_GRID = (0.0, 0.1)
+#: Disturbance-observer bandwidths omega_o / omega_m, tried in turn (the second a fallback).
+OMEGA_O_GRID = (0.3, 0.1)
 
 
-def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
+def model_error_bound(second: dict[str, float], full_plant, ts: float, v_range) -> float:
+    """max |D| = |x'' + a1 x' + a0 x - delta u| of the full plant's full-range 5 Hz sine [µm/s²]."""
     _, u, y = sine_test(full_plant, ts, v_range)
     yd = np.gradient(y, ts)
     ydd = np.gradient(yd, ts)
@@ -49,8 +64,13 @@ def _model_error_bound(second: dict[str, float], full_plant, ts: float, v_range)
     return float(np.max(np.abs(d)))
 
 
-def _bs_doc(second: dict[str, float], g: dict[str, float]) -> dict[str, Any]:
-    return {"method": "backstepping", "gains": g, "extra": {"second_order": second}}
+def _bs_doc(second: dict[str, float], g: dict[str, float], full_plant) -> dict[str, Any]:
+    fp = {"num": list(full_plant[0]), "den": list(full_plant[1])}
+    return {
+        "method": "backstepping",
+        "gains": g,
+        "extra": {"second_order": second, "full_plant": fp},
+    }
 
 
 def design_backstepping(
@@ -76,20 +96,31 @@ def design_backstepping(
     k1 : float, optional
         Fix k1 [1/s]; the others are still tuned.
     """
-    from piezoid.design.tracking import tune_by_tracking
+    from piezoid.design.tracking import tune_with_observer
 
     if "error" in second:
         raise FitError(f"backstepping needs the second-order reduction: {second['error']}")
     wm = second["omega_m"]
-    bound = _model_error_bound(second, full_plant, ts, v_range)
-    cands = [
-        {"k1": float(a), "k2": float(k2), "ki": float(c * a * a), "beta": float(b * bound)}
-        for k2 in (h / ts for h in K2_TS_GRID)
-        for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
-        for c in KI_GRID
-        for b in BETA_GRID
-    ]
-    g, cost, n = tune_by_tracking(lambda g: _bs_doc(second, g), cands, full_plant, ts, v_range)
+    bound = model_error_bound(second, full_plant, ts, v_range)
+
+    def cands(o: float) -> list[dict[str, float]]:
+        return [
+            {
+                "k1": float(a),
+                "k2": float(k2),
+                "ki": float(c * a * a),
+                "beta": float(b * bound),
+                "omega_o": float(o * wm),
+            }
+            for k2 in (h / ts for h in K2_TS_GRID)
+            for a in ([k1] if k1 is not None else [f * ROBUSTNESS * wm**2 / k2 for f in K1_GRID])
+            for c in KI_GRID
+            for b in BETA_GRID
+        ]
+
+    g, cost, n = tune_with_observer(
+        lambda g: _bs_doc(second, g, full_plant), cands, OMEGA_O_GRID, full_plant, ts, v_range
+    )
     if g is None:
         raise FitError(
             "backstepping: no candidate (k1, ki, beta) keeps the loop on the full plant bounded "
@@ -97,15 +128,18 @@ def design_backstepping(
         )
     g["m_over_kd"] = 1.0 / second["delta"]
     notes = [
-        f"k2, k1, ki, beta chosen among {n} candidates (k2 Ts in {list(K2_TS_GRID)}, "
+        f"k2, k1, ki, beta, omega_o chosen among {n} candidates (k2 Ts in {list(K2_TS_GRID)}, "
         "k1 k2 / omega_m^2 in "
         f"{[ROBUSTNESS * f for f in K1_GRID]}, ki / k1^2 in {list(KI_GRID)}, beta / max|D| in "
-        f"{list(BETA_GRID)}) by simulated tracking on the full plant: worst RMSE {cost:.3g} um "
-        "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 %, bounded "
-        "at 1.5 x the gain",
+        f"{list(BETA_GRID)}, omega_o / omega_m {OMEGA_O_GRID[0]}, else {OMEGA_O_GRID[1]}) by "
+        f"simulated tracking on the full plant: worst RMSE {cost:.3g} um "
+        "on a 5 Hz triangle (20-80 % stroke) with the plant gain off by -20 % / +25 % and the "
+        "resonance by -10 % / +10 %, bounded at 1.5 x the gain",
         f"max|D| = {bound:.4g} um/s^2 (second-order model error on the full plant, full-range "
         "5 Hz sine)",
         "integral action: v = xr' - k1 e1 - ki int(e1) (no steady error)",
+        f"disturbance observer on the full identified plant, omega_o = {g['omega_o']:.4g} rad/s: "
+        "its estimate of the drive error the feedforward leaves is subtracted",
     ]
     model = ([second["delta"]], [1.0, second["two_xi_omega"], second["omega_m2"]])
     return Design(
@@ -117,6 +151,7 @@ def design_backstepping(
         notes,
         {
             "second_order": second,
+            "full_plant": {"num": list(full_plant[0]), "den": list(full_plant[1])},
             "D_bound": bound,
             "v_range": list(v_range),
             "tracking_cost_um": cost,

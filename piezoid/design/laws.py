@@ -13,6 +13,17 @@ model, ``r / K`` (K the model's DC gain [µm/V]); with a feedforward
 inverse Prandtl-Ishlinskii compensator in front of its sliding-mode law and del Rio et al. 2025 its
 inverse network in front of backstepping. Each law is a small state machine (a class
 whose ``__call__`` is one sample) so it can be written out for a target as it stands.
+
+SMC and backstepping designs carry a disturbance observer (gain ``omega_o`` [rad/s], the
+full identified plant in ``extra.full_plant``): a state observer of the full plant extended
+by a constant input disturbance, whose estimate [V] is subtracted from the drive. The
+feedforward leaves an error of about 1 µm RMS on the sample stage (hysteresis and creep the
+inverse model misses), almost all of it below 30 Hz; that is what limits every loop on the
+validation's references, and the observer removes it at the observer's bandwidth rather
+than at the integral gain a lightly damped resonance allows. An SMC design on a plant with
+a second-order reduction uses :class:`SMC2Law` (the sliding surface of the second-order
+model, ``extra.sliding_surface = "second_order"``), else the PI + ISMC paper's
+first-order law :class:`SMCLaw`.
 """
 
 from __future__ import annotations
@@ -22,9 +33,17 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.errors import ParameterError
+from piezoid.errors import FitError, ParameterError
 
-__all__ = ["BacksteppingLaw", "SMCLaw", "controller_law", "rc_filter_taps"]
+__all__ = [
+    "BacksteppingLaw",
+    "DisturbanceObserver",
+    "SMC2Law",
+    "SMCLaw",
+    "controller_law",
+    "observer_matrices",
+    "rc_filter_taps",
+]
 
 
 def _sign(x: float) -> float:
@@ -110,6 +129,100 @@ class _Repetitive:
         return self.kr * self.q_ahead
 
 
+#: Damping the observer gives the plant's lightly damped pole pairs (its error dynamics).
+OBSERVER_DAMPING = 0.7
+
+
+def observer_matrices(
+    full: tuple[list[float], list[float]], ts: float, omega_o: float
+) -> dict[str, np.ndarray]:
+    """Disturbance-observer matrices on the full identified plant, sampled by ZOH at ts.
+
+    The plant's state x (a state-space form of the identified num/den, V -> µm) is
+    extended by a constant input disturbance d [V]: ``x+ = A x + B (p + d)``, ``d+ = d``,
+    ``y = C x``. The current-estimate gain L puts the estimation error's poles at the
+    plant's poles with the lightly damped pairs raised to :data:`OBSERVER_DAMPING` (same
+    natural frequency) and the disturbance's at ``-omega_o`` [rad/s], mapped by
+    ``z = exp(s ts)``. Returns ``A``, ``B``, ``C`` (extended), ``L`` and ``x_rest``: the
+    plant state at rest per µm of output (the observer starts there).
+    """
+    from scipy.signal import place_poles
+
+    from piezoid.design.discrete_plant import DiscretePlant
+
+    num, den = list(full[0]), list(full[1])
+    dp = DiscretePlant.from_tf(num, den, ts)
+    if abs(dp.d) > 0 or not np.isfinite(dp.dc) or dp.dc <= 0:
+        raise FitError(
+            "the disturbance observer needs a strictly proper plant with a finite positive DC gain"
+        )
+    from scipy.linalg import matrix_balance
+
+    # a diagonal change of state scale: the companion form's states span many decades,
+    # which makes the pole placement (and a single-precision target) lose digits
+    _, (scale, _) = matrix_balance(dp.a, permute=False, separate=True)
+    n = dp.a.shape[0]
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n], a[:n, n], a[n, n] = dp.a * scale[None, :] / scale[:, None], dp.b / scale, 1.0
+    b = np.r_[dp.b / scale, 0.0]
+    c = np.r_[dp.c * scale, 0.0]
+    poles = []
+    for p in np.roots(np.asarray(den, float)):
+        w = abs(p)
+        if abs(p.imag) > 1e-9 * w:
+            xi = max(-p.real / w, OBSERVER_DAMPING)
+            p = complex(-xi * w, np.sign(p.imag) * w * np.sqrt(1 - xi * xi))
+        poles.append(p)
+    poles.append(complex(-omega_o, 0.0))
+    zp = np.exp(np.asarray(poles) * ts)
+    # place_poles needs distinct poles: nudge any that coincide
+    for i in range(zp.size):
+        while np.any(np.abs(zp[:i] - zp[i]) < 1e-6):
+            zp[i] *= 1 - 1e-4
+    ca = (c @ a).reshape(-1, 1)
+    gain = place_poles(a.T, ca, zp).gain_matrix.ravel()
+    err = np.sort_complex(np.linalg.eigvals(a - np.outer(gain, c @ a)))
+    if not np.allclose(err, np.sort_complex(zp), rtol=1e-3, atol=1e-6):
+        raise FitError("the disturbance observer's poles could not be placed (ill-conditioned)")
+    x_rest = np.r_[dp.steady_state(1.0 / dp.dc) / scale, 0.0]
+    return {"A": a, "B": b, "C": c, "L": gain, "x_rest": x_rest, "K": np.array(dp.dc)}
+
+
+def velocity_filter_pole(omega_m2: float, ts: float) -> float:
+    """The velocity estimate's low-pass pole, ``exp(-Ts min(4 omega_m, 0.5 / Ts))``.
+
+    omega_m2 [rad²/s²] is the model's omega_m², ts [s] the sample period.
+    """
+    return float(np.exp(-ts * min(4 * np.sqrt(omega_m2), 0.5 / ts)))
+
+
+class DisturbanceObserver:
+    """The input-disturbance observer of :func:`observer_matrices`, one sample per call.
+
+    ``correct(y)`` folds the measurement y [µm] into the estimate and returns the
+    disturbance estimate d [V] (the first call starts the plant's state at rest at y);
+    ``predict(p)`` moves the estimate one sample on under the model input p [V]: the
+    drive the model sees, ``u - u_ff + r / K`` with a feedforward (the feedforward is
+    meant to make the stage's static output r) and ``u`` without one.
+    """
+
+    def __init__(self, full: tuple[list[float], list[float]], ts: float, omega_o: float) -> None:
+        m = observer_matrices(full, ts, omega_o)
+        self.a, self.b, self.c, self.gain = m["A"], m["B"], m["C"], m["L"]
+        self.x_rest, self.K = m["x_rest"], float(m["K"])
+        self.xbar: np.ndarray | None = None
+        self.xhat = np.zeros(self.a.shape[0])
+
+    def correct(self, y: float) -> float:
+        if self.xbar is None:
+            self.xbar = self.x_rest * y
+        self.xhat = self.xbar + self.gain * (y - float(self.c @ self.xbar))
+        return float(self.xhat[-1])
+
+    def predict(self, p: float) -> None:
+        self.xbar = self.a @ self.xhat + self.b * p
+
+
 class SMCLaw:
     """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
 
@@ -132,8 +245,14 @@ class SMCLaw:
     """
 
     def __init__(
-        self, g: dict[str, float], first: dict[str, float], ts: float, v_range: tuple[float, float]
+        self,
+        g: dict[str, float],
+        first: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
     ):
+        self.obs = observer
         self.lam, self.eta, self.tau = g["lam"], g["eta"], g["tau"]
         self.phi = g.get("phi", 0.0)
         self.ki = g.get("ki", 0.0)
@@ -157,10 +276,87 @@ class SMCLaw:
         ui_prev = self.ui
         self.ui = ui_prev + self.ts * self.ki * e
         u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K + self.ui
-        u = (r / self.K if u_ff is None else u_ff) + u_fb
+        dh = 0.0 if self.obs is None else self.obs.correct(y)
+        u = (r / self.K if u_ff is None else u_ff) - dh + u_fb
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.ie, self.ui = ie_prev, ui_prev
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
+        return sat
+
+
+class SMC2Law:
+    """Integral sliding mode on the second-order model (relative degree two).
+
+    The PI + ISMC paper's surface ``S = e + lam int(e)`` is that of a first-order model; on
+    a stage whose first resonance sits inside the loop's reach the surface has to carry the
+    error's rate too (Slotine's ``S = (d/dt + lam)^2 int(e)``), and the equivalent control
+    is the second-order model's dynamic inversion of the reference. Model
+    ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2, K = delta / a0).
+    State: the previous measurement, the filtered velocity ``xd`` [µm/s], the error
+    integral ``ie`` and the averaged switching term ``psi`` [µm/s²]. Per sample::
+
+        xd = alpha xd + (1 - alpha) (y - y_prev) / Ts
+        e = r - y;  edot = rdot - xd;  ie += Ts e
+        S = edot + 2 lam e + lam^2 ie
+        psi = a psi + (1 - a) eta sat(S / phi)             (a = exp(-Ts / tau))
+        w = (rddot + a1 xd + a0 y + 2 lam edot + lam^2 e + psi) / delta
+        u = sat(w - r / K + u_ff - d)   with a feedforward, else sat(w - d)
+
+    so that on the model ``dS/dt = -psi``: S reaches the boundary layer, and inside it
+    ``e'' + 2 lam e' + lam^2 e = 0`` (a double pole at -lam). d [V] is the disturbance
+    observer's estimate (0 without one). ``ie`` is not updated while the output saturates,
+    nor while the switch is saturated and integrating would push S further out.
+    """
+
+    def __init__(
+        self,
+        g: dict[str, float],
+        second: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
+    ):
+        self.obs = observer
+        self.lam, self.eta, self.tau, self.phi = g["lam"], g["eta"], g["tau"], g["phi"]
+        self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
+        self.ts, self.lo, self.hi = ts, v_range[0], v_range[1]
+        self.a = float(np.exp(-ts / self.tau))
+        self.alpha = velocity_filter_pole(self.a0, ts)
+        self.y_prev: float | None = None
+        self.xd = 0.0
+        self.ie = 0.0
+        self.psi = 0.0
+
+    def __call__(
+        self, r: float, rdot: float, rddot: float, y: float, u_ff: float | None = None
+    ) -> float:
+        raw = 0.0 if self.y_prev is None else (y - self.y_prev) / self.ts
+        self.y_prev = y
+        self.xd = self.alpha * self.xd + (1 - self.alpha) * raw
+        e = r - y
+        edot = rdot - self.xd
+        lam, lam2 = self.lam, self.lam * self.lam
+        ie_prev = self.ie
+        s = edot + 2 * lam * e + lam2 * (ie_prev + self.ts * e)
+        if abs(s) <= max(self.phi, abs(edot + 2 * lam * e + lam2 * ie_prev)):
+            self.ie = ie_prev + self.ts * e
+        else:  # the switch is saturated and integrating would push S further out
+            s = edot + 2 * lam * e + lam2 * ie_prev
+        sw = _sign(s) if s * s >= self.phi * self.phi else s / self.phi
+        self.psi = self.a * self.psi + (1 - self.a) * self.eta * sw
+        w = (rddot + self.a1 * self.xd + self.a0 * y + 2 * lam * edot + lam2 * e + self.psi) / (
+            self.delta
+        )
+        u = w if u_ff is None else w - r * self.a0 / self.delta + u_ff
+        if self.obs is not None:
+            u -= self.obs.correct(y)
+        sat = min(max(u, self.lo), self.hi)
+        if sat != u:  # conditional integration: no wind-up against the amplifier's rails
+            self.ie = ie_prev
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
 
 
@@ -182,8 +378,14 @@ class BacksteppingLaw:
     """
 
     def __init__(
-        self, g: dict[str, float], second: dict[str, float], ts: float, v_range: tuple[float, float]
+        self,
+        g: dict[str, float],
+        second: dict[str, float],
+        ts: float,
+        v_range: tuple[float, float],
+        observer: DisturbanceObserver | None = None,
     ):
+        self.obs = observer
         self.k1, self.k2, self.beta = g["k1"], g["k2"], g["beta"]
         self.ki = g.get("ki", 0.0)
         self.a1, self.a0, self.delta = second["two_xi_omega"], second["omega_m2"], second["delta"]
@@ -191,7 +393,7 @@ class BacksteppingLaw:
         self.x_prev: float | None = None
         self.xd = 0.0
         self.z = 0.0
-        self.alpha = float(np.exp(-ts * min(4 * np.sqrt(self.a0), 0.5 / ts)))
+        self.alpha = velocity_filter_pole(self.a0, ts)
 
     def __call__(
         self, xr: float, xr_dot: float, xr_ddot: float, x: float, u_ff: float | None = None
@@ -208,10 +410,32 @@ class BacksteppingLaw:
             self.a1 * self.xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * _sign(e2)
         ) / self.delta
         u = w if u_ff is None else w - xr * self.a0 / self.delta + u_ff
+        if self.obs is not None:
+            u -= self.obs.correct(x)
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.z -= self.ts * e1
+        if self.obs is not None:
+            self.obs.predict(sat if u_ff is None else sat - u_ff + xr / self.obs.K)
         return sat
+
+
+def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
+    """The disturbance observer of an SMC or backstepping document (None without ``omega_o``).
+
+    It runs on the full identified plant stored in ``extra.full_plant`` (``num``, ``den``).
+    """
+    wo = float(doc["gains"].get("omega_o", 0.0) or 0.0)
+    if wo <= 0:
+        return None
+    fp = doc.get("extra", {}).get("full_plant")
+    if not fp:
+        raise ParameterError(
+            f"the {doc['method']} controller has omega_o but no extra.full_plant to observe"
+        )
+    return DisturbanceObserver(
+        ([float(v) for v in fp["num"]], [float(v) for v in fp["den"]]), ts, wo
+    )
 
 
 def controller_law(
@@ -272,13 +496,18 @@ def controller_law(
             return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
 
         return law_pid
+    if method == "smc" and doc["extra"].get("sliding_surface") == "second_order":
+        smc2 = SMC2Law(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
+        if with_feedforward:
+            return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y, u_ff)
+        return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y)
     if method == "smc":
-        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range)
+        smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
             return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
     if method == "backstepping":
-        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range)
+        bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
             return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
         return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
