@@ -4,7 +4,12 @@ Works on the normal equations (JᵀJ is p x p with p the number of parameters, a
 dozen here), so each iteration costs one Jacobian and one small solve however long the
 log: far cheaper than a trust-region method that factorises the n x p Jacobian.
 Bounds are kept by an active set: a parameter sitting on a bound whose gradient
-points outward is held there for the step, the others move, and the step is clipped.
+points outward is held there for the step, and a parameter whose damped Gauss-Newton
+step would cross a bound is stopped on it while the others are solved again given
+that (:func:`_bounded_step`). Clipping the unconstrained step instead, as a projected
+method would, turns a good step into a bad one whenever correlated parameters lean on
+a bound (nearly collinear creep lags do): the step is rejected, the damping grows, and
+the search crawls along the bound at a small fraction of the Gauss-Newton rate.
 """
 
 from __future__ import annotations
@@ -65,19 +70,17 @@ def _lm(fun, jac, x0, lb, ub, max_iter, rtol, normal):
             g = j.T @ r
         scale = np.maximum(np.diag(jtj), 1e-300)
         held = ((x <= lb) & (g > 0)) | ((x >= ub) & (g < 0))
-        free = np.flatnonzero(~held)
-        if free.size == 0:
+        if held.all():
             break
-        sub = jtj[np.ix_(free, free)]
         improved = False
         rel = 0.0
         for _ in range(12):
-            step = np.zeros_like(x)
             try:
-                step[free] = np.linalg.solve(sub + mu * np.diag(scale[free]), -g[free])
+                step = _bounded_step(jtj + mu * np.diag(scale), g, x, lb, ub, held)
             except np.linalg.LinAlgError:
                 mu *= 10.0
                 continue
+            # the step is feasible by construction; the clip only removes rounding
             x_new = np.clip(x + step, lb, ub)
             r_new = fun(x_new)
             c_new = float(r_new @ r_new)
@@ -91,6 +94,41 @@ def _lm(fun, jac, x0, lb, ub, max_iter, rtol, normal):
         if not improved or rel < rtol:
             break
     return x, cost
+
+
+def _bounded_step(
+    a: np.ndarray, g: np.ndarray, x: np.ndarray, lb: np.ndarray, ub: np.ndarray, held: np.ndarray
+) -> np.ndarray:
+    """A feasible step ``s`` for the model ``g·s + ½ sᵀ a s`` with ``lb <= x + s <= ub``.
+
+    ``held`` parameters do not move. The others take the Newton step of the model; any
+    that would cross a bound is put on it and held there, and the rest are solved again
+    with that part of the step known, until no bound is crossed (at most one pass per
+    parameter, each a small dense solve). Every pass holds at least one more
+    parameter, so the loop ends. The result minimises the model over the parameters
+    left free with the stopped ones on their bounds: not always the bound-constrained
+    minimiser (that could release one of them again), but a step along the bounds the
+    model predicts well, where a clipped step is not; :func:`_lm` checks it on the cost.
+    """
+    step = np.zeros_like(x)
+    fixed = held.copy()
+    for _ in range(x.size):
+        free = np.flatnonzero(~fixed)
+        if free.size == 0:
+            break
+        rhs = -g[free]
+        if fixed.any():
+            rhs = rhs - a[np.ix_(free, np.flatnonzero(fixed))] @ step[fixed]
+        step[free] = np.linalg.solve(a[np.ix_(free, free)], rhs)
+        trial = x + step
+        lo = ~fixed & (trial < lb)
+        hi = ~fixed & (trial > ub)
+        if not (lo.any() or hi.any()):
+            break
+        step[lo] = lb[lo] - x[lo]
+        step[hi] = ub[hi] - x[hi]
+        fixed |= lo | hi
+    return step
 
 
 def _nnls_partial(r: np.ndarray, c: np.ndarray, nonneg: np.ndarray) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Bounded least squares from the triangular factor of ``[A | b]``."""
+"""Bounded least squares from the triangular factor of ``[A | b]``, and the bounded LM."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import pytest
 
 from piezoid.hysteresis._lsq import (
     LSAccumulator,
+    bounded_lm,
     bounded_lstsq,
     bounded_lstsq_r,
     triangular_factor,
@@ -76,3 +77,42 @@ def test_short_system_is_padded():
 def test_accumulator_rejects_wrong_width():
     with pytest.raises(ValueError, match="3 columns"):
         LSAccumulator(3).add(np.zeros((4, 2)), np.zeros(4))
+
+
+def _lag_problem():
+    """A linear problem with nearly collinear columns (log-spaced lags of a random walk,
+    as the creep bank is) whose optimum has bounds active on both sides."""
+    from piezoid.hysteresis.creep import creep_lags
+
+    rng = np.random.default_rng(3)
+    n = 3000
+    u = np.cumsum(rng.standard_normal(n))
+    u -= u.mean()
+    a = np.column_stack([u, creep_lags(u, np.geomspace(0.01, 1.0, 7), 1e-3), np.ones(n)])
+    w = np.array([1.0, 0.3, -0.2, 0.25, 0.0, -0.1, 0.2, 0.05, 2.0])
+    b = a @ w + 0.01 * rng.standard_normal(n)
+    lb = np.concatenate([np.zeros(8), [-np.inf]])
+    ub = np.full(9, np.inf)
+    lb[1], ub[1] = -np.inf, 0.15  # the first lag wants about 0.19: held by its upper bound
+    return a, b, lb, ub
+
+
+def test_bounded_lm_reaches_the_bounded_optimum_in_few_iterations():
+    a, b, lb, ub = _lag_problem()
+    exact, _ = bounded_lstsq(a, b, lb, ub)
+    assert exact[5] == 0.0 and exact[1] == 0.15  # a lower and an upper bound active
+    calls = []
+
+    def jac(x):
+        calls.append(1)
+        return a
+
+    x0 = np.concatenate([np.full(8, 0.1), [0.0]])
+    x, cost = bounded_lm(lambda x: a @ x - b, jac, x0, lb, ub, max_iter=10, rtol=1e-12)
+    # a linear problem: Gauss-Newton with the right active set lands on the optimum in 8
+    # iterations; steps clipped onto the bounds (the earlier LM) were still 0.03 away
+    # after 20 and needed 27. Tolerance: what is left of the damping (measured 1e-9)
+    np.testing.assert_allclose(x, exact, rtol=0, atol=1e-8)
+    assert cost == pytest.approx(float(np.sum((a @ exact - b) ** 2)), rel=1e-10)
+    assert len(calls) <= 9
+    assert np.all(x >= lb) and np.all(x <= ub)

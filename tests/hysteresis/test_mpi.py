@@ -63,3 +63,57 @@ def test_fit_recovers_own_class_closely():
     # other threshold grids than the truth's (12 plays, 8 dead zones vs 6 and 4): close, not
     # exact; 0.5 % of the span is five times below what PI reaches on asymmetric loops
     assert fit.output_error_rms < 5e-3 * span
+
+
+def _two_tone_log(which: str):
+    """(u, y, dt) of a 4 s slow two-tone log: stack-a's sample file, or stage_r560 simulated."""
+    from conftest import DATASETS, TEST_DATA
+
+    from piezoid.data import read_log
+    from piezoid.signals import excitation
+    from piezoid.stage import load_stage, simulate
+
+    if which == "stack-a":
+        log = read_log(DATASETS / "stack-a" / "ident_two_tone.csv")
+        return log.u, log.y, log.dt
+    stage = load_stage(TEST_DATA / f"{which}.json")
+    fs = 5000.0
+    drive = excitation("two-tone", fs_hz=fs, low=stage.v_min, high=stage.v_max, duration_s=4.0)
+    run = simulate(stage, drive.u, fs)
+    return run.u[:, 0], run.y[:, 0], 1.0 / fs
+
+
+@pytest.mark.parametrize("which", ["stack-a", "stage_r560"])
+def test_refinement_with_creep_converges_within_its_cap(which, monkeypatch):
+    # nearly collinear creep lags leaning on their zero bound made the old LM clip its
+    # steps, reject them and crawl: 20 iterations (the cap) still gaining ~0.1 % each, and
+    # 40 to converge. Now it converges in about 8, with creep and without.
+    import piezoid.hysteresis.mpi as mpi_mod
+    from piezoid.hysteresis.creep import choose_creep
+
+    u, y, dt = _two_tone_log(which)
+    taus = choose_creep("auto", u, dt).time_constants
+    assert taus.size >= 3
+    calls = []
+    real = mpi_mod.bounded_lm
+
+    def counted(fun, jac, x0, lb, ub, *, normal, **kw):
+        def normal_counted(x, r):
+            calls.append(1)
+            return normal(x, r)
+
+        return real(fun, jac, x0, lb, ub, normal=normal_counted, **kw)
+
+    monkeypatch.setattr(mpi_mod, "bounded_lm", counted)
+    fits = {}
+    for cap in (20, 80):
+        calls.clear()
+        fits[cap] = fit_mpi(u, y, creep_time_constants=taus, dt=dt, max_iter=cap)
+        assert fits[cap].refined
+        assert len(calls) <= 12, (cap, len(calls))
+    # the same optimum under either cap: the stopping rule (cost gain < 1e-6 relative)
+    # leaves well under 1e-6 of the RMS; the old LM differed here by 2e-4 to 5e-3
+    assert fits[20].output_error_rms == pytest.approx(fits[80].output_error_rms, rel=1e-7)
+    np.testing.assert_allclose(
+        fits[20].model.predict(u, dt), fits[80].model.predict(u, dt), rtol=0, atol=1e-9
+    )
