@@ -68,6 +68,9 @@ def main() -> None:
             f"  {model:<5} fit {plain * 1e3:8.1f} ms, --creep auto {crept * 1e3:8.1f} ms: "
             f"{crept / plain:4.2f}x (goal <= 1.5x)"
         )
+    # the time is only half the story: the fits it times, and how well they fit
+    rmse = {c: fit_log(log, "mpi", creep=c).train["rmse"] for c in ("none", "auto")}
+    print(f"  mpi   training RMSE {rmse['none']:.6f} um, --creep auto {rmse['auto']:.6f} um")
     model = fit_pi(log.u, log.y).model
     one, boot = _pair(
         lambda: fit_pi(log.u, log.y),
