@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from piezoid.api_files import excitation, excitation_plan, export_c, info, predict, simulate
 from piezoid.errors import FitError, ParameterError
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
@@ -24,14 +25,20 @@ __all__ = [
     "compensate_pose",
     "design_controller",
     "design_controller_all",
+    "excitation",
+    "excitation_plan",
+    "export_c",
     "fit_hysteresis",
     "fit_hysteresis_all",
     "fit_plant",
     "fit_plant_all",
+    "info",
     "label_plants",
     "load",
     "pipeline",
+    "predict",
     "read_log",
+    "simulate",
     "validate",
 ]
 

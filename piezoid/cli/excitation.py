@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shlex
 from pathlib import Path
 from typing import Any
@@ -11,11 +10,6 @@ import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note
 from piezoid.cli.simulate import _given, signal_options, signal_spec
-
-_COMMENT_COLUMNS = (
-    "t_s: time [s]; u_V: command voltage [V] (17 significant digits); "
-    "frequency_hz: stepped-sine segment [Hz], 0 on ramps"
-)
 
 
 @click.command("excitation")
@@ -94,54 +88,33 @@ def excitation_cmd(ctx: click.Context, **opts: Any) -> None:
 
 
 def _write_signal(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: float) -> None:
-    from piezoid.data import write_log
-    from piezoid.excitation import apply_limits, drive_columns, max_slew
+    from piezoid import api
 
     out = str(opts["output"])
     check_outputs(out, overwrite=bool(opts["overwrite"]))
     low = limits.v_min if opts["low"] is None else float(opts["low"])
     high = limits.v_max if opts["high"] is None else float(opts["high"])
-    spec = signal_spec(opts, low, high)
-    drive = apply_limits(
-        spec, limits, limit=bool(opts["limit"]), rest_v=rest, ramp_s=float(opts["ramp"])
+    made = api.excitation(
+        signal_spec(opts, low, high),
+        limits,
+        limit=bool(opts["limit"]),
+        rest_v=rest,
+        ramp_s=float(opts["ramp"]),
+        command=f"piezoid excitation {_recipe(ctx)}",
     )
-    cols, fmt = drive_columns(drive)
-    write_log(out, cols, fmt, comments=_comments(f"piezoid excitation {_recipe(ctx)}", drive))
-    for a in drive.adjustments:
-        note(ctx, f"limited: {a}")
-    slew = max_slew(drive.u, drive.fs_hz)
-    summary = {
-        "output": out,
-        "signal": spec.name,
-        "n": int(drive.t.size),
-        "fs_hz": drive.fs_hz,
-        "duration_s": drive.duration_s,
-        "range_v": [float(drive.u.min()), float(drive.u.max())],
-        "max_slew_v_per_s": slew,
-        "adjustments": list(drive.adjustments),
-        "params": drive.params,
-    }
+    made.save(out)
+    for w in made.warnings:
+        note(ctx, w)
+    summary = {"output": out, **made.summary}
     if opts["as_json"]:
         echo_json(summary)
         return
+    lo, hi = summary["range_v"]
     click.echo(
-        f"wrote {out}: {spec.name}, {drive.t.size} samples at {drive.fs_hz:g} Hz "
-        f"({drive.duration_s:.4g} s), {drive.u.min():.4g} to {drive.u.max():.4g} V, "
-        f"max |du/dt| {slew:.6g} V/s"
+        f"wrote {out}: {summary['signal']}, {summary['n']} samples at {summary['fs_hz']:g} Hz "
+        f"({summary['duration_s']:.4g} s), {lo:.4g} to {hi:.4g} V, "
+        f"max |du/dt| {summary['max_slew_v_per_s']:.6g} V/s"
     )
-
-
-def _comments(first: str, drive: Any) -> list[str]:
-    from piezoid.excitation import max_slew
-
-    lines = [
-        first,
-        f"fs {drive.fs_hz!r} Hz; {drive.t.size} samples ({drive.duration_s:.6g} s); "
-        f"u {drive.u.min():.6g} to {drive.u.max():.6g} V; "
-        f"max |du/dt| {max_slew(drive.u, drive.fs_hz):.6g} V/s",
-        _COMMENT_COLUMNS,
-    ]
-    return lines + [f"limited: {a}" for a in drive.adjustments]
 
 
 def _recipe(ctx: click.Context) -> str:
@@ -157,154 +130,64 @@ def _recipe(ctx: click.Context) -> str:
     return " ".join(parts)
 
 
-def _fmt(value: Any) -> str:
-    if isinstance(value, (list, tuple)):
-        if value and isinstance(value[0], (list, tuple)):
-            return ",".join(":".join(_fmt(v) for v in d) for d in value)
-        sep = ":" if len(value) == 2 and not isinstance(value, list) else ","
-        return sep.join(_fmt(v) for v in value)
-    if isinstance(value, float):
-        return f"{value:.10g}"
-    return str(value)
-
-
-def _item_command(item: Any, opts: dict[str, Any], limits: Any, rest: float) -> str:
-    """A ``piezoid excitation`` command that makes this plan file on its own."""
-    parts = ["piezoid", "excitation"]
-    for key, value in item.options.items():
-        flag = {"band": "--band", "n": "--n"}.get(key, f"--{key}")
-        parts += [flag, _fmt(value)]
-    parts += ["--fs", _fmt(float(opts["fs"]))]
-    parts += ["--vmin", _fmt(limits.v_min), "--vmax", _fmt(limits.v_max)]
-    if limits.max_slew_v_per_s is not None:
-        parts += ["--max-slew", _fmt(limits.max_slew_v_per_s)]
-    if limits.max_freq_hz is not None:
-        parts += ["--max-freq", _fmt(limits.max_freq_hz)]
-    if opts["limit"]:
-        parts.append("--limit")
-    if float(opts["ramp"]) > 0:
-        parts += ["--ramp", _fmt(float(opts["ramp"])), "--rest", _fmt(rest)]
-    return " ".join(shlex.quote(p) for p in parts)
-
-
-def _resonances(path: str, fs_hz: float) -> tuple[list[float], str]:
-    """Lightly damped resonances [Hz] of a plant artifact, below 0.4 fs, and its sha256."""
-    import hashlib
-
-    from piezoid.artifacts import load_artifact
-    from piezoid.errors import ArtifactError
-
-    doc = load_artifact(path, "plant-model")
-    res = doc.get("resonances") or []
-    freqs = sorted(
-        float(r["freq_hz"])
-        for r in res
-        if isinstance(r, dict)
-        and float(r.get("zeta", 1.0)) < 0.3
-        and 0 < r["freq_hz"] < 0.4 * fs_hz
-    )
-    if not freqs:
-        raise ArtifactError(
-            f"{Path(path).name}: no lightly damped resonance (zeta < 0.3) below 0.4 fs = "
-            f"{0.4 * fs_hz:g} Hz to refine around"
-        )
-    return freqs, hashlib.sha256(Path(path).read_bytes()).hexdigest()
+#: The options that shape one signal, refused with --plan.
+_SHAPING = (
+    "signal",
+    "freq",
+    "freqs",
+    "grid",
+    "n_freqs",
+    "duration",
+    "low",
+    "high",
+    "decay",
+    "band",
+    "levels",
+    "hold",
+    "seed",
+    "dense",
+)
 
 
 def _write_plan(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: float) -> None:
-    from piezoid.artifacts import write_atomic
-    from piezoid.data import write_log
-    from piezoid.errors import OutputExistsError, ParameterError
-    from piezoid.excitation import (
-        apply_limits,
-        dense_grid,
-        drive_columns,
-        identification_plan,
-        plan_document,
-    )
+    from piezoid import api
+    from piezoid.errors import OutputExistsError
 
-    shaped = [
-        n
-        for n in (
-            "signal",
-            "freq",
-            "freqs",
-            "grid",
-            "n_freqs",
-            "duration",
-            "low",
-            "high",
-            "decay",
-            "band",
-            "levels",
-            "hold",
-            "seed",
-            "dense",
-        )
-        if _given(ctx, n)
-    ]
+    shaped = [n for n in _SHAPING if _given(ctx, n)]
     if shaped:
         flag = "--" + shaped[0].replace("n_freqs", "n")
         raise click.UsageError(f"{flag} shapes a single --signal; a plan chooses its own signals")
     out = Path(str(opts["output"]))
     if out.exists() and not out.is_dir():
         raise click.UsageError(f"{out} exists and is not a directory (a plan needs one)")
-    fs = float(opts["fs"])
-    refine = None
-    dense: list[tuple[float, float, float]] = []
-    if opts["refine"]:
-        freqs, sha = _resonances(str(opts["refine"]), fs)
-        dense = [dense_grid(f, fs) for f in freqs]
-        refine = {
-            "plant": Path(str(opts["refine"])).name,
-            "sha256": sha,
-            "resonances_hz": freqs,
-            "dense_hz": [list(d) for d in dense],
-        }
-    items = identification_plan(fs, limits, quick=bool(opts["quick"]), dense=dense)
-    paths = [out / f"{it.stem}.drive.csv" for it in items] + [out / "plan.json"]
-    if out.is_dir():
-        check_outputs(
-            *[str(p) for p in paths], overwrite=bool(opts["overwrite"]), inputs=[opts["refine"]]
-        )
-    elif not out.parent.is_dir() and str(out.parent):
-        raise OutputExistsError(f"{out}: directory {out.parent} does not exist")
-    drives = []
-    for it in items:
-        try:
-            drives.append(
-                apply_limits(
-                    it.spec,
-                    limits,
-                    limit=bool(opts["limit"]),
-                    rest_v=rest,
-                    ramp_s=float(opts["ramp"]),
-                )
+
+    def check(names: list[str]) -> None:
+        if out.is_dir():
+            check_outputs(
+                *[str(out / n) for n in names],
+                overwrite=bool(opts["overwrite"]),
+                inputs=[opts["refine"]],
             )
-        except ParameterError as exc:
-            raise ParameterError(f"plan file {it.stem}.drive.csv: {exc}") from None
-    commands = [_item_command(it, opts, limits, rest) for it in items]
-    doc = plan_document(
-        str(opts["plan"]),
-        items,
-        drives,
-        limits=limits,
+        elif not out.parent.is_dir() and str(out.parent):
+            raise OutputExistsError(f"{out}: directory {out.parent} does not exist")
+
+    plan = api.excitation_plan(
+        limits,
+        fs=float(opts["fs"]),
+        quick=bool(opts["quick"]),
+        refine=opts["refine"],
+        limit=bool(opts["limit"]),
         rest_v=rest,
         ramp_s=float(opts["ramp"]),
-        commands=commands,
-        refine=refine,
+        check=check,
     )
-    out.mkdir(exist_ok=True)
-    for it, dr, cmd in zip(items, drives, commands, strict=True):
-        cols, fmt = drive_columns(dr)
-        write_log(out / f"{it.stem}.drive.csv", cols, fmt, comments=_comments(cmd, dr))
-        for a in dr.adjustments:
-            note(ctx, f"limited: {it.stem}: {a}")
-    write_atomic(out / "plan.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    plan.save(out)
+    for w in plan.warnings:
+        note(ctx, w)
     if opts["as_json"]:
-        echo_json(doc)
+        echo_json(plan.doc)
         return
-    _print_plan(doc, out)
+    _print_plan(plan.doc, out)
 
 
 def _print_plan(doc: dict[str, Any], out: Path) -> None:

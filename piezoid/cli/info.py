@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -13,18 +14,6 @@ from piezoid.cli.options import (
     log_options,
     read_log_from_options,
 )
-
-
-def _is_frf(path: str) -> bool:
-    from piezoid.plant.frfio import is_frf_file
-
-    return is_frf_file(path)
-
-
-def _is_drive(path: str) -> bool:
-    from piezoid.excitation.drivefile import is_drive_file
-
-    return is_drive_file(path)
 
 
 @click.command("info")
@@ -43,55 +32,9 @@ def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **op
     schema, version and provenance.
     """
     check_outputs(output, overwrite=overwrite, inputs=[path])
-    if Path(path).suffix.lower() == ".json":
-        from piezoid.artifacts import load_artifact, summarize_artifact
+    from piezoid import api
 
-        summary = summarize_artifact(load_artifact(path))
-        lines = [
-            f"{path}: {summary['kind']} artifact, schema {summary['schema']}, "
-            f"piezoid {summary['version']}",
-            f"  fields: {', '.join(summary['fields'])}",
-        ]
-    elif _is_frf(path):
-        from piezoid.plant.frfio import frf_summary, read_frf
-
-        summary = {"file": Path(path).name, "kind": "frf", **frf_summary(read_frf(path))}
-        lines = [
-            f"{path}: frequency response, {summary['points']} points, "
-            f"{summary['f_min_hz']:.6g}-{summary['f_max_hz']:.6g} Hz",
-            f"  peak magnitude {summary['peak_magnitude']:.6g} "
-            f"({summary['peak_magnitude_db']:.4g} dB) at {summary['peak_freq_hz']:.6g} Hz",
-        ]
-    elif _is_drive(path):
-        from piezoid.excitation.drivefile import drive_summary, read_drive
-
-        summary = {"file": Path(path).name, **drive_summary(read_drive(path))}
-        chans = ", ".join(summary["channels"]) or "(single)"
-        lo, hi = summary["range_v"]
-        lines = [
-            f"{path}: drive file (piezoid excitation), {summary['n']} samples at "
-            f"{summary['fs_hz']:.6g} Hz ({summary['duration_s']:.6g} s), channels {chans}",
-            f"  u {lo:.6g} to {hi:.6g} V, max |du/dt| {summary['max_slew_v_per_s']:.6g} V/s"
-            + (", stepped sine" if summary["stepped_sine"] else ""),
-            "  no measured output: run it on the stage, then fit the log it records",
-        ]
-    else:
-        from piezoid.data import summarize_log
-
-        summary = summarize_log(read_log_from_options(path, opts))
-        chans = [c for c in summary["channels"] if c] or ["(single)"]
-        lines = [
-            f"{path}: {summary['n']} samples at {summary['fs_hz']:.6g} Hz "
-            f"({summary['duration_s']:.6g} s), channels {', '.join(chans)}"
-            + (", resampled" if summary["resampled"] else ""),
-        ]
-        for name, s in summary["signals"].items():
-            lines.append(
-                f"  {name:<16} {s['role']:<7} [{s['unit']}]  min {s['min']:>10.4g}  "
-                f"max {s['max']:>10.4g}  mean {s['mean']:>10.4g}  rms(ac) {s['rms_ac']:>9.4g}"
-            )
-        if summary["stepped_sine_segments"]:
-            lines.append(f"  stepped sine: {summary['stepped_sine_segments']} frequencies")
+    summary = api.info(path, read=lambda p: read_log_from_options(p, opts))
     if output is not None:
         import json
 
@@ -101,4 +44,45 @@ def info_cmd(path: str, as_json: bool, output: str | None, overwrite: bool, **op
     if as_json:
         echo_json(summary)
     else:
-        click.echo("\n".join(lines))
+        click.echo("\n".join(_lines(path, summary)))
+
+
+def _lines(path: str, summary: dict[str, Any]) -> list[str]:
+    """The printed summary of what :func:`piezoid.api.info` found."""
+    if Path(path).suffix.lower() == ".json":
+        return [
+            f"{path}: {summary['kind']} artifact, schema {summary['schema']}, "
+            f"piezoid {summary['version']}",
+            f"  fields: {', '.join(summary['fields'])}",
+        ]
+    if summary.get("kind") == "frf":
+        return [
+            f"{path}: frequency response, {summary['points']} points, "
+            f"{summary['f_min_hz']:.6g}-{summary['f_max_hz']:.6g} Hz",
+            f"  peak magnitude {summary['peak_magnitude']:.6g} "
+            f"({summary['peak_magnitude_db']:.4g} dB) at {summary['peak_freq_hz']:.6g} Hz",
+        ]
+    if summary.get("kind") == "drive":
+        chans = ", ".join(summary["channels"]) or "(single)"
+        lo, hi = summary["range_v"]
+        return [
+            f"{path}: drive file (piezoid excitation), {summary['n']} samples at "
+            f"{summary['fs_hz']:.6g} Hz ({summary['duration_s']:.6g} s), channels {chans}",
+            f"  u {lo:.6g} to {hi:.6g} V, max |du/dt| {summary['max_slew_v_per_s']:.6g} V/s"
+            + (", stepped sine" if summary["stepped_sine"] else ""),
+            "  no measured output: run it on the stage, then fit the log it records",
+        ]
+    chans = [c for c in summary["channels"] if c] or ["(single)"]
+    lines = [
+        f"{path}: {summary['n']} samples at {summary['fs_hz']:.6g} Hz "
+        f"({summary['duration_s']:.6g} s), channels {', '.join(chans)}"
+        + (", resampled" if summary["resampled"] else ""),
+    ]
+    for name, s in summary["signals"].items():
+        lines.append(
+            f"  {name:<16} {s['role']:<7} [{s['unit']}]  min {s['min']:>10.4g}  "
+            f"max {s['max']:>10.4g}  mean {s['mean']:>10.4g}  rms(ac) {s['rms_ac']:>9.4g}"
+        )
+    if summary["stepped_sine_segments"]:
+        lines.append(f"  stepped sine: {summary['stepped_sine_segments']} frequencies")
+    return lines

@@ -60,65 +60,34 @@ def predict_cmd(model_path: str, log_path: str, **opts: Any) -> None:
         overwrite=opts["overwrite"],
         inputs=[model_path, log_path, *([opts["history_path"]] if opts["history_path"] else [])],
     )
-    from piezoid.artifacts import load_artifact
-    from piezoid.data import write_log
-    from piezoid.errors import ParameterError
-    from piezoid.hysteresis.fitting import io_for, model_from_artifact
-    from piezoid.metrics import fit_metrics
+    from piezoid import api
 
-    doc = load_artifact(model_path, "hysteresis-model")
-    direction = opts["direction"] or doc["direction"]
-    predictor = model_from_artifact(doc, direction)
-    from piezoid.hysteresis.scoring import predict_after, score_start
-
-    log = read_log_from_options(log_path, opts)
-    sigma = float(doc.get("fit", {}).get("smooth_sigma_samples", 0.0))
-    x, target = io_for(log, direction, sigma)
-    history = None
-    if opts["history_path"]:
-        earlier = read_log_from_options(opts["history_path"], opts)
-        if abs(earlier.dt - log.dt) > 1e-6 * log.dt:
-            raise ParameterError(
-                f"{earlier.source}: sampled at {earlier.dt:g} s, {log.source} at {log.dt:g} s"
-            )
-        history = io_for(earlier, direction, sigma)[0]
-    periodic = opts["initial"] == "periodic"
-    out = predict_after(predictor, x, log.dt, history=history, periodic=periodic)
-    k0, notes = score_start(
-        doc["model"],
-        direction,
-        x,
-        {**doc.get("params", {}), **doc.get("fit", {}).get("tdnn_options", {})},
-        score_all=opts["score_all"] or history is not None or periodic,
+    made = api.predict(
+        model_path,
+        log_path,
+        direction=opts["direction"],
+        history=opts["history_path"],
+        initial=opts["initial"],
+        score_all=bool(opts["score_all"]),
+        read=lambda path: read_log_from_options(path, opts),
     )
-    if direction == "forward":
-        cols = {"t_s": log.t, "u_V": log.u, "y_um": log.y, "y_model_um": out}
-    else:
-        cols = {"t_s": log.t, "y_um": log.y, "u_V": log.u, "u_model_V": out}
-    write_log(
-        opts["output"],
-        cols,
-        dict.fromkeys(cols, "%.10g"),
-        comments=[
-            f"piezoid predict: {doc['model']} {direction} model {model_path} on {log.source}"
-        ],
-    )
-    metrics = fit_metrics(target[k0:], out[k0:])
-    scored = float(log.t[k0])
+    made.save(opts["output"])
+    s = made.summary
+    metrics, scored, notes = s["metrics"], s["scored_from_s"], s["scoring_notes"]
     if opts["as_json"]:
         echo_json(
             {
                 "output": opts["output"],
-                "direction": direction,
+                "direction": s["direction"],
                 "metrics": metrics,
                 "scored_from_s": scored,
                 "scoring_notes": notes,
             }
         )
     else:
-        unit = "um" if direction == "forward" else "V"
+        unit = "um" if s["direction"] == "forward" else "V"
         click.echo(
-            f"wrote {opts['output']}: {doc['model']} {direction} on {log.source}: "
+            f"wrote {opts['output']}: {s['model']} {s['direction']} on {s['source']}: "
             f"RMSE {metrics['rmse']:.4g} {unit} ({metrics['rmse_pct']:.3f} %), "
             f"max {metrics['max_error']:.4g} {unit}; scored from t = {scored:.6g} s"
         )

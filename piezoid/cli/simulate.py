@@ -211,8 +211,8 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     it. A drive made by `piezoid excitation` gives the same log, sample for sample, as
     the same --signal options here.
     """
-    from piezoid.data import write_log
-    from piezoid.stage import check_sample_rate, load_stage, log_columns, simulate
+    from piezoid import api
+    from piezoid.stage import load_stage
 
     stage = load_stage(str(opts["stage"]))
     if opts["describe"]:
@@ -230,56 +230,32 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     check_outputs(
         str(out), overwrite=bool(opts["overwrite"]), inputs=[opts["stage"], opts["drive"]]
     )
-
-    if opts["drive"] is not None:
-        from piezoid.excitation import check_drive, read_drive
-
-        drive = read_drive(
-            str(opts["drive"]),
-            fs_hz=float(opts["fs"]) if _given(ctx, "fs") else None,
-            allow_jitter=bool(opts["allow_jitter"]),
-        )
-        u_cmd = check_drive(drive, stage)
-        fs, freq = drive.fs_hz, drive.frequency_hz
-        what = f"drive {drive.source} (sha256 {drive.params['sha256']})"
-        params: dict[str, Any] = {"drive": drive.source, "columns": drive.params["columns"]}
-    else:
-        fs = float(opts["fs"])
-        check_sample_rate(stage, fs)
+    spec = None
+    if opts["drive"] is None:
         low = stage.v_min if opts["low"] is None else float(opts["low"])
         high = stage.v_max if opts["high"] is None else float(opts["high"])
-        exc = signal_spec(opts, low, high).generate()
-        u_cmd, freq = exc.u, exc.frequency_hz
-        what, params = f"signal {opts['signal']}", exc.params
-    result = simulate(stage, u_cmd, fs, seed=int(opts["seed"]))
-    cols, fmt = log_columns(result, freq)
-    comments = [
-        f"piezoid simulate {_recipe(ctx)}",
-        f"stage {stage.name}; {len(result.channels)} actuator(s); fs {fs!r} Hz; "
-        f"seed {opts['seed']}",
-        *([what] if opts["drive"] is not None else []),
-        "t_s: time [s]; u: applied (clipped) voltage [V]; y: measured displacement [um]",
-    ]
-    write_log(str(out), cols, fmt, comments=comments)
-    for ch, n in zip(result.channels, result.n_clipped, strict=True):
-        if n:
-            note(ctx, f"warning: {n} samples of {ch} clipped to the amplifier range")
-    summary = {
-        "output": str(out),
-        "stage": stage.name,
-        "signal": None if opts["drive"] is not None else opts["signal"],
-        "drive": opts["drive"],
-        "n": int(result.t.size),
-        "fs_hz": fs,
-        "channels": list(result.channels),
-        "clipped": dict(zip(result.channels, result.n_clipped, strict=True)),
-        "params": params,
-    }
+        spec = signal_spec(opts, low, high)
+    made = api.simulate(
+        stage,
+        signal=spec,
+        drive=opts["drive"],
+        fs=float(opts["fs"]) if opts["drive"] is None or _given(ctx, "fs") else None,
+        allow_jitter=bool(opts["allow_jitter"]),
+        seed=int(opts["seed"]),
+        command=f"piezoid simulate {_recipe(ctx)}",
+    )
+    made.save(str(out))
+    for w in made.warnings:
+        note(ctx, f"warning: {w}")
+    summary = {"output": str(out), **made.summary}
     if opts["as_json"]:
         echo_json(summary)
     else:
-        shown = f"drive {opts['drive']}" if opts["drive"] is not None else what
-        click.echo(f"wrote {out}: {summary['n']} samples at {fs:g} Hz, stage {stage.name}, {shown}")
+        shown = f"drive {opts['drive']}" if opts["drive"] is not None else f"signal {spec.name}"
+        click.echo(
+            f"wrote {out}: {summary['n']} samples at {summary['fs_hz']:g} Hz, "
+            f"stage {stage.name}, {shown}"
+        )
 
 
 def _given(ctx: click.Context, name: str) -> bool:
