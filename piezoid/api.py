@@ -1381,15 +1381,15 @@ def pipeline(
     piezoid.pipeline.PipelineResult
         Written files by role, per-stage wall times [s], warnings and the report summary.
     """
-    from piezoid.pipeline import dataset_channels, pipeline_outputs, run_pipeline
+    from piezoid.pipeline import pipeline_outputs, read_dataset, run_pipeline
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"{out} exists and is not a directory")
-    channels = dataset_channels(dataset_dir) if Path(dataset_dir).is_dir() else None
+    dataset = read_dataset(dataset_dir)
     if not overwrite:
-        taken = [p for p in pipeline_outputs(out, channels).values() if p.exists()]
+        taken = [p for p in pipeline_outputs(out, dataset.channels).values() if p.exists()]
         if taken:
             raise ParameterError(f"{taken[0]} exists; pass overwrite=True to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs)
+    return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs, dataset=dataset)

@@ -16,7 +16,14 @@ from typing import Any
 from piezoid.errors import DataError, FitError, ParameterError
 from piezoid.registry import DESIGN_METHODS
 
-__all__ = ["PipelineResult", "finish_pipeline", "pipeline_outputs", "run_pipeline"]
+__all__ = [
+    "Dataset",
+    "PipelineResult",
+    "finish_pipeline",
+    "pipeline_outputs",
+    "read_dataset",
+    "run_pipeline",
+]
 
 CONTROLLERS = tuple(DESIGN_METHODS)
 
@@ -46,20 +53,56 @@ def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> 
     return files
 
 
-def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
-    """The actuator channels of a dataset (None for a single-actuator one)."""
-    from piezoid.data import read_log
+@dataclass
+class Dataset:
+    """The logs of a dataset directory, read and checked once.
+
+    A walking-drive dataset (:func:`piezoid.walking_pipeline.is_walking_dataset`) is
+    read by its own pipeline: its ``ident`` is None.
+    """
+
+    #: The directory.
+    directory: Path
+    #: Hysteresis identification log (None for a walking-drive dataset).
+    ident: Any = None
+    #: Held-out logs (sines, minor loops, steps).
+    held: list[Any] = field(default_factory=list)
+    #: Plant identification log (stepped sine, else noise).
+    plant_log: Any = None
+    #: Wall time of the reading [s] (counted in the pipeline's total).
+    read_s: float = 0.0
+
+    @property
+    def channels(self) -> list[str] | None:
+        """The actuator channels (None for a single-actuator or walking dataset)."""
+        if self.ident is None or self.ident.n_channels <= 1:
+            return None
+        return list(self.ident.channels)
+
+
+def read_dataset(dataset_dir: str | Path) -> Dataset:
+    """Read and check every log of a dataset directory (the pipeline reads nothing else).
+
+    Raises
+    ------
+    DataError
+        Not a directory, a log missing, or a log that does not read (naming the file).
+    """
     from piezoid.walking_pipeline import is_walking_dataset
 
-    if is_walking_dataset(dataset_dir):
-        return None
+    d = Path(dataset_dir)
+    if not d.is_dir():
+        raise DataError(f"{d}: not a dataset directory")
+    if is_walking_dataset(d):
+        return Dataset(d)
+    t0 = time.perf_counter()
+    ident, held, plant_log = _read_dataset(d)
+    return Dataset(d, ident, held, plant_log, time.perf_counter() - t0)
 
-    plan = _plan_paths(Path(dataset_dir))
-    ident = (
-        plan[0] if plan else _pick(Path(dataset_dir), "ident_multirate.csv", "ident_two_tone.csv")
-    )
-    log = read_log(ident)
-    return list(log.channels) if log.n_channels > 1 else None
+
+def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
+    """The actuator channels of a dataset (None for a single-actuator one)."""
+    return read_dataset(dataset_dir).channels
 
 
 def _pick(directory: Path, *names: str) -> Path:
@@ -164,24 +207,32 @@ def _identify_and_design(
 
 
 def run_pipeline(
-    dataset_dir: str | Path, out_dir: str | Path, *, stage: str | None = None, jobs: int = 1
+    dataset_dir: str | Path,
+    out_dir: str | Path,
+    *,
+    stage: str | None = None,
+    jobs: int = 1,
+    dataset: Dataset | None = None,
 ) -> PipelineResult:
     """Run every stage (see the module docstring) and write the artifacts into ``out_dir``.
 
     ``jobs`` worker processes identify and design the actuators of a multi-actuator
-    dataset side by side (the artifacts are the same bytes as with one).
+    dataset side by side (the artifacts are the same bytes as with one). ``dataset``
+    is the directory's logs from :func:`read_dataset` when the caller has read them
+    already (to plan the outputs); otherwise they are read here.
     """
     from piezoid.validate.run import run_report
 
-    d = Path(dataset_dir)
-    if not d.is_dir():
-        raise DataError(f"{d}: not a dataset directory")
-    from piezoid.walking_pipeline import is_walking_dataset, run_walking_pipeline
-
-    if is_walking_dataset(d):
-        return run_walking_pipeline(d, out_dir, stage=stage)
     t0 = time.perf_counter()
-    ident, held, plant_log = _read_dataset(d)
+    if dataset is None:
+        dataset = read_dataset(dataset_dir)
+    t0 -= dataset.read_s
+    d = dataset.directory
+    if dataset.ident is None:
+        from piezoid.walking_pipeline import run_walking_pipeline
+
+        return run_walking_pipeline(d, out_dir, stage=stage)
+    ident, held, plant_log = dataset.ident, dataset.held, dataset.plant_log
     if ident.n_channels > 1:
         return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs)
     files = pipeline_outputs(out_dir)

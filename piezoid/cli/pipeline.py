@@ -38,23 +38,23 @@ def pipeline_cmd(
     """
     from piezoid.cli.outputs import plan_outputs
     from piezoid.errors import DataError
-    from piezoid.pipeline import dataset_channels, pipeline_outputs, run_pipeline
+    from piezoid.pipeline import pipeline_outputs, read_dataset, run_pipeline
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise click.UsageError(f"{out} exists and is not a directory")
     if not Path(dataset_dir).is_dir():
         raise DataError(f"{dataset_dir}: not a dataset directory")
-    channels = dataset_channels(dataset_dir)  # reads and checks the identification log
+    dataset = read_dataset(dataset_dir)  # reads and checks every log, once
     inputs = [str(p) for p in Path(dataset_dir).iterdir() if p.is_file()]
     plan_outputs(
-        {k: str(p) for k, p in pipeline_outputs(out, channels).items()},
+        {k: str(p) for k, p in pipeline_outputs(out, dataset.channels).items()},
         inputs=inputs,
         overwrite=overwrite,
         create_dirs=True,
     )
     out.mkdir(parents=True, exist_ok=True)  # only now that the inputs and outputs are checked
-    res = run_pipeline(dataset_dir, out, stage=opts["stage"], jobs=opts["jobs"])
+    res = run_pipeline(dataset_dir, out, stage=opts["stage"], jobs=opts["jobs"], dataset=dataset)
     for w in res.warnings:
         note(ctx, f"warning: {w}")
     if opts["as_json"]:
