@@ -39,6 +39,7 @@ _LAZY: dict[str, str] = {
     "predict": "piezoid.api",
     "export_c": "piezoid.api",
     "info": "piezoid.api",
+    "convert": "piezoid.api",
     "load": "piezoid.results",
     "HysteresisFit": "piezoid.results",
     "PlantFit": "piezoid.results",

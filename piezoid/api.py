@@ -15,7 +15,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from piezoid.api_files import excitation, excitation_plan, export_c, info, predict, simulate
+from piezoid.api_files import (
+    convert,
+    excitation,
+    excitation_plan,
+    export_c,
+    info,
+    predict,
+    simulate,
+)
 from piezoid.errors import FitError, ParameterError
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
@@ -23,6 +31,7 @@ __all__ = [
     "compare_hysteresis",
     "compensate",
     "compensate_pose",
+    "convert",
     "design_controller",
     "design_controller_all",
     "excitation",

@@ -22,6 +22,8 @@ __all__ = [
     "CExportSet",
     "CsvLog",
     "ExcitationPlan",
+    "FrfFile",
+    "convert",
     "excitation",
     "excitation_plan",
     "export_c",
@@ -61,6 +63,62 @@ class CsvLog:
 
         write_log(str(path), self.columns, self.formats, comments=self.comments)
         return Path(path)
+
+
+@dataclass
+class FrfFile:
+    """A frequency response as piezoid writes it (``freq_hz, re, im, mag_db, phase_deg``)."""
+
+    #: The response (:class:`piezoid.plant.frfio` FRF: frequencies [Hz], complex values).
+    frf: Any
+    #: Header comment lines.
+    comments: list[str]
+    #: What the command prints (kind, points).
+    summary: dict[str, Any] = field(default_factory=dict)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the CSV atomically; returns the path."""
+        from piezoid.plant.frfio import write_frf
+
+        write_frf(str(path), self.frf, comments=self.comments)
+        return Path(path)
+
+
+def convert(path: str | Path, *, read: Callable[[str], Any] | None = None) -> CsvLog | FrfFile:
+    """A log or an FRF in any supported layout, under piezoid's own names (``convert``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A log (CSV, instrument export, .mat) or an FRF (CSV or .mat).
+    read : callable, optional
+        Reads a log given by path (default :func:`piezoid.api.read_log`).
+
+    Returns
+    -------
+    CsvLog or FrfFile
+        A log as ``t_s``, ``u_*`` [V], ``y_*`` [µm] (``summary``: n, fs_hz [Hz]); an FRF
+        as ``freq_hz, re, im, mag_db, phase_deg`` (``summary``: points). The header
+        names the source (and a log's sha256).
+    """
+    from piezoid.plant.frfio import is_frf_file
+
+    text = str(path)
+    if is_frf_file(text):
+        from piezoid.plant.frfio import read_frf
+
+        frf = read_frf(text)
+        comments = [f"converted by piezoid from {text}"]
+        return FrfFile(frf, comments, {"kind": "frf", "points": int(frf.freq_hz.size)})
+    from piezoid.data import canonical_columns
+
+    if read is None:
+        from piezoid.api import read_log as read
+    log = read(text)
+    cols, fmt = canonical_columns(log)
+    note = "resampled onto a uniform grid; " if log.resampled else ""
+    comments = [f"converted by piezoid from {log.source}; {note}sha256 {log.sha256}"]
+    return CsvLog(cols, fmt, comments, {"kind": "log", "n": log.n, "fs_hz": log.fs})
 
 
 # ---------------------------------------------------------------- simulate

@@ -21,24 +21,12 @@ def convert_cmd(path: str, output: str, overwrite: bool, **opts: object) -> None
     log sampled at --fs, or (with --allow-jitter) to resample onto a uniform grid.
     """
     check_outputs(output, overwrite=overwrite, inputs=[path])
-    from piezoid.plant.frfio import is_frf_file
+    from piezoid import api
 
-    if is_frf_file(path):
-        from piezoid.plant.frfio import read_frf, write_frf
-
-        frf = read_frf(path)
-        write_frf(output, frf, comments=[f"converted by piezoid from {path}"])
-        click.echo(f"wrote {output}: FRF, {frf.freq_hz.size} points")
-        return
-    from piezoid.data import canonical_columns, write_log
-
-    log = read_log_from_options(path, opts)
-    cols, fmt = canonical_columns(log)
-    note = "resampled onto a uniform grid; " if log.resampled else ""
-    write_log(
-        output,
-        cols,
-        fmt,
-        comments=[f"converted by piezoid from {log.source}; {note}sha256 {log.sha256}"],
-    )
-    click.echo(f"wrote {output}: {log.n} samples at {log.fs:.6g} Hz")
+    made = api.convert(path, read=lambda p: read_log_from_options(p, opts))
+    made.save(output)
+    s = made.summary
+    if s["kind"] == "frf":
+        click.echo(f"wrote {output}: FRF, {s['points']} points")
+    else:
+        click.echo(f"wrote {output}: {s['n']} samples at {s['fs_hz']:.6g} Hz")

@@ -310,3 +310,15 @@ def test_excitation_computes_the_slew_once_per_drive(monkeypatch, tmp_path):
     monkeypatch.setattr(exc, "max_slew", lambda u, fs: calls.append(fs) or real(u, fs))
     _run("excitation", "--signal", "two-tone", "--duration", "0.3", "-o", tmp_path / "d.csv")
     assert calls == [5000.0]  # one drive, one slew for both its header and its summary
+
+
+def test_convert_calls_convert_once(monkeypatch, logs, tmp_path):
+    def alter(made):
+        made.summary["n"] = 555
+        return made
+
+    calls = _spy(monkeypatch, "convert", alter)
+    r = _run("convert", logs["held"], "-o", tmp_path / "c.csv")
+    assert len(calls) == 1 and calls[0][0] == (str(logs["held"]),)
+    assert r.output.startswith(f"wrote {tmp_path / 'c.csv'}: 555 samples at 5000 Hz")
+    assert (tmp_path / "c.csv").read_text().startswith("# converted by piezoid from sine.csv")
