@@ -9,7 +9,7 @@ from typing import Any
 import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note
-from piezoid.cli.simulate import _given, signal_options, signal_spec
+from piezoid.cli.simulate import SIGNAL_OPTIONS, _given, signal_options, signal_spec
 
 
 @click.command("excitation")
@@ -130,30 +130,13 @@ def _recipe(ctx: click.Context) -> str:
     return " ".join(parts)
 
 
-#: The options that shape one signal, refused with --plan.
-_SHAPING = (
-    "signal",
-    "freq",
-    "freqs",
-    "grid",
-    "n_freqs",
-    "duration",
-    "low",
-    "high",
-    "decay",
-    "band",
-    "levels",
-    "hold",
-    "seed",
-    "dense",
-)
-
-
 def _write_plan(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: float) -> None:
     from piezoid import api
     from piezoid.errors import OutputExistsError
 
-    shaped = [n for n in _SHAPING if _given(ctx, n)]
+    # every signal option but --fs shapes one signal; --dense is named last
+    given = [n for n in SIGNAL_OPTIONS if n != "fs" and _given(ctx, n)]
+    shaped = sorted(given, key=lambda n: n == "dense")
     if shaped:
         flag = "--" + shaped[0].replace("n_freqs", "n")
         raise click.UsageError(f"{flag} shapes a single --signal; a plan chooses its own signals")
