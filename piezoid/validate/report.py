@@ -147,6 +147,7 @@ class Validation:
     config_names: list[str]
     notes: list[str]
     multirate: dict[str, Any] | None = None
+    smc_inverse: dict[str, Any] | None = None
 
 
 def run_validation(
@@ -282,7 +283,75 @@ def run_validation(
             feedback_ts,
             delay_s,
         )
-    return Validation(runs, traces, [c[0] for c in configs], notes, mr)
+    smc_doc = next((c for c in controllers if c["method"] == "smc"), None)
+    diag = None
+    if smc_doc is not None and feedforward is not None:
+        dc = float(plant[0][-1]) / float(plant[1][-1])
+        diag = smc_inverse_diagnosis(traces, ts, dc, smc_doc)
+    return Validation(runs, traces, [c[0] for c in configs], notes, mr, diag)
+
+
+#: Sine frequencies [Hz] of the sliding-mode table (the PI + ISMC paper's Table 1).
+SMC_TABLE_FREQS = (1, 5, 10, 15)
+#: Shortest window [s] over which a disturbance is smoothed before its curvature is taken
+#: (the window is a twentieth of the sine's period, but not shorter: sensor noise in the
+#: drive would dominate).
+CURVATURE_WINDOW_S = 0.01
+
+
+def score_start(rname: str, n_samples: int, ts: float) -> int:
+    """First scored sample of a reference (as :func:`run_validation` scores it)."""
+    period = round(PERIODS[rname] / ts) if rname in PERIODS else None
+    if period is not None and n_samples >= 4 * period:
+        return n_samples - 2 * period
+    return max(1, n_samples // 10) if not rname.startswith("step") else 0
+
+
+def disturbance_curvature(d: np.ndarray, ts: float, window_s: float = CURVATURE_WINDOW_S) -> float:
+    """RMS second derivative [V/s²] of a drive-referred disturbance d [V] sampled at ts [s].
+
+    d is smoothed by a cubic Savitzky-Golay fit over window_s [s] (sensor noise in the
+    drive would otherwise dominate); nan if d is shorter than that window.
+    """
+    from scipy.signal import savgol_filter
+
+    n = max(5, round(window_s / ts) | 1)
+    d = np.asarray(d, dtype=float)
+    if d.size < n or not np.all(np.isfinite(d)):
+        return float("nan")
+    return float(np.sqrt(np.mean(savgol_filter(d, n, 3, deriv=2, delta=ts) ** 2)))
+
+
+def smc_inverse_diagnosis(
+    traces: dict[str, dict[str, LoopResult]], ts: float, dc: float, smc_doc: dict[str, Any]
+) -> dict[str, Any]:
+    """What the SMC law's disturbance observer has to remove, with and without the inverse.
+
+    Without the inverse the observer sees the hysteresis (and creep) against the linear
+    model, referred to the drive: ``r / K - u`` [V] (K the plant's DC gain [µm/V]); with it,
+    the inverse's own error ``u_ff - u``. An observer of bandwidth omega_o leaves an error
+    that grows with how fast the disturbance bends, so the figure per sine is the RMS
+    second derivative of each over the scored window (:func:`disturbance_curvature`,
+    smoothed over a twentieth of the period, at least :data:`CURVATURE_WINDOW_S`) and
+    their ratio (with / without). Also the observer's bandwidth [Hz].
+    """
+    out: dict[str, Any] = {
+        "omega_o_hz": float(smc_doc["gains"].get("omega_o", 0.0) or 0.0) / (2 * np.pi),
+        "sines": {},
+    }
+    for f in SMC_TABLE_FREQS:
+        rname = f"sine_{f}hz"
+        tr = traces.get(rname, {})
+        a, b = tr.get("smc"), tr.get("smc + feedforward")
+        if a is None or b is None or not (a.bounded and b.bounded):
+            continue
+        k0 = score_start(rname, a.r.size, ts)
+        w = max(CURVATURE_WINDOW_S, 0.05 / f)
+        c0 = disturbance_curvature(a.r[k0:] / dc - a.u[k0:], ts, w)
+        c1 = disturbance_curvature(b.u_ff[k0:] - b.u[k0:], ts, w)
+        ratio = c1 / c0 if np.isfinite(c0) and c0 > 0 else float("nan")
+        out["sines"][rname] = {"without": c0, "with": c1, "ratio": ratio}
+    return out
 
 
 def _multirate_comparison(
@@ -416,6 +485,8 @@ def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
         for t in sec.get("tables", []):
             parts.append(f"<h3>{html.escape(t['title'])}</h3>")
             parts.append(_table(t["headers"], t["rows"]))
+            if t.get("note"):
+                parts.append(f"<p class='note'>{html.escape(t['note'])}</p>")
         for note in sec.get("notes", []):
             parts.append(f"<p>{html.escape(note)}</p>")
         for img in sec.get("images", []):
@@ -496,34 +567,93 @@ def acceptance(
 ZHU2024_TABLE6 = {"feedforward only": 0.88, "pavpf": 0.57, "pavpf + feedforward": 0.16}
 
 
-def paper_tables(runs: dict[str, dict[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+def _smc_inverse_note(
+    runs: dict[str, dict[str, dict[str, Any]]],
+    freqs: list[int],
+    smc_inverse: dict[str, Any] | None,
+) -> str:
+    """The sliding-mode table's explanation, its numbers taken from the runs ("" if none)."""
+    sines = (smc_inverse or {}).get("sines", {})
+
+    def emax(f: int, name: str) -> float | None:
+        m = runs[f"sine_{f}hz"].get(name, {})
+        return m.get("e_ma_pct_amplitude") if m.get("bounded") else None
+
+    worse = [
+        f
+        for f in freqs
+        if f"sine_{f}hz" in sines
+        and None not in (emax(f, "smc"), emax(f, "smc + feedforward"))
+        and emax(f, "smc + feedforward") > emax(f, "smc")
+    ]
+    if not worse:
+        return ""
+    ratios = ", ".join(
+        f"{sines[f'sine_{f}hz']['ratio']:.2g} at {f} Hz" for f in freqs if f"sine_{f}hz" in sines
+    )
+    return (
+        f"The inverse makes the sliding-mode loop's max error larger at "
+        f"{', '.join(f'{f} Hz' for f in worse)} on this stage, the opposite of the paper's "
+        "ordering. Measured reason: the law's disturbance observer (bandwidth "
+        f"{smc_inverse['omega_o_hz']:.3g} Hz) already removes the hysteresis as an input "
+        "disturbance; with the inverse it has to remove the inverse's own error instead, which "
+        "bends faster (a play-operator inverse, as the PI-type models have, is piecewise "
+        "linear: each "
+        "operator that starts to move after a reversal kinks the drive, while the stage's own "
+        "inverse is smooth), and the error the observer leaves grows with that bending. The "
+        "RMS second derivative of the drive-referred disturbance, with / without the inverse, "
+        f"is {ratios}; where it is about 1 or below the inverse helps. The feedforward-only "
+        "row is the inverse's own open-loop error on each sine."
+    )
+
+
+def paper_tables(
+    runs: dict[str, dict[str, dict[str, Any]]], smc_inverse: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
     """The papers' own tables, computed on this stage.
 
     * Integral sliding mode with and without the inverse model: max error as % of the
-      amplitude at 1, 5, 10, 15 Hz (the inverse-PI + ISMC paper, Table 1).
+      amplitude at 1, 5, 10, 15 Hz (the inverse-PI + ISMC paper, Table 1), with the RMSE
+      beside it, the inverse's own open-loop figures, and (given ``smc_inverse``, from
+      :func:`smc_inverse_diagnosis`) the curvature of the disturbance the SMC law's observer
+      has to remove with / without the inverse, and a note saying what it shows.
     * Del Rio et al., Micromachines 2025, Table 6: IAE, RMSE, RRMSE, IAU of PID and
       backstepping on the 1 and 5 Hz triangles and sines.
     * Zhu et al., Actuators 2024, Table 6: RMSE of feedforward, PAVPF and both on the
       5 Hz triangle, beside the paper's values (their bench, not this stage).
     """
     out = []
-    freqs = [f for f in (1, 5, 10, 15) if f"sine_{f}hz" in runs]
+    freqs = [f for f in SMC_TABLE_FREQS if f"sine_{f}hz" in runs]
     rows = []
-    for name in ("smc", "smc + feedforward"):
+    for name in ("feedforward only", "smc", "smc + feedforward"):
+        if not any(name in runs[f"sine_{f}hz"] for f in freqs):
+            continue
         row: list[Any] = [name]
         for f in freqs:
             m = runs[f"sine_{f}hz"].get(name, {})
-            row.append(m.get("e_ma_pct_amplitude") if m.get("bounded") else None)
+            ok = m.get("bounded")
+            row += [m.get("e_ma_pct_amplitude") if ok else None, m.get("rmse") if ok else None]
+        rows.append(row)
+    sines = (smc_inverse or {}).get("sines", {})
+    if sines:
+        row = ["observer's disturbance curvature, with / without the inverse"]
+        for f in freqs:
+            row += [sines.get(f"sine_{f}hz", {}).get("ratio"), None]
         rows.append(row)
     if freqs:
-        out.append(
-            {
-                "title": "integral sliding mode, max error [% of amplitude] (as the inverse-PI "
-                "+ ISMC paper's Table 1)",
-                "headers": ["configuration", *[f"{f} Hz" for f in freqs]],
-                "rows": rows,
-            }
-        )
+        table = {
+            "title": "integral sliding mode, max error [% of amplitude] and RMSE [um] (as the "
+            "inverse-PI + ISMC paper's Table 1)",
+            "headers": [
+                "configuration",
+                *[h for f in freqs for h in (f"{f} Hz max [%]", f"{f} Hz RMSE [um]")],
+            ],
+            "rows": rows,
+        }
+        note = _smc_inverse_note(runs, freqs, smc_inverse)
+        if note:
+            table["note"] = note
+        out.append(table)
     refs = [r for r in ("triangle_1hz", "triangle_5hz", "sine_1hz", "sine_5hz") if r in runs]
     rows = []
     for ref in refs:
@@ -655,7 +785,7 @@ def report_document(
                 ],
             }
         )
-    loop_tables.extend(paper_tables(val.runs))
+    loop_tables.extend(paper_tables(val.runs, val.smc_inverse))
     bw_rows = [
         [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
         for c in controllers
