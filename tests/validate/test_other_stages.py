@@ -151,3 +151,27 @@ def test_shaped_step_does_not_ring(stage_run):
     _, ff_rmse = run("step", None)
     assert ff_rmse <= 2.0, (name, ff_rmse)
     assert run("sine_10hz", "smc")[0].bounded
+
+
+def test_inverse_error_bends_faster_than_the_hysteresis(stage_run):
+    """The finding of the report's sliding-mode table holds on these stages too.
+
+    On the 5 Hz sine SMC's max error is larger with the inverse than without it (measured
+    1.98 against 0.64 % of the amplitude on stage_r400, 1.81 against 0.23 % on stage_r560),
+    and the disturbance the observer removes bends faster with it (curvature ratio
+    measured 5.4 and 5.2).
+    """
+    from piezoid.validate.report import smc_inverse_diagnosis
+
+    name, ctl, run = stage_run
+    a, _ = run("sine_5hz", "smc", ff=False)
+    b, _ = run("sine_5hz", "smc")
+    fp = ctl["smc"]["extra"]["full_plant"]
+    dc = fp["num"][-1] / fp["den"][-1]
+    ts = ctl["smc"]["discrete"]["ts"]
+    traces = {"sine_5hz": {"smc": a, "smc + feedforward": b}}
+    diag = smc_inverse_diagnosis(traces, ts, dc, ctl["smc"])["sines"]["sine_5hz"]
+    skip = a.r.size - 2 * round(PERIODS["sine_5hz"] / ts)
+    e_max = {k: np.max(np.abs(v.r - v.y)[skip:]) for k, v in (("smc", a), ("smc+ff", b))}
+    assert e_max["smc+ff"] > e_max["smc"], (name, e_max)
+    assert diag["ratio"] > 2.0, (name, diag)

@@ -210,3 +210,32 @@ def test_smc_with_feedforward_beats_pid_with_feedforward(out):
     }
     # measured 0.16-0.8 (the first-order law of the PI + ISMC paper: 2.4-3.7)
     assert all(v <= 1.0 for v in ratios.values()), ratios
+
+
+def test_smc_table_explains_why_the_inverse_does_not_help(out):
+    """The sliding-mode table (as the PI + ISMC paper's Table 1) on stack-a, and its finding.
+
+    Pinned finding: with the inverse the SMC loop's max error is larger at 5 Hz (3.0 % of the
+    amplitude against 0.79 %), because the disturbance the observer removes bends faster
+    (its curvature 3.7x that without the inverse); at 15 Hz the two bend alike (1.0x) and the
+    inverse helps (6.1 % against 16.5 %). A smoother inverse would move these figures.
+    """
+    doc = load_artifact(out / "report.json", "report")
+    runs = doc["runs"]
+    table = next(
+        t for t in doc["sections"]["closed_loop"]["tables"] if "sliding mode" in t["title"]
+    )
+    rows = {r[0]: r[1:] for r in table["rows"]}
+    for i, f in enumerate((1, 5, 10, 15)):
+        for name in ("feedforward only", "smc", "smc + feedforward"):
+            m = runs[f"sine_{f}hz"][name]
+            assert rows[name][2 * i : 2 * i + 2] == [m["e_ma_pct_amplitude"], m["rmse"]]
+    curv = rows["observer's disturbance curvature, with / without the inverse"][::2]
+    s5, s15 = runs["sine_5hz"], runs["sine_15hz"]
+    assert s5["smc + feedforward"]["e_ma"] > s5["smc"]["e_ma"]
+    assert curv[1] > 2.0  # measured 3.7
+    assert s15["smc + feedforward"]["e_ma"] < s15["smc"]["e_ma"]
+    assert curv[3] < 1.3  # measured 1.0
+    note = table["note"]
+    assert f"{curv[1]:.2g} at 5 Hz" in note and "5 Hz" in note.split("on this stage")[0]
+    assert note in (out / "report.html").read_text().replace("&#x27;", "'")
