@@ -174,7 +174,9 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
 
 
 def _row(body: dict[str, Any], path: str) -> dict[str, Any]:
-    full = body["predicted"]["full"] or {}
+    from piezoid.design.prediction import Prediction
+
+    full = Prediction.of(body).full
     return {
         "method": body["method"],
         "output": path,

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.design.prediction import Prediction
 from piezoid.errors import FitError, ParameterError
 from piezoid.hysteresis.bootstrap import percentile_intervals
 from piezoid.plant.reduce import first_order, second_order, third_order
@@ -108,7 +109,7 @@ def bootstrap_designs(
         for g, v in body["gains"].items():
             if isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v):
                 samples.setdefault(f"gains.{g}", []).append(float(v))
-        full = body["predicted"]["full"] or {}
+        full = Prediction.of(body).full
         for k in FIGURES:
             v = full.get(k)
             if isinstance(v, int | float) and np.isfinite(v):

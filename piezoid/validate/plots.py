@@ -10,6 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from piezoid.design.prediction import Prediction
+
 __all__ = ["figure_png", "plot_hysteresis_fits"]
 
 
@@ -293,9 +295,9 @@ def report_images(
 
     designs, patterns = {}, {}
     for c in controllers:
-        model = ((c.get("predicted") or {}).get("model") or {}).get("closed_loop_poles")
-        if model:
-            designs[c["method"]] = [complex(p["re"], p["im"]) for p in model]
+        poles = Prediction.of(c).closed_loop_poles
+        if poles:
+            designs[c["method"]] = poles
         if c["method"] in ("pavpf", "pvpf"):
             order = 6 if c["method"] == "pavpf" else 5
             wb = c["gains"]["omega_b"]

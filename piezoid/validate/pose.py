@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.checks import unbounded_verdict
+from piezoid.design.prediction import Prediction
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
 from piezoid.validate.report import POSE_METRICS, Validation, acceptance, run_validation
 
@@ -152,9 +153,8 @@ def pose_report_document(
     ctl_rows = []
     for ch, cs in zip(names, controllers, strict=True):
         for c in cs:
-            full = (c.get("predicted") or {}).get("full") or {}
             ctl_rows.append(
-                [ch, c["method"], full.get("bandwidth_hz"), c.get("stable_on_full_plant")]
+                [ch, c["method"], Prediction.of(c).bandwidth_hz, c.get("stable_on_full_plant")]
             )
     configs = list(pose_metrics)
     act_rows = []

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.checks import unbounded_verdict
+from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.validate.loop import LoopResult, simulate_loop
 
@@ -740,7 +741,7 @@ def report_document(
     ]
     ctl_rows = []
     for c in controllers:
-        full = (c.get("predicted") or {}).get("full") or {}
+        full = Prediction.of(c).full
         gains = ", ".join(
             f"{k} {v:.4g}" for k, v in c["gains"].items() if isinstance(v, (int, float))
         )
@@ -786,10 +787,7 @@ def report_document(
             }
         )
     loop_tables.extend(paper_tables(val.runs, val.smc_inverse))
-    bw_rows = [
-        [c["method"], ((c.get("predicted") or {}).get("full") or {}).get("bandwidth_hz")]
-        for c in controllers
-    ]
+    bw_rows = [[c["method"], Prediction.of(c).bandwidth_hz] for c in controllers]
     out = {
         "summary": {
             "items": items,
