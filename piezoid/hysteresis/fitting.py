@@ -328,7 +328,8 @@ def fit_mpi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any]) 
     )
     info["refined"] = mfit.refined
     info["equation_error_rms"] = mfit.equation_error_rms
-    return _analytic(mfit.model, mfit.model.to_params(), log, direction, o.sigma, None)
+    # the forward training output was already computed by the fit
+    return _analytic(mfit.model, mfit.model.to_params(), log, direction, o.sigma, mfit.fitted)
 
 
 def _creep_time_constants(

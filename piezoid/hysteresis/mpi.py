@@ -176,12 +176,15 @@ class MPIFit:
         RMS of ``z - model(x)`` on the training data (unit of z).
     refined : bool
         Whether the output-error refinement ran.
+    fitted : ndarray or None
+        ``model(x)`` on the training input (unit of z), computed once for the error above.
     """
 
     model: MPIModel
     equation_error_rms: float
     output_error_rms: float
     refined: bool
+    fitted: np.ndarray | None = None
 
 
 def fit_mpi(
@@ -318,5 +321,8 @@ def fit_mpi(
             theta = best
             refined = True
     model = unpack(theta)
-    oe = float(np.sqrt(np.mean((model(x, dt) - z) ** 2)))
-    return MPIFit(model=model, equation_error_rms=eq_rms, output_error_rms=oe, refined=refined)
+    fitted = model(x, dt)
+    oe = float(np.sqrt(np.mean((fitted - z) ** 2)))
+    return MPIFit(
+        model=model, equation_error_rms=eq_rms, output_error_rms=oe, refined=refined, fitted=fitted
+    )

@@ -117,3 +117,27 @@ def test_refinement_with_creep_converges_within_its_cap(which, monkeypatch):
     np.testing.assert_allclose(
         fits[20].model.predict(u, dt), fits[80].model.predict(u, dt), rtol=0, atol=1e-9
     )
+
+
+def test_fit_log_predicts_the_training_output_once(monkeypatch):
+    """The fit's own forward pass serves the training metrics (it was computed twice)."""
+    from piezoid.data import Log
+    from piezoid.hysteresis.fitting import fit_log
+
+    x, m = _model()
+    z = m.predict(x)
+    log = Log.from_arrays(x, z, dt=2e-4)
+    calls = []
+    real = MPIModel.__call__
+
+    def counted(self, xx, dt=None):
+        calls.append(xx.size)
+        return real(self, xx, dt)
+
+    monkeypatch.setattr(MPIModel, "__call__", counted)
+    done = fit_log(log, "mpi", "forward", n_operators=8, n_deadzones=4)
+    assert calls == [x.size]
+    # the metrics are those of the fitted model on the training data (same bits)
+    monkeypatch.setattr(MPIModel, "__call__", real)
+    rmse = float(np.sqrt(np.mean((done.predictor.predict(x, 2e-4) - z) ** 2)))
+    assert done.train["rmse"] == pytest.approx(rmse, rel=1e-12, abs=1e-15)
