@@ -220,16 +220,15 @@ def run_validation(
         runs[rname], traces[rname] = {}, {}
         period = round(PERIODS[rname] / ts) if rname in PERIODS else None
         rc_n = period
-        if period is not None and r.size >= 4 * period:
-            skip = r.size - 2 * period  # the last two periods
-        else:
+        if period is None or r.size < 4 * period:
             period = None
             rc_n = round(SLOW_PERIODS[rname] / ts) if rname in SLOW_PERIODS else None
-            skip = max(1, r.size // 10) if not rname.startswith("step") else 0
+        skip = score_start(rname, r.size, ts)
         base = None
         if not rname.startswith("step"):
-            # the uncompensated open loop: the reference scaled linearly onto the drive range
-            base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel)
+            # the uncompensated open loop: the reference scaled linearly onto the drive range,
+            # scored over the same window as the configurations it is compared with
+            base = _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip)
         for name, ff, ctl in configs:
             if rname in REF_CONFIGS and name not in REF_CONFIGS[rname]:
                 continue
@@ -416,7 +415,8 @@ class _StaticInverse:
         return np.asarray(x) / self.gain
 
 
-def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel=0) -> float | None:
+def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip) -> float | None:
+    """Loop width [% of the output span] of the uncompensated open loop from sample ``skip``."""
     dc = float(plant[0][-1]) / float(plant[1][-1])
     if not np.isfinite(dc) or dc <= 0:
         return None
@@ -432,7 +432,6 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel=0) -> float 
     )
     if not res.bounded:
         return None
-    skip = max(1, r.size // 10)
     u = res.u[skip:]
     return 100.0 * loop_width(u, res.y[skip:]) / max(float(np.ptp(res.y[skip:])), 1e-300)
 
