@@ -87,15 +87,16 @@ def design_fhan_type1(
     max_velocity : float, optional
         Velocity limit [µm/s].
     """
-    from piezoid.design.type1 import check_type1, velocity_constant, velocity_step_peak_accel
+    from piezoid.design.type1 import (
+        check_drive_around_zero,
+        check_type1,
+        velocity_constant,
+        velocity_step_peak_accel,
+    )
 
     num, den = [float(v) for v in full_plant[0]], [float(v) for v in full_plant[1]]
     check_type1(num, den)
-    if not v_range[0] < 0 < v_range[1]:
-        raise ParameterError(
-            f"a type-1 (walking) plant needs a drive range around 0 V, got "
-            f"{v_range[0]:g}..{v_range[1]:g} V; pass e.g. --vmin -10 --vmax 10"
-        )
+    check_drive_around_zero(v_range)
     for name, v in (("--max-accel", max_accel), ("--max-velocity", max_velocity)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise ParameterError(f"{name} must be positive, got {v}")

@@ -14,7 +14,7 @@ import numpy as np
 
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import DiscretePlant, run_loop
-from piezoid.errors import FitError, ParameterError
+from piezoid.errors import FitError
 
 __all__ = ["PIDLaw", "design_pid", "pid_block"]
 
@@ -295,6 +295,7 @@ def design_pid_type1(
         block ``H`` when given.
     """
     from piezoid.design.type1 import (
+        check_drive_around_zero,
         check_type1,
         sensor_lowpass,
         velocity_constant,
@@ -303,11 +304,7 @@ def design_pid_type1(
 
     num, den = [float(v) for v in full_plant[0]], [float(v) for v in full_plant[1]]
     check_type1(num, den)
-    if not v_range[0] < 0 < v_range[1]:
-        raise ParameterError(
-            f"a type-1 (walking) plant needs a drive range around 0 V to move both ways, "
-            f"got {v_range[0]:g}..{v_range[1]:g} V; pass e.g. --vmin -10 --vmax 10"
-        )
+    check_drive_around_zero(v_range)
     kv = velocity_constant(num, den)
 
     gh = _plant_and_filter_z(num, den, ts, sensor_hz)

@@ -22,6 +22,7 @@ import numpy as np
 from piezoid.errors import FitError, ParameterError
 
 __all__ = [
+    "check_drive_around_zero",
     "check_type1",
     "feedforward_residual",
     "integrator_count",
@@ -95,6 +96,21 @@ def check_type1(num: list[float] | np.ndarray, den: list[float] | np.ndarray) ->
         )
     if velocity_constant(num, den) <= 0:
         raise FitError("the plant's velocity constant Kv = lim s G(s) must be positive")
+
+
+def check_drive_around_zero(v_range: tuple[float, float]) -> None:
+    """Refuse a drive range [V] that does not straddle 0 V (a walking drive moves both ways).
+
+    Raises
+    ------
+    ParameterError
+        Naming the range and the options that set it.
+    """
+    if not v_range[0] < 0 < v_range[1]:
+        raise ParameterError(
+            f"a type-1 (walking) plant needs a drive range around 0 V to move both ways, "
+            f"got {v_range[0]:g}..{v_range[1]:g} V; pass e.g. --vmin -10 --vmax 10"
+        )
 
 
 def velocity_constant(num: list[float] | np.ndarray, den: list[float] | np.ndarray) -> float:

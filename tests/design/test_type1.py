@@ -139,3 +139,10 @@ def test_sensor_lowpass_on_type0_plant_is_refused():
     doc = {"tf": {"num": [1.0e6], "den": [1.0, 2e3, 1e6]}, "reduced": {}}
     with pytest.raises(ParameterError, match="type-1"):
         design_method(doc, "pid", TS, sensor_hz=100.0)
+
+
+@pytest.mark.parametrize("method", ["pid", "fhan"])
+def test_type1_designs_refuse_a_drive_range_that_does_not_straddle_zero(plant, method):
+    # both type-1 designers share one check (a walking drive moves both ways)
+    with pytest.raises(ParameterError, match=r"drive range around 0 V.*got 0\.\.150 V"):
+        design_method(plant, method, TS, v_range=(0.0, 150.0), max_accel=1e5)
