@@ -43,21 +43,19 @@ def plot_hysteresis_fits(
     cols = min(n, 3)
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
-    for ax, (title, x, meas, model) in zip(axes.flat, panels, strict=False):
-        ax.plot(x, meas, color="0.6", lw=1.0, label="measured")
-        ax.plot(x, model, color="C0", lw=0.9, ls="--", label="model")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel(x_label)
-        ax.set_ylabel(y_label)
-        ax.grid(alpha=0.3)
+    for i, (ax, (title, x, meas, model)) in enumerate(zip(axes.flat, panels, strict=False)):
+        plot_hysteresis_loop(
+            x, meas, model, title=title, x_label=x_label, y_label=y_label, ax=ax, legend=i == 0
+        )
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    axes.flat[0].legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
-def plot_hysteresis_loop(x, measured, modelled, *, title: str, x_label: str, y_label: str, ax=None):
+def plot_hysteresis_loop(
+    x, measured, modelled, *, title: str, x_label: str, y_label: str, ax=None, legend: bool = True
+):
     """Measured and modelled loop on one axis (a new figure when ``ax`` is None); returns ax."""
     if ax is None:
         plt = _pyplot()
@@ -68,7 +66,8 @@ def plot_hysteresis_loop(x, measured, modelled, *, title: str, x_label: str, y_l
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if legend:
+        ax.legend(fontsize=8)
     return ax
 
 
