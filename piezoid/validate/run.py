@@ -119,7 +119,12 @@ def report_from_documents(
             raise ParameterError(
                 f"{ref.source}: sampled at {ref.dt:g} s, the loops run at {ts:g} s"
             )
-        refs[Path(reference_path).stem] = ref.r
+        key = Path(reference_path).stem
+        if key in refs or key.startswith("step"):
+            # a standard name would replace that reference and be scored by its rule
+            # (periodic window, step metrics); keep the file's own name visibly apart
+            key = f"file {key}"
+        refs[key] = ref.r
     val = run_validation(
         plant,
         ts,
