@@ -32,9 +32,16 @@ def wipeout_start(x: np.ndarray) -> int:
 
 def _thresholds(model: str, direction: str, params: dict[str, Any]) -> np.ndarray | None:
     try:
-        if model in ("pi", "rdpi"):
-            p = params.get("inverse", params) if direction == "inverse" else params
+        if model == "pi" and direction == "inverse":
+            # the analytic inverse's thresholds are in µm; a PI with creep has none (its
+            # inverse is solved per sample on the forward operators, thresholds in V)
+            p = params.get("inverse")
+            if p is None:
+                return None
             return np.abs(np.asarray(p["thresholds"], dtype=np.float64))
+        if model in ("pi", "rdpi"):
+            # a rate-dependent PI is identified in its own direction: thresholds in its input unit
+            return np.abs(np.asarray(params["thresholds"], dtype=np.float64))
         if model == "mpi" and direction == "forward":
             return np.abs(np.asarray(params["play"]["thresholds"], dtype=np.float64))
     except (KeyError, TypeError, ValueError):

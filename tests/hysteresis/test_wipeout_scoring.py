@@ -108,3 +108,19 @@ def test_rate_warning_only_for_rate_dependent_models(measured):
     fast = type(slow)(**{**slow.__dict__, "t": slow.t / 10, "dt": slow.dt / 10})
     fit = fit_log(slow, "pi")
     assert "warning" not in evaluate(fit, fast)
+
+
+def test_creep_pi_inverse_not_compared_in_volts():
+    # a PI with creep has no analytic inverse: its thresholds are in V, the inverse's
+    # input in µm, so counting them against half the µm range would be a unit mix-up
+    x = np.array([0.0, 1.0, 3.0, 2.0, -1.0, 0.5, 3.0, -1.0])  # µm, half range 2
+    creep_pi = {
+        "thresholds": [0.0, 15.0, 30.0],
+        "creep": {"time_constants_s": [0.1], "weights": [0.2]},
+    }
+    k, notes = score_start("pi", "inverse", x, creep_pi, min_scored=2)
+    assert k == 4 and "thresholds are larger" not in notes[0]
+    # with the analytic inverse its own (µm) thresholds are counted
+    plain = {**creep_pi, "inverse": {"thresholds": [0.0, 1.0, 2.5]}}
+    _, notes = score_start("pi", "inverse", x, plain, min_scored=2)
+    assert "1 of the model's thresholds are larger" in notes[0]
