@@ -13,6 +13,8 @@ a log; their state still carries the initial condition, so a score from that sam
 still affected by the unknown start (the note says how many of the model's thresholds
 are above half the range). A TDNN has no such state but a delay line: its first
 ``delays`` samples are skipped (and, with memory operators, the wipe-out start too).
+Creep lags are linear filters, not play operators: nothing wipes their state out, so
+with creep the note says the score depends on the start until it has decayed.
 """
 
 from __future__ import annotations
@@ -47,6 +49,19 @@ def _thresholds(model: str, direction: str, params: dict[str, Any]) -> np.ndarra
     except (KeyError, TypeError, ValueError):
         return None
     return None
+
+
+def _slowest_creep_s(params: dict[str, Any]) -> float:
+    """Slowest creep lag with a nonzero weight [s] (0 without creep)."""
+    creep = params.get("creep")
+    if creep is None and isinstance(params.get("play"), dict):
+        creep = params["play"].get("creep")  # a modified PI's creep sits on its play part
+    try:
+        tau = np.asarray(creep["time_constants_s"], dtype=np.float64)
+        w = np.asarray(creep["weights"], dtype=np.float64)
+        return float(np.max(tau[w != 0], initial=0.0))
+    except (KeyError, TypeError, ValueError, IndexError):
+        return 0.0
 
 
 def score_start(
@@ -114,6 +129,13 @@ def score_start(
                     "depends on the start, so the score does too"
                 )
             notes.append(note)
+    tau = _slowest_creep_s(params)
+    if tau > 0:
+        notes.append(
+            f"the creep lags (slowest {tau:.3g} s) start at rest at the first sample and are "
+            "not wiped out: until a few of that time constant have passed the score still "
+            "depends on the unknown start"
+        )
     return min(start, max(x.size - 1, 0)), notes
 
 

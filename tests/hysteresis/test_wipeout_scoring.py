@@ -124,3 +124,17 @@ def test_creep_pi_inverse_not_compared_in_volts():
     plain = {**creep_pi, "inverse": {"thresholds": [0.0, 1.0, 2.5]}}
     _, notes = score_start("pi", "inverse", x, plain, min_scored=2)
     assert "1 of the model's thresholds are larger" in notes[0]
+
+
+def test_creep_state_is_not_claimed_wiped_out():
+    x = np.array([0.0, 1.0, 3.0, 2.0, -1.0, 0.5, 3.0, -1.0])
+    creep = {"time_constants_s": [0.01, 3.3], "weights": [0.1, 0.0]}
+    for model, params in (
+        ("pi", {"thresholds": [0.0, 1.0], "creep": creep}),
+        ("mpi", {"play": {"thresholds": [0.0, 1.0], "creep": creep}}),
+    ):
+        _, notes = score_start(model, "forward", x, params, min_scored=2)
+        # the lag with zero weight does not count: the slowest acting one is 10 ms
+        assert any("creep lags (slowest 0.01 s)" in n for n in notes), (model, notes)
+    _, notes = score_start("pi", "forward", x, {"thresholds": [0.0, 1.0]}, min_scored=2)
+    assert not any("creep" in n for n in notes)
