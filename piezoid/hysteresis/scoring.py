@@ -3,10 +3,13 @@
 A held-out log usually starts wherever the operator left the actuator: mid-loop, with
 a state the model cannot know. Play-operator models (PI, MPI, rate-dependent PI) have
 the *wiping-out* property (Mayergoyz, *Mathematical Models of Hysteresis*): once the
-input has visited both its minimum and its maximum over the log, every play operator
-with a threshold up to half that range has been driven into contact on both sides, so
-its state, and the model output, no longer depend on the initial state. Scoring from
-that sample compares the model with the data where the comparison is fair.
+input has swept a range R (from its lowest to its highest value so far, or back), every
+play operator with a threshold up to R/2 has been driven into contact on both sides, so
+its state, and the model output, no longer depend on the initial state. Scoring starts
+where the input has covered its whole range to within :data:`RANGE_TOLERANCE` (2 %): a
+measured input creeps and carries noise, so its exact extremes may come only at the end
+of the log. Scoring from that sample compares the model with the data where the
+comparison is fair.
 
 Operators with thresholds above half the input range are never fully driven over such
 a log; their state still carries the initial condition, so a score from that sample is
@@ -23,13 +26,27 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["predict_after", "score_start", "wipeout_start"]
+__all__ = ["RANGE_TOLERANCE", "predict_after", "score_start", "wipeout_start"]
 
 
-def wipeout_start(x: np.ndarray) -> int:
-    """First sample [index] at which the input has visited both its minimum and maximum."""
+#: The wipe-out start is where the input has covered all but this fraction of its range.
+RANGE_TOLERANCE = 0.02
+
+
+def wipeout_start(x: np.ndarray, tolerance: float = RANGE_TOLERANCE) -> int:
+    """First sample [index] by which the input has covered its range to within ``tolerance``.
+
+    The range covered by sample k is ``max(x[:k+1]) - min(x[:k+1])``; the start is the first
+    k at which it reaches ``(1 - tolerance)`` of the whole log's. A measured periodic input
+    creeps or carries noise, so its exact extremes fall anywhere over the log (often near its
+    end); waiting for them would score only a few samples. Every play operator with a
+    threshold up to half the covered range is wiped out by then.
+    """
     x = np.asarray(x, dtype=np.float64).ravel()
-    return int(max(np.argmin(x), np.argmax(x)))
+    if x.size == 0:
+        return 0
+    covered = np.maximum.accumulate(x) - np.minimum.accumulate(x)
+    return int(np.argmax(covered >= (1.0 - tolerance) * covered[-1]))
 
 
 def _thresholds(model: str, direction: str, params: dict[str, Any]) -> np.ndarray | None:
@@ -115,13 +132,13 @@ def score_start(
         else:
             if k > start:
                 start = k
-            half = 0.5 * float(np.ptp(x))
+            half = 0.5 * float(np.ptp(x[: k + 1]))  # thresholds up to this are wiped out
             r = _thresholds(model, direction, params)
             above = 0 if r is None else int(np.sum(r > half))
             note = (
-                "scored from the sample at which the input has visited both its minimum and "
-                "maximum (wiping-out: independent of the unknown initial state for thresholds "
-                f"up to half the input range, {half:.4g})"
+                "scored from the sample by which the input has covered its range to within "
+                f"{100 * RANGE_TOLERANCE:g} % (wiping-out: independent of the unknown initial "
+                f"state for thresholds up to half the range covered, {half:.4g})"
             )
             if above:
                 note += (

@@ -138,3 +138,15 @@ def test_creep_state_is_not_claimed_wiped_out():
         assert any("creep lags (slowest 0.01 s)" in n for n in notes), (model, notes)
     _, notes = score_start("pi", "forward", x, {"thresholds": [0.0, 1.0]}, min_scored=2)
     assert not any("creep" in n for n in notes)
+
+
+def test_wipeout_start_not_at_a_drifting_extreme():
+    # a 20 Hz sine that creeps up 1 % of its range over 1 s: its exact maximum is in the
+    # last period, but the range is covered (to 2 %) within the first one
+    t = np.arange(5000) / 5000.0
+    x = 30.0 * np.sin(2 * np.pi * 20 * t) + 0.6 * t
+    assert wipeout_start(x) < 250  # first period: 0.05 s
+    k, notes = score_start("pi", "inverse", x, {"inverse": {"thresholds": [0.0, 29.5, 31.0]}})
+    assert k == wipeout_start(x)
+    # the note counts against half the range covered by k (< 30.3), not the whole log's
+    assert "1 of the model's thresholds are larger" in notes[0]
