@@ -255,14 +255,19 @@ def plant_fit_problems(rel_error: float, coherence: Any = None) -> list[str]:
     return problems
 
 
-def hysteresis_fit_problems(train_metrics: Mapping[str, Any]) -> list[str]:
-    """Reasons a hysteresis fit explains nothing: training R² below 0.5 (or undefined)."""
+def hysteresis_fit_problems(
+    train_metrics: Mapping[str, Any], *, data: str = "training"
+) -> list[str]:
+    """Reasons a hysteresis fit explains nothing: R² below 0.5 (or undefined).
+
+    ``data`` names the log the metrics are of in the message (``training``, ``held-out``).
+    """
     r2 = train_metrics.get("r2")
     if r2 is None or not isinstance(r2, (int, float)) or not math.isfinite(r2):
-        return [f"the fit explains nothing: training R² is undefined ({r2!r})"]
+        return [f"the fit explains nothing: {data} R² is undefined ({r2!r})"]
     if r2 < MIN_HYSTERESIS_R2:
         return [
-            f"the fit explains too little: training R² {r2:.4g} < {MIN_HYSTERESIS_R2:g} "
+            f"the fit explains too little: {data} R² {r2:.4g} < {MIN_HYSTERESIS_R2:g} "
             "(check the column roles, the sign and the units of the data)"
         ]
     return []

@@ -360,8 +360,10 @@ def _creep_time_constants(
 
 
 def evaluate(fit: HysteresisFit, log: Log, *, score_all: bool = False) -> dict[str, Any]:
-    """Metrics of a fitted model on another log, with a warning when rates are extrapolated.
+    """Metrics of a fitted model on another log, with a warning when they mislead.
 
+    ``warning`` says when the model explains too little of the log (R² below
+    :data:`piezoid.checks.MIN_HYSTERESIS_R2`) or extrapolates in rate.
     The log's initial state is unknown: scoring starts where the wiping-out property
     makes the prediction independent of it (:mod:`piezoid.hysteresis.scoring`), stored
     as ``scored_from_s``; ``score_all`` scores every sample.
@@ -378,17 +380,22 @@ def evaluate(fit: HysteresisFit, log: Log, *, score_all: bool = False) -> dict[s
         "scored_from_s": float(log.t[k0]),
         "scoring_notes": notes,
     }
+    from piezoid.checks import hysteresis_fit_problems
     from piezoid.hysteresis.rdpi import input_rate
 
+    # a model that explains nothing of the held-out log is said so, not only tabled
+    warnings = hysteresis_fit_problems(entry["metrics"], data="held-out")
     rate = float(np.quantile(input_rate(x, log.dt), 0.999))
     entry["max_input_rate"] = rate
     ident = float(fit.info.get("max_input_rate", 0.0))
     # PI and MPI are rate-independent: only RDPI and TDNN can extrapolate in rate
     if fit.model_name in RATE_MODELS and ident > 0 and rate > RATE_WARNING_FACTOR * ident:
-        entry["warning"] = (
+        warnings.append(
             f"input rates up to {rate:.4g}/s, {rate / ident:.1f}x the identification log's "
             f"{ident:.4g}/s: the model extrapolates in rate"
         )
+    if warnings:
+        entry["warning"] = "; ".join(warnings)
     return entry
 
 

@@ -150,3 +150,15 @@ def test_wipeout_start_not_at_a_drifting_extreme():
     assert k == wipeout_start(x)
     # the note counts against half the range covered by k (< 30.3), not the whole log's
     assert "1 of the model's thresholds are larger" in notes[0]
+
+
+def test_held_out_log_the_model_does_not_explain_is_warned(measured):
+    log, start = measured
+    slow = log.between(log.t[start], log.t[start] + 3.0)
+    fit = fit_log(slow, "pi")
+    # the same drive with the displacement sign flipped (a sensor wired the other way)
+    flipped = type(slow)(**{**slow.__dict__, "y": -slow.y})
+    entry = evaluate(fit, flipped)
+    assert entry["metrics"]["r2"] < 0
+    assert "held-out R²" in entry["warning"]
+    assert "warning" not in evaluate(fit, slow)
