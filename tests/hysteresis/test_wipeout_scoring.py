@@ -108,3 +108,57 @@ def test_rate_warning_only_for_rate_dependent_models(measured):
     fast = type(slow)(**{**slow.__dict__, "t": slow.t / 10, "dt": slow.dt / 10})
     fit = fit_log(slow, "pi")
     assert "warning" not in evaluate(fit, fast)
+
+
+def test_creep_pi_inverse_not_compared_in_volts():
+    # a PI with creep has no analytic inverse: its thresholds are in V, the inverse's
+    # input in µm, so counting them against half the µm range would be a unit mix-up
+    x = np.array([0.0, 1.0, 3.0, 2.0, -1.0, 0.5, 3.0, -1.0])  # µm, half range 2
+    creep_pi = {
+        "thresholds": [0.0, 15.0, 30.0],
+        "creep": {"time_constants_s": [0.1], "weights": [0.2]},
+    }
+    k, notes = score_start("pi", "inverse", x, creep_pi, min_scored=2)
+    assert k == 4 and "thresholds are larger" not in notes[0]
+    # with the analytic inverse its own (µm) thresholds are counted
+    plain = {**creep_pi, "inverse": {"thresholds": [0.0, 1.0, 2.5]}}
+    _, notes = score_start("pi", "inverse", x, plain, min_scored=2)
+    assert "1 of the model's thresholds are larger" in notes[0]
+
+
+def test_creep_state_is_not_claimed_wiped_out():
+    x = np.array([0.0, 1.0, 3.0, 2.0, -1.0, 0.5, 3.0, -1.0])
+    creep = {"time_constants_s": [0.01, 3.3], "weights": [0.1, 0.0]}
+    for model, params in (
+        ("pi", {"thresholds": [0.0, 1.0], "creep": creep}),
+        ("mpi", {"play": {"thresholds": [0.0, 1.0], "creep": creep}}),
+    ):
+        _, notes = score_start(model, "forward", x, params, min_scored=2)
+        # the lag with zero weight does not count: the slowest acting one is 10 ms
+        assert any("creep lags (slowest 0.01 s)" in n for n in notes), (model, notes)
+    _, notes = score_start("pi", "forward", x, {"thresholds": [0.0, 1.0]}, min_scored=2)
+    assert not any("creep" in n for n in notes)
+
+
+def test_wipeout_start_not_at_a_drifting_extreme():
+    # a 20 Hz sine that creeps up 1 % of its range over 1 s: its exact maximum is in the
+    # last period, but the range is covered (to 2 %) within the first one
+    t = np.arange(5000) / 5000.0
+    x = 30.0 * np.sin(2 * np.pi * 20 * t) + 0.6 * t
+    assert wipeout_start(x) < 250  # first period: 0.05 s
+    k, notes = score_start("pi", "inverse", x, {"inverse": {"thresholds": [0.0, 29.5, 31.0]}})
+    assert k == wipeout_start(x)
+    # the note counts against half the range covered by k (< 30.3), not the whole log's
+    assert "1 of the model's thresholds are larger" in notes[0]
+
+
+def test_held_out_log_the_model_does_not_explain_is_warned(measured):
+    log, start = measured
+    slow = log.between(log.t[start], log.t[start] + 3.0)
+    fit = fit_log(slow, "pi")
+    # the same drive with the displacement sign flipped (a sensor wired the other way)
+    flipped = type(slow)(**{**slow.__dict__, "y": -slow.y})
+    entry = evaluate(fit, flipped)
+    assert entry["metrics"]["r2"] < 0
+    assert "held-out R²" in entry["warning"]
+    assert "warning" not in evaluate(fit, slow)
