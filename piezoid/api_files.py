@@ -549,10 +549,7 @@ def channel_files(
     controllers: Sequence[str], hysteresis: Sequence[str] = ()
 ) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """``NAME.json`` -> every ``NAME.<channel>.json`` beside it; hysteresis paths alike."""
-
-    def per_channel_path(path: str, channel: str) -> str:
-        p = Path(path)
-        return str(p.with_name(f"{p.stem}.{channel}{p.suffix or '.json'}"))
+    from piezoid.channels import tagged_path
 
     if len(controllers) != 1 or len(hysteresis) > 1:
         raise ParameterError("--channel all takes one CONTROLLER.json and at most one --hysteresis")
@@ -565,8 +562,8 @@ def channel_files(
         raise ParameterError(
             f"{base}: --channel all found no {base.stem}.<channel>{suffix} beside it"
         )
-    ctl = tuple(per_channel_path(str(base), c) for c in chans)
-    hyst = tuple(per_channel_path(hysteresis[0], c) for c in chans) if hysteresis else ()
+    ctl = tuple(tagged_path(str(base), c) for c in chans)
+    hyst = tuple(tagged_path(hysteresis[0], c) for c in chans) if hysteresis else ()
     return ctl, hyst
 
 

@@ -7,11 +7,12 @@ commands over them. No printing: failures are handed to a callback.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from piezoid.errors import PiezoidError
 
-__all__ = ["channel_names", "run_per_channel"]
+__all__ = ["channel_names", "run_per_channel", "tagged_path"]
 
 
 def channel_names(log: Any, option: str | None) -> list[str | None]:
@@ -24,6 +25,16 @@ def channel_names(log: Any, option: str | None) -> list[str | None]:
     if log.n_channels == 1:
         return [None]
     return list(log.channels)
+
+
+def tagged_path(path: str | Path, tag: str) -> str:
+    """``NAME.json`` -> ``NAME.<tag>.json``: where one channel, direction or method goes.
+
+    The one rule for derived output names (``--channel all``, ``--direction both``,
+    ``--method all``) and for finding them again (``export-c --channel all``).
+    """
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}.{tag}{p.suffix or '.json'}"))
 
 
 def _describe(exc: Exception) -> str:

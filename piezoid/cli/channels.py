@@ -4,27 +4,20 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import click
 
-from piezoid.channels import channel_names, run_per_channel
+from piezoid.channels import channel_names, run_per_channel, tagged_path
 
 __all__ = [
     "channel_error",
     "channel_names",
     "column_table",
     "jobs_option",
-    "per_channel_path",
     "run_channels",
+    "tagged_path",
 ]
-
-
-def per_channel_path(path: str, channel: str) -> str:
-    """``NAME.json`` -> ``NAME.<channel>.json``: where channel results go."""
-    p = Path(path)
-    return str(p.with_name(f"{p.stem}.{channel}{p.suffix or '.json'}"))
 
 
 def _default_jobs() -> int:

@@ -2,22 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import click
 
-from piezoid.cli.channels import channel_error, column_table, per_channel_path
+from piezoid.cli.channels import channel_error, column_table, tagged_path
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 from piezoid.registry import DESIGN_METHODS
 
 METHODS = tuple(DESIGN_METHODS)
-
-
-def method_path(path: str, method: str) -> str:
-    """Where ``--method all`` writes one method's artifact: ``NAME.<method>.json``."""
-    p = Path(path)
-    return str(p.with_name(f"{p.stem}.{method}{p.suffix or '.json'}"))
 
 
 @click.command("design-controller")
@@ -107,8 +100,8 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     plants = label_plants(plant_paths)
 
     def outputs_for(label: str) -> dict[str, str]:
-        base = per_channel_path(opts["output"], label) if several else opts["output"]
-        return {m: (method_path(base, m) if opts["method"] == "all" else base) for m in methods}
+        base = tagged_path(opts["output"], label) if several else opts["output"]
+        return {m: (tagged_path(base, m) if opts["method"] == "all" else base) for m in methods}
 
     check_outputs(
         *[p for label in plants for p in outputs_for(label).values()],

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import click
@@ -12,7 +11,7 @@ from piezoid.cli.channels import (
     channel_names,
     column_table,
     jobs_option,
-    per_channel_path,
+    tagged_path,
 )
 from piezoid.cli.options import (
     check_outputs,
@@ -52,12 +51,6 @@ CREEP_HELP = (
     "bank of first-order lags of the input with weights >= 0: linear in the weights, so it "
     "is fitted in the same bounded least squares, and the inverse stays exact."
 )
-
-
-def inverse_path(path: str) -> str:
-    """Where ``--direction both`` writes the inverse model: ``NAME.inverse.json``."""
-    p = Path(path)
-    return str(p.with_name(f"{p.stem}.inverse{p.suffix or '.json'}"))
 
 
 @click.command("fit-hysteresis")
@@ -168,10 +161,10 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     all_channels = opts["channel"] == "all"
 
     def outputs_for(ch: str | None) -> dict[str, str]:
-        base = per_channel_path(opts["output"], ch) if ch else opts["output"]
+        base = tagged_path(opts["output"], ch) if ch else opts["output"]
         outs = {directions[0]: base}
         if len(directions) == 2:
-            outs["inverse"] = inverse_path(base)
+            outs["inverse"] = tagged_path(base, "inverse")
         return outs
 
     from piezoid.checks import check_positive

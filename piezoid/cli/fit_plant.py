@@ -11,7 +11,7 @@ from piezoid.cli.channels import (
     channel_names,
     column_table,
     jobs_option,
-    per_channel_path,
+    tagged_path,
 )
 from piezoid.cli.options import (
     check_outputs,
@@ -141,7 +141,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
 
     def paths_for(ch: str | None) -> dict[str, str | None]:
         return {
-            k: per_channel_path(opts[k], ch) if (opts[k] and ch) else opts[k]
+            k: tagged_path(opts[k], ch) if (opts[k] and ch) else opts[k]
             for k in ("output", "frf_out", "plot")
         }
 
