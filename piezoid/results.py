@@ -28,6 +28,7 @@ __all__ = [
     "hysteresis_artifact",
     "load",
     "plant_artifact",
+    "report_json_path",
 ]
 
 
@@ -420,6 +421,11 @@ class Design(_Result):
         return self.doc.get("stable_on_full_plant")
 
 
+def report_json_path(html_path: str | Path) -> str:
+    """``report.html`` -> ``report.json``: where :meth:`Validation.save` puts the JSON."""
+    return str(Path(html_path).with_suffix(".json"))
+
+
 @dataclass
 class Validation(_Result):
     """A validation report (a ``report`` artifact) and its self-contained HTML."""
@@ -453,7 +459,7 @@ class Validation(_Result):
         from piezoid.artifacts import save_artifact, write_atomic
 
         html_path = Path(path)
-        json_path = html_path.with_suffix(".json")
+        json_path = Path(report_json_path(html_path))
         if html_path.suffix == ".json":
             raise ParameterError(f"{path}: give the HTML path; the JSON goes beside it")
         save_artifact(json_path, self.doc)

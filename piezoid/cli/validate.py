@@ -10,12 +10,6 @@ import click
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
 
 
-def json_path(html_path: str) -> str:
-    """``report.html`` -> ``report.json`` beside it."""
-    p = Path(html_path)
-    return str(p.with_suffix(".json"))
-
-
 @click.command("validate")
 @click.option(
     "--plant",
@@ -113,7 +107,9 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
             f"-o {opts['output']}: the report is HTML; name an .html file "
             "(the JSON report is written beside it)"
         )
-    out_json = json_path(opts["output"])
+    from piezoid.results import report_json_path
+
+    out_json = report_json_path(opts["output"])
     stage_file = opts["stage"] if opts["stage"] and Path(opts["stage"]).is_file() else None
     check_outputs(
         opts["output"],
