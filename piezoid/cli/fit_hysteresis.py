@@ -17,6 +17,7 @@ from piezoid.cli.options import (
     check_outputs,
     echo_json,
     json_option,
+    level_option,
     log_options,
     note,
     output_option,
@@ -127,13 +128,7 @@ CREEP_HELP = (
     "that keep their correlation); tdnn: an ensemble of N seeds giving a prediction band. "
     "Uses --seed.",
 )
-@click.option(
-    "--level",
-    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
-    default=0.9,
-    show_default=True,
-    help="Coverage of the bootstrap intervals.",
-)
+@level_option
 @click.option(
     "--score-all",
     is_flag=True,

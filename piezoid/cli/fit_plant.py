@@ -17,6 +17,7 @@ from piezoid.cli.options import (
     check_outputs,
     echo_json,
     json_option,
+    level_option,
     log_options,
     note,
     output_option,
@@ -83,13 +84,7 @@ from piezoid.cli.options import (
     help="Bootstrap replicates: residual bootstrap on the FRF (relative residuals; blocks of "
     "neighbouring bins for broadband H1), intervals in the artifact's uncertainty.",
 )
-@click.option(
-    "--level",
-    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
-    default=0.9,
-    show_default=True,
-    help="Coverage of the bootstrap intervals.",
-)
+@level_option
 @click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
 @log_options
 @jobs_option

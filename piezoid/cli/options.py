@@ -141,6 +141,17 @@ def output_option(required: bool = True) -> Callable[[F], F]:
     return deco
 
 
+def level_option(f: F) -> F:
+    """``--level``: coverage of the bootstrap intervals (fit-hysteresis, fit-plant)."""
+    return click.option(
+        "--level",
+        type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
+        default=0.9,
+        show_default=True,
+        help="Coverage of the bootstrap intervals.",
+    )(f)
+
+
 def json_option(f: F) -> F:
     """``--json``: print one JSON document on stdout instead of the table."""
     return click.option("--json", "as_json", is_flag=True, help="Print one JSON document.")(f)
