@@ -92,10 +92,8 @@ def _write_signal(ctx: click.Context, opts: dict[str, Any], limits: Any, rest: f
 
     out = str(opts["output"])
     check_outputs(out, overwrite=bool(opts["overwrite"]))
-    low = limits.v_min if opts["low"] is None else float(opts["low"])
-    high = limits.v_max if opts["high"] is None else float(opts["high"])
     made = api.excitation(
-        signal_spec(opts, low, high),
+        signal_spec(opts, limits.v_min, limits.v_max),
         limits,
         limit=bool(opts["limit"]),
         rest_v=rest,

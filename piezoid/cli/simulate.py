@@ -148,10 +148,15 @@ def signal_options(default_signal: str | None) -> Any:
     return deco
 
 
-def signal_spec(opts: dict[str, Any], low: float, high: float) -> Any:
-    """The :class:`~piezoid.excitation.SignalSpec` the signal options describe."""
+def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
+    """The :class:`~piezoid.excitation.SignalSpec` the signal options describe.
+
+    ``--low`` / ``--high`` default to the amplifier range ``v_min`` .. ``v_max`` [V].
+    """
     from piezoid.excitation import SignalSpec, resolve_freqs
 
+    low = v_min if opts["low"] is None else float(opts["low"])
+    high = v_max if opts["high"] is None else float(opts["high"])
     band = _band(str(opts["band"]))
     name = str(opts["signal"])
     freqs = resolve_freqs(
@@ -232,9 +237,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     )
     spec = None
     if opts["drive"] is None:
-        low = stage.v_min if opts["low"] is None else float(opts["low"])
-        high = stage.v_max if opts["high"] is None else float(opts["high"])
-        spec = signal_spec(opts, low, high)
+        spec = signal_spec(opts, stage.v_min, stage.v_max)
     made = api.simulate(
         stage,
         signal=spec,
