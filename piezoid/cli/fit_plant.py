@@ -11,12 +11,13 @@ from piezoid.cli.channels import (
     channel_names,
     column_table,
     jobs_option,
-    per_channel_path,
+    tagged_path,
 )
 from piezoid.cli.options import (
     check_outputs,
     echo_json,
     json_option,
+    level_option,
     log_options,
     note,
     output_option,
@@ -83,13 +84,7 @@ from piezoid.cli.options import (
     help="Bootstrap replicates: residual bootstrap on the FRF (relative residuals; blocks of "
     "neighbouring bins for broadband H1), intervals in the artifact's uncertainty.",
 )
-@click.option(
-    "--level",
-    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
-    default=0.9,
-    show_default=True,
-    help="Coverage of the bootstrap intervals.",
-)
+@level_option
 @click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
 @log_options
 @jobs_option
@@ -141,7 +136,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
 
     def paths_for(ch: str | None) -> dict[str, str | None]:
         return {
-            k: per_channel_path(opts[k], ch) if (opts[k] and ch) else opts[k]
+            k: tagged_path(opts[k], ch) if (opts[k] and ch) else opts[k]
             for k in ("output", "frf_out", "plot")
         }
 
