@@ -12,10 +12,7 @@ names are resolved on first use (module ``__getattr__``), and the numeric
 subpackages (``piezoid.data``, ``piezoid.hysteresis``, ...) load with them.
 """
 
-from __future__ import annotations
-
-import importlib
-from typing import Any
+import importlib as _importlib
 
 __version__ = "0.1.0"
 
@@ -52,17 +49,18 @@ _LAZY: dict[str, str] = {
 __all__ = ["__version__", "validate", *_LAZY]
 
 
-def __getattr__(name: str) -> Any:
+def __getattr__(name: str) -> object:
     if name == "validate":
         # the subpackage, callable as the API function (see piezoid.validate)
-        return importlib.import_module("piezoid.validate")
+        return _importlib.import_module("piezoid.validate")
     module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'piezoid' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(_importlib.import_module(module), name)
     globals()[name] = value  # later look-ups skip this function
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY) | {"validate"})
+    # the public names only (not this module's own imports)
+    return sorted(__all__)

@@ -117,7 +117,7 @@ def fit_hysteresis(
     accept_poor_fit: bool = False,
     progress: Callable[[int, float, float], None] | None = None,
     report: Report | None = None,
-) -> HysteresisFit:
+) -> HysteresisFit | tuple[HysteresisFit, HysteresisFit]:
     """Fit a hysteresis model to a log (``piezoid fit-hysteresis``).
 
     Parameters
@@ -127,8 +127,11 @@ def fit_hysteresis(
     model : str
         A name of :data:`piezoid.registry.HYSTERESIS_MODELS` (``pi``, ``mpi``, ``rdpi``,
         ``tdnn``).
-    direction : {"forward", "inverse"}
-        ``forward``: voltage -> displacement; ``inverse``: displacement -> voltage.
+    direction : {"forward", "inverse", "both"}
+        ``forward``: voltage -> displacement; ``inverse``: displacement -> voltage;
+        ``both``: the two, returned as ``(forward, inverse)`` (as ``--direction both``:
+        the inverse is identified on swapped data for RDPI and TDNN, analytic for PI and
+        modified PI).
     validate : sequence of Log or path
         Held-out logs, evaluated into ``metrics["validation"]``.
     train_range : (float or None, float or None)
@@ -164,10 +167,10 @@ def fit_hysteresis(
 
     Returns
     -------
-    HysteresisFit
+    HysteresisFit, or (HysteresisFit, HysteresisFit) for ``direction="both"``
     """
-    if direction not in ("forward", "inverse"):
-        raise ParameterError(f"direction must be forward or inverse, got {direction!r}")
+    if direction not in ("forward", "inverse", "both"):
+        raise ParameterError(f"direction must be forward, inverse or both, got {direction!r}")
     lg = _as_log(log)
     found = fit_hysteresis_all(
         lg,
@@ -191,7 +194,8 @@ def fit_hysteresis(
         progress=progress,
         report=report,
     )
-    return found[None][0]
+    fits = found[None]
+    return (fits[0], fits[1]) if direction == "both" else fits[0]
 
 
 def fit_hysteresis_all(

@@ -149,12 +149,56 @@ def plant_artifact(
 # ---------------------------------------------------------------- typed results
 
 
-@dataclass
+def _is_axes(target: Any) -> bool:
+    """True for a Matplotlib Axes (checked without importing Matplotlib)."""
+    return hasattr(target, "plot") and hasattr(target, "figure") and hasattr(target, "set_xlabel")
+
+
+def _finish_plot(fig: Any, target: Any) -> Any:
+    """Save ``fig`` to ``target`` when it is a path (PNG, atomic) and return the path,
+    else return the figure."""
+    if target is None or _is_axes(target):
+        return fig
+    if not isinstance(target, (str, Path)):
+        raise ParameterError(
+            f"plot target must be a file path, a Matplotlib Axes or None, got {type(target)!r}"
+        )
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from piezoid.artifacts import write_atomic
+
+    out = Path(target)
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    buf = io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=110, metadata={"Software": None} if fmt == "png" else None)
+    plt.close(fig)
+    write_atomic(out, buf.getvalue())
+    return out
+
+
+@dataclass(repr=False)
 class _Result:
     """Shared part: the artifact document and where it lives on disk (if anywhere)."""
 
     doc: dict[str, Any]
     path: str | None = None
+
+    def _summary(self) -> str:
+        """One line that says what the result is (its repr without the class name)."""
+        return self.doc.get("piezoid", "")
+
+    def __repr__(self) -> str:
+        where = f", path={self.path!r}" if self.path else ""
+        return f"<{type(self).__name__} {self._summary()}{where}>"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        return (
+            f"<div><b>{html.escape(type(self).__name__)}</b> {html.escape(self._summary())}</div>"
+        )
 
     def to_artifact(self) -> dict[str, Any]:
         """The artifact document (a deep copy: editing it leaves the result alone)."""
@@ -189,7 +233,7 @@ class _Result:
         return self.doc.get("uncertainty")
 
 
-@dataclass
+@dataclass(repr=False)
 class HysteresisFit(_Result):
     """A hysteresis model in one direction (a ``hysteresis-model`` artifact).
 
@@ -254,8 +298,28 @@ class HysteresisFit(_Result):
         """
         import numpy as np
 
+        from piezoid.data import Log
+
+        if isinstance(x, Log):
+            if dt is None:
+                dt = x.dt
+            x = self._log_input(x)
         step = self.dt if dt is None else dt
         return self._predictor().predict(np.asarray(x, dtype=np.float64), step)
+
+    def _log_input(self, log: Any) -> Any:
+        """The model's input column of a one-channel log (u for forward, y for inverse)."""
+        if log.n_channels != 1:
+            raise ParameterError(
+                f"{log.source}: {log.n_channels} channels; select one with log.channel(name)"
+            )
+        return log.u if self.direction == "forward" else log.y
+
+    def _summary(self) -> str:
+        tr = self.metrics.get("train", {})
+        unit = self.units.get("output", "")
+        fit = f", train RMSE {tr['rmse']:.4g} {unit}" if "rmse" in tr else ", not evaluated"
+        return f"{self.model} {self.direction}{fit}"
 
     def inverse(self) -> HysteresisFit:
         """The model of the other direction, for PI and modified PI (analytic inverse).
@@ -282,42 +346,47 @@ class HysteresisFit(_Result):
             doc["units"] = {"input": units["output"], "output": units["input"]}
         return HysteresisFit(doc, predictor=model_from_artifact(self.doc, other))
 
-    def plot(self, log: Any = None, ax: Any = None) -> Any:
-        """Measured and modelled loop (output against input) on a Matplotlib axis.
+    def plot(self, path_or_ax: Any = None, *, log: Any = None) -> Any:
+        """Measured and modelled loop (output against input).
 
         Parameters
         ----------
+        path_or_ax : str, Path, matplotlib Axes or None
+            A file to write (PNG unless the suffix names another format), an Axes to
+            draw on, or None for a new figure.
         log : Log, optional
             Data to draw; default the log the model was fitted on (only known for a
             fresh fit).
-        ax : matplotlib Axes, optional
-            Where to draw; a new figure when not given.
 
         Returns
         -------
-        matplotlib Axes
+        matplotlib Figure, or the Path written when given a path
         """
+        from piezoid.data import Log
         from piezoid.hysteresis.fitting import io_for
         from piezoid.validate.plots import plot_hysteresis_loop
 
+        if isinstance(path_or_ax, Log):  # the former signature plot(log, ax)
+            path_or_ax, log = None, path_or_ax
         data = self.train_log if log is None else log
         if data is None:
-            raise ParameterError("this model was loaded from a file: pass the log to plot")
+            raise ParameterError("this model was loaded from a file: pass log= to plot")
         sigma = float(self.doc.get("fit", {}).get("smooth_sigma_samples", 0.0))
         x, target = io_for(data, self.direction, sigma)
         fwd = self.direction == "forward"
-        return plot_hysteresis_loop(
+        ax = plot_hysteresis_loop(
             x,
             target,
             self._predictor().predict(x, data.dt),
             title=f"{self.model} {self.direction}: {data.source}",
             x_label="voltage [V]" if fwd else "displacement [um]",
             y_label="displacement [um]" if fwd else "voltage [V]",
-            ax=ax,
+            ax=path_or_ax if _is_axes(path_or_ax) else None,
         )
+        return _finish_plot(ax.figure, path_or_ax)
 
 
-@dataclass
+@dataclass(repr=False)
 class PlantFit(_Result):
     """A plant model (a ``plant-model`` artifact): transfer function, FRF, reductions."""
 
@@ -380,14 +449,76 @@ class PlantFit(_Result):
         tf, _ = to_control(self.doc, pade_order=pade_order)
         return tf
 
-    def plot(self, title: str = "") -> Any:
-        """Bode plot of the measured FRF and the fitted model; returns the figure."""
+    @property
+    def poles(self) -> Any:
+        """Poles of G(s) [rad/s]: the roots of the denominator, complex pairs both listed.
+
+        (The artifact's ``poles`` lists one pole of each complex pair, with its natural
+        frequency and damping.)
+        """
+        import numpy as np
+
+        return np.roots(self.den).astype(complex)
+
+    @property
+    def zeros(self) -> Any:
+        """Zeros of G(s) [rad/s]: the roots of the numerator (numpy array, complex)."""
+        import numpy as np
+
+        num = np.trim_zeros(np.asarray(self.num, dtype=np.float64), "f")
+        return np.roots(num).astype(complex) if num.size > 1 else np.zeros(0, dtype=complex)
+
+    @property
+    def dc_gain(self) -> float | None:
+        """G(0) [µm/V]; None for a plant with an integrator (its gain at 0 Hz is infinite)."""
+        v = self.doc.get("dc_gain")
+        return None if v is None else float(v)
+
+    @property
+    def resonances(self) -> list[dict[str, float]]:
+        """Lightly damped pole pairs: ``freq_hz`` [Hz], ``zeta`` [-], ``omega_n`` [rad/s]."""
+        return [dict(r) for r in self.doc.get("resonances", [])]
+
+    def _summary(self) -> str:
+        tf = self.doc["tf"]
+        res = ", ".join(f"{r['freq_hz']:.4g} Hz" for r in self.resonances[:2]) or "none"
+        delay = f", dead time {self.delay_s * 1e6:.4g} us" if self.delay_s > 0 else ""
+        return f"B/A of order {len(tf['num']) - 1}/{len(tf['den']) - 1}, resonances {res}{delay}"
+
+    def plot(self, path_or_ax: Any = None, *, title: str = "") -> Any:
+        """Bode plot of the measured FRF and the fitted model (magnitude, phase, coherence).
+
+        Parameters
+        ----------
+        path_or_ax : str, Path or None
+            A file to write (PNG unless the suffix names another format) or None for a
+            new figure. The Bode plot has two or three panels, so it does not draw on a
+            single Axes.
+        title : str
+            Title of the top panel.
+
+        Returns
+        -------
+        matplotlib Figure, or the Path written when given a path
+        """
         from piezoid.validate.plots import plot_bode
 
-        return plot_bode(self.frf, self.num, self.den, title=title, delay_s=self.delay_s)
+        if _is_axes(path_or_ax):
+            raise ParameterError(
+                "a Bode plot draws two or three panels: pass a file path or None, not an Axes"
+            )
+        if (
+            isinstance(path_or_ax, str)
+            and title == ""
+            and not path_or_ax.lower().endswith((".png", ".pdf", ".svg"))
+        ):
+            # the former signature plot(title)
+            path_or_ax, title = None, path_or_ax
+        fig = plot_bode(self.frf, self.num, self.den, title=title, delay_s=self.delay_s)
+        return _finish_plot(fig, path_or_ax)
 
 
-@dataclass
+@dataclass(repr=False)
 class Design(_Result):
     """A controller design (a ``controller`` artifact)."""
 
@@ -396,14 +527,118 @@ class Design(_Result):
         """The design method (see :data:`piezoid.registry.DESIGN_METHODS`)."""
         return self.doc["method"]
 
-    @property
-    def gains(self) -> dict[str, float]:
-        """The gains named by the papers' symbols, as plain floats (numeric ones only)."""
+    def _numeric(self) -> dict[str, float]:
         return {
             k: float(v)
             for k, v in self.doc["gains"].items()
             if isinstance(v, (int, float)) and not isinstance(v, bool)
         }
+
+    @property
+    def gains(self) -> dict[str, float]:
+        """The gains named by the papers' symbols, as plain floats (units: :attr:`gain_units`).
+
+        Figures of merit of the design (:attr:`design_metrics`) and constants of its
+        model (:attr:`model_constants`), which the artifact stores beside the gains, are
+        left out.
+        """
+        from piezoid.design.gain_units import DESIGN_CONSTANTS, DESIGN_METRICS
+
+        skip = {**DESIGN_METRICS.get(self.method, {}), **DESIGN_CONSTANTS.get(self.method, {})}
+        return {k: v for k, v in self._numeric().items() if k not in skip}
+
+    @property
+    def gain_units(self) -> dict[str, str]:
+        """The unit of each gain of :attr:`gains` ("" where piezoid does not know it)."""
+        from piezoid.design.gain_units import gain_unit
+
+        second = "second_order" in self.doc.get("extra", {})
+        return {k: gain_unit(self.method, k, second_order=second) for k in self.gains}
+
+    @property
+    def design_metrics(self) -> dict[str, tuple[float, str]]:
+        """Figures of merit of the design, ``name -> (value, unit)`` (PID: ``iae_step``)."""
+        from piezoid.design.gain_units import DESIGN_METRICS
+
+        units = DESIGN_METRICS.get(self.method, {})
+        return {k: (v, units[k]) for k, v in self._numeric().items() if k in units}
+
+    @property
+    def model_constants(self) -> dict[str, tuple[float, str]]:
+        """Constants of the design model, ``name -> (value, unit)`` (backstepping: m/kd)."""
+        from piezoid.design.gain_units import DESIGN_CONSTANTS
+
+        units = DESIGN_CONSTANTS.get(self.method, {})
+        return {k: (v, units[k]) for k, v in self._numeric().items() if k in units}
+
+    def to_control(self, discrete: bool = False) -> dict[str, Any]:
+        """The controller's blocks as python-control transfer functions, by block name.
+
+        Parameters
+        ----------
+        discrete : bool
+            False: the continuous blocks (s in rad/s); True: their discretised forms at
+            the design's sample period ``ts`` [s] (z-domain, dt = ts).
+
+        Returns
+        -------
+        dict of str to control.TransferFunction
+            E.g. ``{"C": ...}`` for PID, ``{"Cd": ..., "Ct": ...}`` for PAVPF. Laws that
+            are not linear blocks (sliding mode, backstepping) have none: an empty dict.
+        """
+        import control
+
+        if discrete:
+            d = self.doc["discrete"]
+            return {k: control.tf(b["b"], b["a"], d["ts"]) for k, b in d.get("blocks", {}).items()}
+        return {
+            k: control.tf(b["num"], b["den"]) for k, b in self.doc.get("continuous", {}).items()
+        }
+
+    def _summary(self) -> str:
+        full = self.doc.get("predicted", {}).get("full", {}) or {}
+        bits = [self.method]
+        gm, pm = full.get("gain_margin_db"), full.get("phase_margin_deg")
+        if isinstance(gm, (int, float)) and isinstance(pm, (int, float)):
+            bits.append(f"GM {gm:.3g} dB, PM {pm:.3g} deg")
+        stable = self.stable_on_full_plant
+        if stable is not None:
+            bits.append("stable on the full plant" if stable else "NOT stable on the full plant")
+        ts = self.doc.get("discrete", {}).get("ts")
+        if ts:
+            bits.append(f"Ts {ts:g} s")
+        return ", ".join(bits)
+
+    def plot(self, path_or_ax: Any = None) -> Any:
+        """Bar chart of the gains' magnitudes (log scale), labelled with their units.
+
+        Parameters
+        ----------
+        path_or_ax : str, Path, matplotlib Axes or None
+            A file to write, an Axes to draw on, or None for a new figure.
+
+        Returns
+        -------
+        matplotlib Figure, or the Path written when given a path
+        """
+        import matplotlib.pyplot as plt
+
+        if _is_axes(path_or_ax):
+            ax = path_or_ax
+        else:
+            _, ax = plt.subplots(figsize=(6.0, 3.2))
+        g, units = self.gains, self.gain_units
+        names = list(g)
+        ax.bar(range(len(names)), [abs(g[k]) or float("nan") for k in names], color="C0")
+        ax.set_xticks(range(len(names)))
+        ax.set_xticklabels(
+            [f"{k}\n[{units[k]}]" if units[k] else k for k in names], fontsize=7, rotation=0
+        )
+        ax.set_yscale("log")
+        ax.set_ylabel("|gain|")
+        ax.set_title(f"{self.method} gains", fontsize=9)
+        ax.figure.tight_layout()
+        return _finish_plot(ax.figure, path_or_ax)
 
     @property
     def discrete(self) -> dict[str, Any]:
@@ -426,11 +661,57 @@ def report_json_path(html_path: str | Path) -> str:
     return str(Path(html_path).with_suffix(".json"))
 
 
-@dataclass
+@dataclass(repr=False)
 class Validation(_Result):
     """A validation report (a ``report`` artifact) and its self-contained HTML."""
 
     html: str = ""
+
+    def _summary(self) -> str:
+        s = self.doc.get("summary", {})
+        n = sum(len(r) for r in self.doc.get("runs", {}).values())
+        verdict = "PASS" if s.get("pass") else "FAIL"
+        return f"{verdict}, {len(self.doc.get('runs', {}))} references, {n} runs"
+
+    def _repr_html_(self) -> str:
+        return self.html or super()._repr_html_()
+
+    def plot(self, path_or_ax: Any = None, *, reference: str | None = None) -> Any:
+        """Tracking RMSE [µm] of every configuration on one reference, as bars.
+
+        Parameters
+        ----------
+        path_or_ax : str, Path, matplotlib Axes or None
+            A file to write, an Axes to draw on, or None for a new figure.
+        reference : str, optional
+            The reference (a key of :attr:`metrics`); default the first one run.
+
+        Returns
+        -------
+        matplotlib Figure, or the Path written when given a path
+        """
+        import matplotlib.pyplot as plt
+
+        runs = self.doc.get("runs", {})
+        if not runs:
+            raise ParameterError("this validation has no single-axis runs to plot")
+        ref = next(iter(runs)) if reference is None else reference
+        if ref not in runs:
+            raise ParameterError(f"reference {ref!r} not run; run: {', '.join(runs)}")
+        rows = {k: m.get("rmse") for k, m in runs[ref].items() if m.get("bounded", True)}
+        if _is_axes(path_or_ax):
+            ax = path_or_ax
+        else:
+            _, ax = plt.subplots(figsize=(6.4, 0.3 * len(rows) + 1.2))
+        names = list(rows)
+        ax.barh(range(len(names)), [rows[k] for k in names], color="C0")
+        ax.set_yticks(range(len(names)))
+        ax.set_yticklabels(names, fontsize=7)
+        ax.set_xscale("log")
+        ax.set_xlabel("tracking RMSE [um]")
+        ax.set_title(ref, fontsize=9)
+        ax.figure.tight_layout()
+        return _finish_plot(ax.figure, path_or_ax)
 
     @property
     def summary(self) -> dict[str, Any]:

@@ -136,10 +136,10 @@ def test_plots(logs):
 
     matplotlib.use("Agg")
     hyst = pz.fit_hysteresis(logs["hyst"], model="pi")
-    ax = hyst.plot()
-    assert len(ax.lines) == 2  # measured and model
+    fig = hyst.plot()  # every result's plot() returns its figure
+    assert len(fig.axes[0].lines) == 2  # measured and model
     loaded = pz.HysteresisFit(hyst.to_artifact())
-    with pytest.raises(pz.errors.ParameterError, match="pass the log"):
+    with pytest.raises(pz.errors.ParameterError, match="pass log="):
         loaded.plot()
     fig = pz.fit_plant(logs["noise"]).plot()
     assert len(fig.axes) == 3  # magnitude, phase, coherence

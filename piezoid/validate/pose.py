@@ -138,8 +138,8 @@ def pose_report_document(
             ch,
             d["model"],
             d["direction"],
-            d["metrics"]["train"]["rmse"],
-            d["metrics"]["train"]["rmse_pct"],
+            d["metrics"]["train"].get("rmse"),
+            d["metrics"]["train"].get("rmse_pct"),
         ]
         for ch, docs in zip(names, hysteresis_docs, strict=True)
         for d in docs

@@ -719,14 +719,16 @@ def report_document(
     hyst_rows = []
     for d in hysteresis_docs:
         tr = d["metrics"]["train"]
+        # an analytic inverse (HysteresisFit.inverse()) was not evaluated on data: its
+        # train metrics are empty, shown as "-" rather than failing the report
         hyst_rows.append(
             [
                 d["model"],
                 d["direction"],
                 d["provenance"].get("file", ""),
-                tr["rmse"],
-                tr["max_error"],
-                tr["rmse_pct"],
+                tr.get("rmse"),
+                tr.get("max_error"),
+                tr.get("rmse_pct"),
             ]
         )
         for v in d["metrics"]["validation"]:
