@@ -67,6 +67,8 @@ _UNITS: dict[str, dict[str, str]] = {
         "q_order": "1",
     },
     "smc": _SMC_SECOND,
+    # Han's tracking differentiator: acceleration bound a, velocity bound, step h
+    "fhan": {"a": "um/s^2", "v_max": "um/s", "h": "s"},
     "backstepping": {
         "k1": "1/s",
         "k2": "1/s",
