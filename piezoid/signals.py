@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from piezoid.errors import ParameterError
+from piezoid.errors import OptionError, ParameterError
 from piezoid.registry import EXCITATIONS
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "SteppedSine",
     "bandlimited_noise",
     "bursts",
+    "check_nyquist",
     "decaying_triangle",
     "excitation",
     "grid_li2019",
@@ -39,6 +40,33 @@ __all__ = [
 def _positive(name: str, value: float) -> None:
     if not (np.isfinite(value) and value > 0):
         raise ParameterError(f"{name} must be positive, got {value}")
+
+
+#: The fixed tones of :func:`two_tone` [Hz]: cos(πt) and cos(3πt).
+TWO_TONE_HZ = (0.5, 1.5)
+
+
+def check_nyquist(name: str, freqs_hz: Sequence[float], fs_hz: float, option: str) -> None:
+    """Refuse a frequency at or above the Nyquist frequency ``fs / 2`` [Hz].
+
+    Sampled at ``fs``, a sine at ``f >= fs / 2`` is indistinguishable from one at
+    ``|f - m fs|`` (at 5 kHz a 4999 Hz sine is a 1 Hz one), so the file would hold
+    another signal than its label says.
+
+    Raises
+    ------
+    OptionError
+        Naming the signal, the option, the frequency and the limit (exit code 2).
+    """
+    _positive("fs", fs_hz)
+    nyq = fs_hz / 2.0
+    for f in freqs_hz:
+        if np.isfinite(f) and f >= nyq:
+            raise OptionError(
+                f"{name}: {option} {f:g} Hz is at or above the Nyquist frequency fs/2 = "
+                f"{nyq:g} Hz (--fs {fs_hz:g}); sampled, it would alias to another frequency. "
+                "Lower the frequency or raise --fs"
+            )
 
 
 def time_vector(duration_s: float, fs_hz: float) -> np.ndarray:
@@ -316,6 +344,12 @@ def excitation(
         raise ParameterError(f"unknown signal {name!r}; signals are {', '.join(EXCITATIONS)}")
     if not (np.isfinite(low) and np.isfinite(high) and high > low):
         raise ParameterError(f"signal range must have high > low, got {low}:{high}")
+    if name in ("sine", "triangle", "sawtooth", "minor-loop"):
+        check_nyquist(name, [freq_hz], fs_hz, "--freq")
+    elif name in ("bursts", "stepped-sine"):
+        check_nyquist(name, list(freqs_hz), fs_hz, "--freqs")
+    elif name == "two-tone":
+        check_nyquist(name, TWO_TONE_HZ, fs_hz, "its fixed tone")
     span = high - low
     if name == "stepped-sine":
         ss = stepped_sine(freqs_hz, fs_hz, span / 2, low + span / 2)

@@ -56,10 +56,21 @@ def test_slew_limit_refused_or_met_for_every_signal(name):
     assert d.u.min() >= AMP.v_min and d.u.max() <= AMP.v_max
     msg = " ".join(d.adjustments)  # says by how much
     assert "%" in msg if name != "steps" else "the largest step takes" in msg
+    n = spec.generate().u.size
+    body = d.u[d.u.size - n :]  # a signal scaled about its centre gains a start ramp from rest
     if name not in ("steps", "bursts", "stepped-sine"):  # one scale factor for the whole signal
-        ratio = np.ptp(d.u) / np.ptp(spec.generate().u)
+        ratio = np.ptp(body) / np.ptp(spec.generate().u)
         assert f"scaled to {100 * ratio:.3g} %" in msg
-    assert d.u.size == spec.generate().u.size  # limiting never changes the length
+    if name in ("sine", "triangle", "sawtooth", "two-tone", "noise", "stepped-sine"):
+        # scaled about the middle of the requested range, not about its low end
+        mid = 0.5 * (spec.low + spec.high)
+        # noise and stepped sines: their mean (noise is not symmetric in its extremes)
+        centre = body.mean() if name in ("noise", "stepped-sine") else np.ptp(body) / 2 + body.min()
+        assert abs(centre - mid) <= 0.02 * (spec.high - spec.low)
+    else:
+        assert body.min() == pytest.approx(spec.low, rel=0, abs=1e-9)  # bursts, loops: low end
+    # limiting never changes the signal's length (only a ramp from rest is added)
+    assert d.u.size == n or "start ramp lengthened" in msg
 
 
 @pytest.mark.parametrize("name", EXCITATIONS)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -71,3 +73,32 @@ def test_steps_and_errors():
         sg.excitation("chirp", fs_hz=100, low=0, high=1)
     with pytest.raises(ParameterError, match="high > low"):
         sg.excitation("sine", fs_hz=100, low=1, high=1)
+
+
+@pytest.mark.parametrize(
+    ("name", "kw", "option"),
+    [
+        ("sine", {"freq_hz": 4999.0}, "--freq 4999"),
+        ("sine", {"freq_hz": 1e9}, "--freq 1e+09"),
+        ("triangle", {"freq_hz": 2500.0}, "--freq 2500"),  # exactly fs/2: refused too
+        ("sawtooth", {"freq_hz": 3000.0}, "--freq 3000"),
+        ("minor-loop", {"freq_hz": 2600.0}, "--freq 2600"),
+        ("bursts", {"freqs_hz": (2.0, 2500.0)}, "--freqs 2500"),
+        ("stepped-sine", {"freqs_hz": (10.0, 4000.0)}, "--freqs 4000"),
+    ],
+)
+def test_frequencies_at_or_above_nyquist_are_refused(name, kw, option):
+    # at 5 kHz a 4999 Hz sine is sample for sample a 1 Hz one: a file labelled 4999 Hz would lie
+    from piezoid.errors import OptionError
+
+    with pytest.raises(OptionError, match=re.escape(f"{name}: {option} Hz is at or above the Ny")):
+        sg.excitation(name, fs_hz=5000.0, low=0.0, high=150.0, **kw)
+
+
+def test_two_tone_needs_a_rate_above_its_fixed_tones():
+    from piezoid.errors import OptionError
+
+    with pytest.raises(OptionError, match=r"fixed tone 1\.5 Hz"):
+        sg.excitation("two-tone", fs_hz=2.0, low=0.0, high=1.0, duration_s=4.0)
+    # just below Nyquist is accepted
+    assert sg.excitation("sine", fs_hz=5000.0, low=0.0, high=1.0, freq_hz=2499.0).u.size == 10000

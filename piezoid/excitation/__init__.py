@@ -15,9 +15,10 @@ in the least intrusive way, each change reported in :attr:`Drive.adjustments`:
   (the Gaussian tails of noise) are clipped;
 * highest frequency: grid frequencies above it are dropped (stepped sine, bursts), the
   noise band is cut, a single-frequency signal is lowered to it;
-* slew rate: the amplitude is scaled about the signal's rest level (the low end, or the
-  centre for noise and stepped sines) — per frequency for stepped sines and bursts, so
-  low frequencies keep their full amplitude; steps are rate-limited instead.
+* slew rate: the amplitude is scaled about the centre of the requested range (sines,
+  triangles, sawtooths, two-tone, noise, stepped sines) or about its low end (bursts and
+  minor loops, which start, end and nest there) — per frequency for stepped sines and
+  bursts, so low frequencies keep their full amplitude; steps are rate-limited instead.
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ class SignalSpec:
     def frequencies(self) -> tuple[float, ...]:
         """The fundamental, grid or band-edge frequencies the signal contains [Hz]."""
         if self.name == "two-tone":
-            return (0.5, 1.5)  # cos(πt) and cos(3πt)
+            return sg.TWO_TONE_HZ
         if self.name in ("sine", "triangle", "sawtooth", "minor-loop"):
             return (self.freq_hz,)
         if self.name in ("bursts", "stepped-sine"):
@@ -279,9 +279,15 @@ def _segments(spec: SignalSpec, exc: sg.Excitation) -> list[tuple[int, int, floa
     return [(0, n, spec.frequencies()[0] if spec.frequencies() else 0.0)]
 
 
+#: Signals scaled about the middle of their range under a slew limit: the periodic ones,
+#: whose loops should stay centred in the range they were asked for. Bursts and minor
+#: loops keep their low end, where each burst starts and ends and the loops nest.
+_CENTRED = ("noise", "stepped-sine", "sine", "triangle", "sawtooth", "two-tone")
+
+
 def _anchor(spec: SignalSpec) -> float:
-    """The level a signal starts from and is scaled about [V]."""
-    if spec.name in ("noise", "stepped-sine"):
+    """The level a signal is scaled about under a slew limit [V]."""
+    if spec.name in _CENTRED:
         return 0.5 * (spec.low + spec.high)
     return spec.low
 
