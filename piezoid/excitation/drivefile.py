@@ -40,7 +40,9 @@ def read_drive(
 
     Columns are recognised as in :func:`piezoid.data.read_log` (``t|time``,
     ``u|v|voltage|input`` with a unit suffix, ``u_PEA2_V`` for channel PEA2, an
-    optional ``frequency_hz``); other columns are ignored. The sample rate is the mean
+    optional ``frequency_hz``) and converted from the units their names carry, by the
+    same rules (``u_kV`` in kV, ``t_ms`` in ms, ``frequency_khz`` in kHz; no unit: V, s,
+    Hz); other columns are ignored. The sample rate is the mean
     period's inverse, rounded to 9 significant digits (the precision of a printed time
     column), so a file written at 5 kHz is simulated at exactly 5000 Hz.
 
@@ -51,7 +53,7 @@ def read_drive(
         not increasing or jittering by more than 1 % (unless ``allow_jitter``).
     """
     from piezoid.data import numeric_column, read_table
-    from piezoid.data.columns import _parse_name, _role_of
+    from piezoid.data.columns import _parse_name, _role_of, unit_scale
     from piezoid.data.csvio import _time_axis
 
     frame, source, sha = read_table(path)
@@ -72,8 +74,15 @@ def read_drive(
         raise DataError(f"{source}: ambiguous time or frequency columns")
     if len(frame) < 2:
         raise DataError(f"{source}: too few samples: {len(frame)} rows")
+    # units from the column names, as every log reader converts them (u_kV, u_mV; f_kHz)
+    u_scale, _ = unit_scale("input", tuple(inputs), None, source)
     u = np.column_stack([numeric_column(frame[c].to_numpy(), c, source) for c in inputs])
+    if u_scale != 1.0:
+        u = u * u_scale
     freq = numeric_column(frame[freqs[0]].to_numpy(), freqs[0], source) if freqs else None
+    if freq is not None:
+        f_scale, _ = unit_scale("frequency", freqs[0], None, source)
+        freq = freq * f_scale if f_scale != 1.0 else freq
     _, (u,), freq, dt, _ = _time_axis(
         frame,
         times[0] if times else None,

@@ -6,6 +6,7 @@ import json
 import shlex
 
 import numpy as np
+import pandas as pd
 import pytest
 from click.testing import CliRunner
 
@@ -73,6 +74,28 @@ def test_simulate_drive_equals_direct_simulation(runner, tmp_path, args, stage):
     # simulate takes the default range from the stage, excitation from --vmin/--vmax
     _ok(runner.invoke(cli, [*sim[:3], *args, "-o", str(direct)]))
     assert _rows(via) == _rows(direct)  # sample for sample, every column
+
+
+@pytest.mark.parametrize(("column", "factor"), [("u_kV", 1e-3), ("u [mV]", 1e3), ("u_V", 1.0)])
+def test_drive_column_units_are_converted_as_every_reader_does(runner, tmp_path, column, factor):
+    # the same 25-125 V drive written in kV, mV and V gives the same log; read as volts,
+    # the kV file was a 0.025-0.125 V drive
+    t = np.arange(2000) / 5000
+    u_v = 75.0 + 50.0 * np.sin(2 * np.pi * 5 * t)
+    ref, other = tmp_path / "v.csv", tmp_path / "other.csv"
+    np.savetxt(ref, np.c_[t, u_v], delimiter=",", header="t_s,u_V", comments="", fmt="%.17g")
+    np.savetxt(
+        other, np.c_[t, u_v * factor], delimiter=",", header=f"t_s,{column}", comments="",
+        fmt="%.17g",
+    )  # fmt: skip
+    logs = []
+    for k, drive in enumerate((ref, other)):
+        out = tmp_path / f"log{k}.csv"
+        _ok(runner.invoke(cli, ["simulate", "--drive", str(drive), "-o", str(out)]))
+        logs.append(pd.read_csv(out, comment="#"))
+    # 1e-9 relative: kV values pass through a decimal print and a multiplication
+    np.testing.assert_allclose(logs[1]["u_V"], logs[0]["u_V"], rtol=1e-9, atol=1e-9)
+    assert logs[1]["u_V"].min() > 24.9  # volts, not kilovolts
 
 
 def test_multichannel_drive_maps_channels_by_name(runner, tmp_path):
