@@ -23,6 +23,11 @@ from piezoid.errors import ParameterError
 
 __all__ = ["Part", "feedback_part", "inverse_part"]
 
+#: Largest finite IEEE 754 binary32 value (C's FLT_MAX).
+FLT_MAX = float(np.finfo(np.float32).max)
+#: Smallest positive binary32 value, subnormal (C's FLT_TRUE_MIN).
+FLT_TRUE_MIN = float(np.finfo(np.float32).smallest_subnormal)
+
 
 @dataclass
 class Part:
@@ -51,6 +56,18 @@ class Lit:
         v = float(v)
         if not math.isfinite(v):
             raise ParameterError(f"{what} is {v}; a C constant must be finite")
+        if self.single:
+            f32 = float(np.float32(v)) if abs(v) <= FLT_MAX else math.inf
+            if not math.isfinite(f32):
+                raise ParameterError(
+                    f"{what} is {v:.6g}, beyond the largest float ({FLT_MAX:.6g}); "
+                    "it does not fit single precision: export without --float"
+                )
+            if v != 0 and f32 == 0:
+                raise ParameterError(
+                    f"{what} is {v:.6g}, below the smallest float ({FLT_TRUE_MIN:.3g}) and "
+                    "would become 0 in single precision: export without --float"
+                )
         text = f"{v:.17g}"
         if not any(c in text for c in ".eEn"):
             text += ".0"

@@ -341,3 +341,25 @@ def test_fitted_creep_and_rate_clamp_models_export_and_match(controllers, fitted
     got = run(exe, "\n".join(lines) + "\n")
     err = np.max(np.abs(got - np.array(expected)))
     assert err <= ATOL_DOUBLE, err
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (1e300, "PID_KP is 1e+300, beyond the largest float (3.40282e+38)"),
+        (1e-60, "PID_KP is 1e-60, below the smallest float"),
+    ],
+)
+def test_float_export_refuses_constants_a_float_cannot_hold(controllers, tmp_path, value, message):
+    """kp = 1e300 is a valid double but no float: gcc rejects the single-precision file
+    ("floating constant exceeds range of 'float'"), so the export refuses it first;
+    a nonzero constant that would become 0 is refused too. Double precision keeps both."""
+    from piezoid.errors import ParameterError
+
+    ctl = copy.deepcopy(controllers["pid"])
+    ctl["gains"]["kp"] = value
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        export_c(ctl, None, single=True)
+    e = export_c(ctl, None)  # double: it fits, and it compiles
+    assert f"PID_KP = {value:.17g}" in e.source
+    build([e], tmp_path / "double", "kp")
