@@ -33,11 +33,13 @@ from typing import Any
 
 import numpy as np
 
+from piezoid.design.bumpless import BumplessStart, slew_rails
 from piezoid.errors import FitError, ParameterError
 
 __all__ = [
     "BacksteppingLaw",
     "DisturbanceObserver",
+    "FeedbackLaw",
     "SMC2Law",
     "SMCLaw",
     "controller_law",
@@ -58,6 +60,16 @@ class _Filter:
         self.a = np.asarray(a, float)
         self.e = np.zeros(self.b.size)
         self.y = np.zeros(max(self.a.size - 1, 0))
+
+    def dc_gain(self) -> float:
+        """``sum(b) / sum(a)``, 0 for a filter with a pole at z = 1 (an integrator)."""
+        den = float(self.a.sum())
+        return float(self.b.sum()) / den if abs(den) > 1e-12 * np.abs(self.a).sum() else 0.0
+
+    def prime(self, x0: float) -> None:
+        """At rest under a constant input ``x0`` (an integrator's output starts at 0)."""
+        self.e[:] = x0
+        self.y[:] = x0 * self.dc_gain()
 
     def __call__(self, e: float) -> float:
         self.e[1:] = self.e[:-1]
@@ -213,6 +225,12 @@ class DisturbanceObserver:
         self.xbar: np.ndarray | None = None
         self.xhat = np.zeros(self.a.shape[0])
 
+    def start(self, y: float, p0: float) -> None:
+        """Start at rest at ``y`` [µm] under the model input ``p0`` [V], the disturbance
+        estimate being what holds the model there, ``y / K - p0`` (a bumpless start)."""
+        self.xbar = self.x_rest * y
+        self.xbar[-1] = y / self.K - p0
+
     def correct(self, y: float) -> float:
         if self.xbar is None:
             self.xbar = self.x_rest * y
@@ -223,7 +241,7 @@ class DisturbanceObserver:
         self.xbar = self.a @ self.xhat + self.b * p
 
 
-class SMCLaw:
+class SMCLaw(BumplessStart):
     """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
 
     State: the error integral ``ie`` of the sliding variable, the averaged switching term
@@ -276,8 +294,9 @@ class SMCLaw:
         ui_prev = self.ui
         self.ui = ui_prev + self.ts * self.ki * e
         u_fb = self.T * (rdot + self.lam * e + self.psi) / self.K + self.ui
+        _start_observer(self, r, y, u_ff)
         dh = 0.0 if self.obs is None else self.obs.correct(y)
-        u = (r / self.K if u_ff is None else u_ff) - dh + u_fb
+        u = _bumpless(self, (r / self.K if u_ff is None else u_ff) - dh + u_fb)
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.ie, self.ui = ie_prev, ui_prev
@@ -286,7 +305,7 @@ class SMCLaw:
         return sat
 
 
-class SMC2Law:
+class SMC2Law(BumplessStart):
     """Integral sliding mode on the second-order model (relative degree two).
 
     The PI + ISMC paper's surface ``S = e + lam int(e)`` is that of a first-order model; on
@@ -350,8 +369,10 @@ class SMC2Law:
             self.delta
         )
         u = w if u_ff is None else w - r * self.a0 / self.delta + u_ff
+        _start_observer(self, r, y, u_ff)
         if self.obs is not None:
             u -= self.obs.correct(y)
+        u = _bumpless(self, u)
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.ie = ie_prev
@@ -360,7 +381,7 @@ class SMC2Law:
         return sat
 
 
-class BacksteppingLaw:
+class BacksteppingLaw(BumplessStart):
     """Discrete backstepping law, integral action, second-order model (del Rio et al. 2025).
 
     Model ``x'' = -a1 x' - a0 x + delta u`` (a1 = 2 xi omega, a0 = omega^2), DC gain
@@ -410,14 +431,48 @@ class BacksteppingLaw:
             self.a1 * self.xd + self.a0 * x + v_dot - self.k2 * e2 - self.beta * _sign(e2)
         ) / self.delta
         u = w if u_ff is None else w - xr * self.a0 / self.delta + u_ff
+        _start_observer(self, xr, x, u_ff)
         if self.obs is not None:
             u -= self.obs.correct(x)
+        u = _bumpless(self, u)
         sat = min(max(u, self.lo), self.hi)
         if sat != u:  # conditional integration: no wind-up against the amplifier's rails
             self.z -= self.ts * e1
         if self.obs is not None:
             self.obs.predict(sat if u_ff is None else sat - u_ff + xr / self.obs.K)
         return sat
+
+
+def _start_observer(law: Any, r: float, y: float, u_ff: float | None) -> None:
+    """At a bumpless start, start the law's observer where the present drive holds the stage.
+
+    The observer's model input is the drive (``u - u_ff + r / K`` with a feedforward), so
+    with the drive at ``u0`` its disturbance estimate starts at ``y / K - p0``: the law's
+    output is then ``u0`` already when ``r = y``, and the estimate does not drift off.
+    """
+    obs = law.obs
+    if law.target is None or obs is None:
+        return
+    u0 = law.target
+    obs.start(y, u0 if u_ff is None else u0 - u_ff + r / obs.K)
+
+
+def _bumpless(law: Any, v: float) -> float:
+    """``v`` [V] at a bumpless start (:mod:`piezoid.design.bumpless`), for the model-based laws.
+
+    With a disturbance observer the difference to the present drive goes into the
+    observer's disturbance estimate, which the law subtracts: the first output is the
+    present drive and the estimate relaxes at the observer's bandwidth, so the law takes
+    over smoothly (a constant bias would be a disturbance these laws reject only up to
+    their switching gain). Without an observer the bias stays, as for the other laws.
+    """
+    obs = law.obs
+    if law.target is not None and obs is not None:
+        off = law.target - v
+        obs.xhat[-1] -= off
+        law.target = None
+        return v + off
+    return float(law._biased(v))
 
 
 def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
@@ -438,6 +493,111 @@ def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
     )
 
 
+class _PVLaw(BumplessStart):
+    """PAVPF / PVPF: ``u = sat(u_ff + Ct[r - y] + Cd[y])``, the two stored filters."""
+
+    def __init__(self, cd: _Filter, ct: _Filter, v_range: tuple[float, float]) -> None:
+        self.cd, self.ct = cd, ct
+        self.lo, self.hi = v_range
+
+    def start_at(self, y0: float, u0: float) -> None:
+        super().start_at(y0, u0)
+        self.cd.prime(y0)  # at rest at the measured position; Ct's integrator at 0
+
+    def __call__(self, r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+        v = self._biased(u_ff + self.ct(r - y) + self.cd(y))
+        return min(max(v, self.lo), self.hi)
+
+
+class _PIDFamily(BumplessStart):
+    """PID, multirate and RC laws around one :class:`~piezoid.design.pid.PIDLaw`."""
+
+    def __init__(
+        self,
+        pid: Any,
+        rc: _Repetitive | None,
+        sensor: _Filter | None,
+        matched: _Filter | None,
+        kf: float,
+        ka: float,
+    ) -> None:
+        self.pid, self.rc, self.sensor, self.matched, self.kf, self.ka = (
+            pid,
+            rc,
+            sensor,
+            matched,
+            kf,
+            ka,
+        )
+
+    @property  # type: ignore[override]
+    def lo(self) -> float:  # the rails are the PID's own
+        return float(self.pid.lo)
+
+    @lo.setter
+    def lo(self, v: float) -> None:
+        self.pid.lo = v
+
+    @property  # type: ignore[override]
+    def hi(self) -> float:
+        return float(self.pid.hi)
+
+    @hi.setter
+    def hi(self, v: float) -> None:
+        self.pid.hi = v
+
+    def start_at(self, y0: float, u0: float) -> None:
+        self.pid.start_at(y0, u0)
+        for f in (self.sensor, self.matched):  # H on y and its copy on r, at rest at y0
+            if f is not None:
+                f.prime(y0)
+
+    def __call__(self, r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+        # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
+        # followed reference gives no error), velocity and acceleration feedforward
+        # kf ṙ + ka r̈. The RC is plugged in at the feedback loop's reference,
+        # u = C (e + G_RC e), the loop its stability bound |Q (1 - kR z^m1 T)| < 1 is for
+        if self.sensor is not None and self.matched is not None:
+            y, r = self.sensor(y), self.matched(r)
+        extra = self.rc(r - y) if self.rc is not None else 0.0
+        return float(self.pid(r + extra, y, u_ff + self.kf * rdot + self.ka * rddot))
+
+
+class FeedbackLaw:
+    """A controller's per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` [V].
+
+    ``start(y0, u0)`` makes it bumpless: its next output is the present drive ``u0`` [V]
+    with the stage at ``y0`` [µm] (see :mod:`piezoid.design.bumpless`); without it the
+    law starts from its zero state. Under a slew limit ``step`` [V per call] each output
+    is within ``step`` of the one before (of ``u0`` for the first), the law saturating
+    to those rails.
+    """
+
+    def __init__(
+        self,
+        core: Any,
+        call: Callable[..., float],
+        v_range: tuple[float, float],
+        step: float | None = None,
+    ) -> None:
+        self.core, self._call = core, call
+        self.v_range = (float(v_range[0]), float(v_range[1]))
+        self.step = step
+        self.u_prev: float | None = None
+
+    def start(self, y0: float, u0: float) -> None:
+        """Bumpless start from the measured position ``y0`` [µm] and the drive ``u0`` [V]."""
+        self.core.start_at(float(y0), float(u0))
+        self.u_prev = float(u0)
+
+    def __call__(self, r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+        if self.step is not None and self.u_prev is not None:
+            self.core.lo, self.core.hi = slew_rails(self.v_range, self.u_prev, self.step)
+        u = float(self._call(r, rdot, rddot, y, u_ff))
+        self.u_prev = u
+        return u
+
+
 def controller_law(
     doc: dict[str, Any],
     ts: float,
@@ -445,7 +605,8 @@ def controller_law(
     *,
     with_feedforward: bool = False,
     period_samples: int | None = None,
-) -> Callable[..., float]:
+    max_slew_v_per_s: float | None = None,
+) -> FeedbackLaw:
     """A per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` (saturated) from an artifact.
 
     Parameters
@@ -461,54 +622,51 @@ def controller_law(
         use it in place of their own static model inverse (see the module docstring).
     period_samples : int, optional
         Repetitive control: the reference's period in samples (N); default the design's.
+    max_slew_v_per_s : float, optional
+        Largest |du/dt| of the drive [V/s]: each output within ``max_slew * ts`` of the last.
+
+    Returns
+    -------
+    FeedbackLaw
+        Call it once per sample; ``start(y0, u0)`` first for a bumpless start.
     """
     method = doc["method"]
     g = doc["gains"]
-    lo, hi = v_range
+    step = None if max_slew_v_per_s is None else float(max_slew_v_per_s) * ts
     if method in ("pavpf", "pvpf"):
         blocks = doc["discrete"]["blocks"]
         names = list(doc["continuous"])
-        cd, ct = _Filter(**blocks[names[0]]), _Filter(**blocks[names[1]])
-
-        def law_pv(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            return min(max(u_ff + ct(r - y) + cd(y), lo), hi)
-
-        return law_pv
+        pv = _PVLaw(_Filter(**blocks[names[0]]), _Filter(**blocks[names[1]]), v_range)
+        return FeedbackLaw(pv, pv, v_range, step)
     if method in ("pid", "multirate", "rc"):
         from piezoid.design.pid import PIDLaw
 
         gains = doc["extra"]["pid_gains"] if method == "rc" else g
         pid = PIDLaw(gains, ts, v_range, 0.0)
         rc = _Repetitive({**g, "N": period_samples or g["N"]}) if method == "rc" else None
-        # type-1 (walking) designs: the sensor low-pass H on y and a copy of it on r (a
-        # followed reference gives no error), velocity and acceleration feedforward
-        # kf ṙ + ka r̈. The RC is plugged in at the feedback loop's reference,
-        # u = C (e + G_RC e), the loop its stability bound |Q (1 - kR z^m1 T)| < 1 is for
         h_blk = doc.get("discrete", {}).get("blocks", {}).get("H")
         sensor = _Filter(**h_blk) if h_blk is not None else None
         matched = _Filter(**h_blk) if h_blk is not None else None
         kf, ka = float(gains.get("kf", 0.0)), float(gains.get("ka", 0.0))
-
-        def law_pid(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
-            if sensor is not None:
-                y, r = sensor(y), matched(r)
-            extra = rc(r - y) if rc is not None else 0.0
-            return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
-
-        return law_pid
+        fam = _PIDFamily(pid, rc, sensor, matched, kf, ka)
+        return FeedbackLaw(fam, fam, v_range, step)
     if method == "smc" and doc["extra"].get("sliding_surface") == "second_order":
         smc2 = SMC2Law(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y)
+            return FeedbackLaw(smc2, smc2, v_range, step)
+        return FeedbackLaw(
+            smc2, lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y), v_range, step
+        )
     if method == "smc":
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
+            return FeedbackLaw(
+                smc, lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff), v_range, step
+            )
+        return FeedbackLaw(smc, lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y), v_range, step)
     if method == "backstepping":
         bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
+            return FeedbackLaw(bs, bs, v_range, step)
+        return FeedbackLaw(bs, lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y), v_range, step)
     raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")

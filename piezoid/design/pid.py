@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from piezoid.design.bumpless import BumplessStart
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import DiscretePlant, run_loop
 from piezoid.errors import FitError
@@ -31,8 +32,11 @@ def pid_block(kp: float, ki: float, kd: float, tau_f: float) -> tuple[list[float
     return num.tolist(), [tau_f, 1.0, 0.0]
 
 
-class PIDLaw:
-    """The discrete PID law (backward-Euler integrator and filtered derivative)."""
+class PIDLaw(BumplessStart):
+    """The discrete PID law (backward-Euler integrator and filtered derivative).
+
+    ``start_at(y0, u0)`` makes the next output ``u0`` (:mod:`piezoid.design.bumpless`).
+    """
 
     def __init__(
         self, g: dict[str, float], ts: float, v_range: tuple[float, float], u0: float
@@ -55,7 +59,7 @@ class PIDLaw:
         de = 0.0 if self.e_prev is None else e - self.e_prev
         self.e_prev = e
         self.d = (self.tau * self.d + self.kd * de) / (self.tau + self.ts)
-        v = u_ff + self.kp * e + self.i + self.d
+        v = self._biased(u_ff + self.kp * e + self.i + self.d)
         u = min(max(v, self.lo), self.hi)
         self.i += self.ts * (self.ki * e + self.kb * (u - v))
         return u

@@ -26,8 +26,9 @@ import numpy as np
 
 from piezoid.design.discrete_plant import DiscretePlant
 from piezoid.design.laws import controller_law
+from piezoid.errors import ParameterError
 
-__all__ = ["LoopResult", "simulate_loop"]
+__all__ = ["LoopResult", "loop_limits", "simulate_loop"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,35 @@ class LoopResult:
     u: np.ndarray
     u_ff: np.ndarray
     bounded: bool
+
+
+def loop_limits(
+    controller: dict[str, Any] | None,
+    v_range: tuple[float, float] | None = None,
+    max_slew_v_per_s: float | None = None,
+) -> tuple[tuple[float, float], float | None]:
+    """Amplifier range [V] and slew limit [V/s] of a loop: given, else the controller's.
+
+    A controller artifact records the range it was designed for (``extra.v_range``) and,
+    from an excitation plan, the bench's slew limit (``extra.max_slew_v_per_s``).
+
+    Raises
+    ------
+    ParameterError
+        A slew limit on a multirate loop (its fast feedforward steps are not slew-limited).
+    """
+    extra = (controller or {}).get("extra", {}) or {}
+    if v_range is None:
+        lo, hi = extra.get("v_range", (0.0, 150.0))
+        v_range = (float(lo), float(hi))
+    if max_slew_v_per_s is None and extra.get("max_slew_v_per_s") is not None:
+        max_slew_v_per_s = float(extra["max_slew_v_per_s"])
+    if max_slew_v_per_s is not None and (controller or {}).get("method") == "multirate":
+        raise ParameterError(
+            "a slew limit is not implemented for multirate controllers (the feedforward steps "
+            "between feedback samples are not slew-limited); design pid instead"
+        )
+    return v_range, max_slew_v_per_s
 
 
 def _fast_factor(controller: dict[str, Any] | None, feedforward: object | None) -> int:
@@ -78,7 +108,8 @@ def simulate_loop(
     hysteresis: object | None = None,
     feedforward: object | None = None,
     controller: dict[str, Any] | None = None,
-    v_range: tuple[float, float] = (0.0, 150.0),
+    v_range: tuple[float, float] | None = None,
+    max_slew_v_per_s: float | None = None,
     noise_rms: float = 0.0,
     seed: int = 0,
     stage: object | None = None,
@@ -102,8 +133,12 @@ def simulate_loop(
         Inverse model (µm -> V) run on the reference.
     controller : dict, optional
         A ``controller`` artifact; without one the loop is open (feedforward only).
-    v_range : (float, float)
-        Amplifier range [V].
+    v_range : (float, float), optional
+        Amplifier range [V]; default the controller's (``extra.v_range``), else 0-150 V.
+    max_slew_v_per_s : float, optional
+        Largest |du/dt| of the drive [V/s]; default the controller's
+        (``extra.max_slew_v_per_s``), else none. The law saturates to the slew-limited
+        rails, as the exported controller does.
     noise_rms : float
         Sensor noise [µm].
     seed : int
@@ -120,6 +155,7 @@ def simulate_loop(
     """
     from piezoid.hysteresis.stepper import stepper
 
+    v_range, max_slew_v_per_s = loop_limits(controller, v_range, max_slew_v_per_s)
     r = np.asarray(reference, dtype=np.float64).ravel()
     num, den = [float(v) for v in plant[0]], [float(v) for v in plant[1]]
     if hysteresis is not None:
@@ -149,6 +185,7 @@ def simulate_loop(
             v_range,
             with_feedforward=feedforward is not None,
             period_samples=period_samples,
+            max_slew_v_per_s=max_slew_v_per_s,
         )
     )
     rdot = np.gradient(r, ts)
@@ -166,6 +203,10 @@ def simulate_loop(
         bench = StageStepper(stage, 1.0 / ts_f, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
     bounded = True
+    if law is not None:
+        # switched on as the exported controller is: bumpless from the stage at rest at
+        # the amplifier minimum, its first output that drive
+        law.start(bench.output() if bench is not None else float(c @ x), lo)
     for k in range(r.size):
         # 1. measure (the dynamics are strictly proper: y does not depend on this sample's u)
         yk = bench.output() if bench is not None else float(c @ x)
