@@ -4,13 +4,17 @@
 default prefix ``piezoid``::
 
     typedef struct { ... } piezoid_ctl_state;     /* all state, fixed size */
-    void   piezoid_ctl_reset(piezoid_ctl_state *s);
+    void   piezoid_ctl_reset(piezoid_ctl_state *s, double y_um, double u_v);
     double piezoid_ctl_step(piezoid_ctl_state *s, double r_um, double y_um);
     double piezoid_ff_step(piezoid_ctl_state *s, double r_um);   /* multirate only */
 
 ``piezoid_ctl_step`` is called once per feedback sample with the reference and the
 measurement [µm] and returns the saturated drive [V]; with ``single=True`` every
-``double`` is ``float``. The code follows :class:`piezoid.export.reference.ExportedLaw`
+``double`` is ``float``. ``piezoid_ctl_reset`` takes the measured position [µm] and the
+drive the stage has now [V]: the first output is that drive (a bumpless start,
+:mod:`piezoid.design.bumpless`). A controller that records a slew limit
+(``extra.max_slew_v_per_s``) never moves the drive faster. The code follows
+:class:`piezoid.export.reference.ExportedLaw`
 (backward-difference reference derivatives, clipped feedforward) and uses no heap, no
 recursion, no mutable globals and nothing beyond ``<math.h>``. Several actuators get
 one file pair each with their own prefix (``piezoid_pea1_ctl_step`` ...).
@@ -24,11 +28,21 @@ from typing import Any
 
 from piezoid import __version__
 from piezoid.errors import ParameterError
-from piezoid.export.emit import SAT, SIGN, Lit, Part, feedback_part, inverse_part
+from piezoid.export.emit import (
+    BUMPLESS,
+    SAT,
+    SAT_DRIVE,
+    SIGN,
+    Lit,
+    Part,
+    feedback_part,
+    inverse_part,
+)
 from piezoid.export.reference import (
     check_exportable,
     check_periods,
     controller_period,
+    controller_slew,
     controller_v_range,
     feedforward_period,
 )
@@ -127,8 +141,14 @@ def export_c(
     check_exportable(controller)
     ts = controller_period(controller)
     v_range = controller_v_range(controller)
+    slew = controller_slew(controller)
     method = controller["method"]
     multirate = method == "multirate"
+    if multirate and slew is not None:
+        raise ParameterError(
+            "a slew limit is not implemented for multirate controllers (the feedforward steps "
+            "between feedback samples are not slew-limited)"
+        )
     lit = Lit(single)
     dbl = Lit(False)
     real = lit.real
@@ -138,9 +158,14 @@ def export_c(
         lit.const("VMIN", v_range[0]),
         lit.const("VMAX", v_range[1]),
     ]
+    if slew is not None:
+        part.consts.append(lit.const("SLEW_STEP", slew * ts))
     part.fields += ["real r_prev;", "real rdot_prev;", "int n_ref;"]
+    part.fields += ["real bl_bias;", "real bl_target;", "int bl_pending;"]
+    part.fields += ["real rail_lo;", "real rail_hi;", "real u_prev;"]
     part.reset += ["s->r_prev = 0;", "s->rdot_prev = 0;", "s->n_ref = 0;"]
-    part.funcs.append(SAT)
+    part.reset += ["s->bl_bias = 0;", "s->bl_target = u_v;", "s->bl_pending = 1;"]
+    part.reset += ["s->rail_lo = VMIN;", "s->rail_hi = VMAX;", "s->u_prev = u_v;"]
     if method in ("smc", "backstepping"):
         part.funcs.append(SIGN)
     ff_dt = feedforward_period(controller)
@@ -160,6 +185,8 @@ def export_c(
     except (KeyError, TypeError) as exc:
         raise ParameterError(f"the {method} controller lacks {exc}") from None
 
+    # the measurement filters start at rest at y_um, after every state was zeroed
+    part.reset += part.start
     state = f"{prefix}_ctl_state"
     up = prefix.upper()
     if hysteresis is None:
@@ -167,16 +194,26 @@ def export_c(
     else:
         ff_expr = "sat(ff_eval(s, r_um))"
     u_ff = "s->u_ff" if multirate else ff_expr
-    if multirate:  # the feedback part is held between feedback samples
-        ctl_tail = (
-            "    {\n        real u = law_step(s, r_um, rdot, rddot, y_um, u_ff);\n"
-            "        s->u_fb = u - u_ff;\n        return u;\n    }"
+    rails = ""
+    if slew is not None:  # within SLEW_STEP of the last drive, inside the amplifier range
+        rails = (
+            "    s->rail_lo = s->u_prev - SLEW_STEP;\n"
+            "    if (s->rail_lo > VMAX) s->rail_lo = VMAX;\n"
+            "    if (s->rail_lo < VMIN) s->rail_lo = VMIN;\n"
+            "    s->rail_hi = s->u_prev + SLEW_STEP;\n"
+            "    if (s->rail_hi < VMIN) s->rail_hi = VMIN;\n"
+            "    if (s->rail_hi > VMAX) s->rail_hi = VMAX;\n"
         )
-    else:
-        ctl_tail = "    return law_step(s, r_um, rdot, rddot, y_um, u_ff);"
+    held = "        s->u_fb = u - u_ff;\n" if multirate else ""  # held between feedback samples
+    ctl_tail = (
+        f"{rails}    {{\n        real u = law_step(s, r_um, rdot, rddot, y_um, u_ff);\n"
+        f"{held}        s->u_prev = u;\n        return u;\n    }}"
+    )
     reset_i = "    int i;\n" if any(re.search(r"\bi\b", line) for line in part.reset) else ""
+    uses_y = any(re.search(r"\by_um\b", line) for line in part.reset)
     funcs = [
-        f"void {prefix}_ctl_reset({state} *s)\n{{\n{reset_i}"
+        f"void {prefix}_ctl_reset({state} *s, {real} y_um, {real} u_v)\n{{\n{reset_i}"
+        + ("" if uses_y else "    (void)y_um;\n")
         + "".join(f"    {line}\n" for line in part.reset)
         + "}",
         f"""{real} {prefix}_ctl_step({state} *s, {real} r_um, {real} y_um)
@@ -196,6 +233,8 @@ def export_c(
             if hysteresis is None
             else f"    s->u_ff = {ff_expr};\n"
         )
+        # bumpless start: the fast steps before the first feedback sample hold the drive
+        body += "    if (s->bl_pending) s->u_fb = s->bl_target - s->u_ff;\n"
         funcs.append(
             f"{real} {prefix}_ff_step({state} *s, {real} r_um)\n{{\n{body}"
             "    return sat(s->u_ff + s->u_fb);\n}"
@@ -220,7 +259,14 @@ def export_c(
         ]
     lines += [
         "Units: reference r_um and measurement y_um in micrometres, drive in volts.",
-        f"Saturation: the drive is limited to {dbl(v_range[0])} .. {dbl(v_range[1])} V.",
+        f"Saturation: the drive is limited to {dbl(v_range[0])} .. {dbl(v_range[1])} V"
+        + (
+            "."
+            if slew is None
+            else f" and moves by at most {dbl(slew)} V/s ({dbl(slew * ts)} V per sample)."
+        ),
+        f"Start: {prefix}_ctl_reset(s, y_um, u_v) with the measured position and the present",
+        "drive; the first output is u_v, and the law takes over from there without a jump.",
         f"Arithmetic: {real} throughout (IEEE 754 binary{32 if single else 64}).",
         "Reference derivatives (where the law uses them): backward differences of successive",
         "references, dr(k) = (r(k) - r(k-1)) / Ts, zero on the first sample (second derivative",
@@ -238,7 +284,9 @@ def export_c(
     comment = "/*\n" + "".join(f" * {_comment_safe(x)}".rstrip() + "\n" for x in lines) + " */\n"
     guard = f"{up}_CTL_H"
     proto = [
-        f"void {prefix}_ctl_reset({state} *s);",
+        "/* start (or restart) from the measured position y_um [um] and the drive u_v [V] the",
+        "   stage has now: the first output is u_v (bumpless), the filters at rest at y_um */",
+        f"void {prefix}_ctl_reset({state} *s, {real} y_um, {real} u_v);",
         "/* one feedback sample: reference and measurement [um] -> saturated drive [V] */",
         f"{real} {prefix}_ctl_step({state} *s, {real} r_um, {real} y_um);",
     ]
@@ -276,7 +324,25 @@ def export_c(
     )
     header = _types(header, real, state)
     source = _types(source, real, state)
+    source = _with_helpers(source, real, state)
     return CExport(prefix, f"{prefix}_ctl.h", f"{prefix}_ctl.c", header, source, multirate)
+
+
+def _with_helpers(source: str, real: str, state: str) -> str:
+    """Insert the saturation and start helpers the code calls (an unused static function
+    is a warning, an error under -Werror), before the first function."""
+    code = re.sub(r"/\*.*?\*/", "", source, flags=re.S)
+    used = [
+        h
+        for name, h in (("sat", SAT), ("sat_drive", SAT_DRIVE), ("bumpless", BUMPLESS))
+        if re.search(rf"\b{name}\(", code)
+    ]
+    if not used:
+        return source
+    text = _types("\n\n".join(used), real, state) + "\n\n"
+    first = re.search(r"^(/\*[^\n]*\n)*static (?!const)", source, flags=re.M)
+    at = first.start() if first else len(source)
+    return source[:at] + text + source[at:]
 
 
 def _types(text: str, real: str, state: str) -> str:

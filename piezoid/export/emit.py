@@ -38,10 +38,12 @@ class Part:
     reset: list[str] = field(default_factory=list)
     funcs: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: Reset statements after ``reset`` that start states at the measured ``y_um``.
+    start: list[str] = field(default_factory=list)
 
     def add(self, other: Part) -> None:
         """Append another part's pieces to this one."""
-        for name in ("consts", "fields", "reset", "funcs", "notes"):
+        for name in ("consts", "fields", "reset", "funcs", "notes", "start"):
             getattr(self, name).extend(getattr(other, name))
 
 
@@ -112,6 +114,23 @@ SAT = """static real sat(real v)
     return u > VMAX ? VMAX : u;
 }"""
 
+#: The rails of the drive at this sample (the amplifier range, narrowed by a slew limit).
+SAT_DRIVE = """static real sat_drive(piezoid_ctl_state *s, real v)
+{
+    real u = v < s->rail_lo ? s->rail_lo : v;
+    return u > s->rail_hi ? s->rail_hi : u;
+}"""
+
+#: Bumpless start: at the first sample after reset the bias makes the value the present drive.
+BUMPLESS = """static real bumpless(piezoid_ctl_state *s, real v)
+{
+    if (s->bl_pending) {
+        s->bl_bias = s->bl_target - v;
+        s->bl_pending = 0;
+    }
+    return v + s->bl_bias;
+}"""
+
 SIGN = """static real sign_of(real v)
 {
     return (real)((v > 0) - (v < 0));
@@ -121,11 +140,22 @@ SIGN = """static real sign_of(real v)
 # ---------------------------------------------------------------- feedback laws
 
 
-def _filter(tag: str, b: np.ndarray, a: np.ndarray, lit: Lit) -> Part:
-    """Direct form I ``a y = b e`` in powers of z^-1 (a[0] taken as 1), as design/laws.py."""
+def _filter(tag: str, b: np.ndarray, a: np.ndarray, lit: Lit, prime: bool = False) -> Part:
+    """Direct form I ``a y = b e`` in powers of z^-1 (a[0] taken as 1), as design/laws.py.
+
+    ``prime``: reset starts it at rest under the measured position ``y_um``, as
+    ``_Filter.prime`` does.
+    """
+    from piezoid.design.laws import _Filter
+
     nb, ny = b.size, a.size - 1
     up = tag.upper()
     p = Part()
+    if prime:
+        p.start.append(f"for (i = 0; i < {nb}; ++i) s->{tag}_e[i] = y_um;")
+        if ny:
+            p.consts.append(lit.const(f"{up}_DC", _Filter(list(b), list(a)).dc_gain()))
+            p.start.append(f"for (i = 0; i < {ny}; ++i) s->{tag}_y[i] = y_um * {up}_DC;")
     p.consts.append(lit.array(f"{up}_B", b))
     p.fields.append(f"real {tag}_e[{nb}];")
     p.reset.append(f"for (i = 0; i < {nb}; ++i) s->{tag}_e[i] = 0;")
@@ -178,7 +208,7 @@ def _pid(gains: dict[str, float], ts: float, v_range: tuple[float, float], lit: 
         "s->pid_started = 0;",
     ]
     p.funcs.append(
-        """/* PID with back-calculation: v = u_ff + Kp e + I + D, u = sat(v),
+        """/* PID with back-calculation: v = u_ff + Kp e + I + D + bias, u = sat(v),
    D filtered by Kd s / (tau s + 1) (backward Euler), I += Ts (Ki e + Kb (u - v)) */
 static real pid_step(piezoid_ctl_state *s, real r, real y, real u_ff)
 {
@@ -188,8 +218,8 @@ static real pid_step(piezoid_ctl_state *s, real r, real y, real u_ff)
     s->pid_started = 1;
     s->pid_e_prev = e;
     s->pid_d = (PID_TAU * s->pid_d + PID_KD * de) / (PID_TAU + TS);
-    v = u_ff + PID_KP * e + s->pid_i + s->pid_d;
-    u = sat(v);
+    v = bumpless(s, u_ff + PID_KP * e + s->pid_i + s->pid_d);
+    u = sat_drive(s, v);
     s->pid_i += TS * (PID_KI * e + PID_KB * (u - v));
     return u;
 }"""
@@ -289,8 +319,7 @@ def _observer(doc: dict[str, Any], ts: float, lit: Lit, with_ff: bool) -> Part:
         lit.array("OBS_L", ob.gain),
         lit.array("OBS_XREST", ob.x_rest),
     ]
-    if with_ff:
-        p.consts.append(lit.const("OBS_K", ob.K))
+    p.consts.append(lit.const("OBS_K", ob.K))
     p.fields += [f"real obs_xbar[{n}];", f"real obs_xhat[{n}];", "int obs_started;"]
     p.reset += [
         f"for (i = 0; i < {n}; i++) s->obs_xbar[i] = s->obs_xhat[i] = 0;",
@@ -300,6 +329,27 @@ def _observer(doc: dict[str, Any], ts: float, lit: Lit, with_ff: bool) -> Part:
         """/* disturbance observer on the full identified plant: state extended by a constant
    input disturbance d [V]; current estimate xhat = xbar + L (y - C xbar), d = xhat[N-1];
    xbar+ = A xhat + B p; it starts at rest at the first measurement */
+static void obs_start(piezoid_ctl_state *s, real y, real p0)
+{
+    /* bumpless start: at rest at y, the disturbance estimate what holds the model there
+       under the model input p0 */
+    for (int i = 0; i < OBS_N; i++) s->obs_xbar[i] = OBS_XREST[i] * y;
+    s->obs_xbar[OBS_N - 1] = y / OBS_K - p0;
+    s->obs_started = 1;
+}
+
+/* bumpless start: the difference to the present drive goes into the disturbance estimate */
+static real bumpless_obs(piezoid_ctl_state *s, real v)
+{
+    if (s->bl_pending) {
+        real off = s->bl_target - v;
+        s->obs_xhat[OBS_N - 1] -= off;
+        s->bl_pending = 0;
+        return v + off;
+    }
+    return v + s->bl_bias;
+}
+
 static real obs_correct(piezoid_ctl_state *s, real y)
 {
     real innov = y;
@@ -335,6 +385,7 @@ def _smc2(
     law = SMC2Law(doc["gains"], doc["extra"]["second_order"], ts, v_range)
     p = _observer(doc, ts, lit, with_ff)
     dh, pred = _observer_terms(bool(p.funcs), with_ff)
+    start, bl = _observer_start(bool(p.funcs), with_ff)
     p.consts += [
         lit.const("SMC_LAM", law.lam),
         lit.const("SMC_ETA", law.eta),
@@ -380,8 +431,8 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
     w = (rddot + SMC_A1 * s->smc_xd + SMC_A0 * y + 2 * SMC_LAM * edot + lam2 * e + s->smc_psi)
         / SMC_DELTA;
-    u = {u}{dh};
-    out = sat(u);
+{start}    u = {bl}(s, {u}{dh});
+    out = sat_drive(s, u);
     if (out != u) s->smc_ie = ie_prev;{pred}
     return out;
 }}"""
@@ -414,6 +465,7 @@ def _smc(
     unused = "" if with_ff else "\n    (void)u_ff;"
     fabs = "fabsf" if lit.single else "fabs"
     dh, pred = _observer_terms(obs, with_ff)
+    start, bl = _observer_start(obs, with_ff)
     p.funcs.append(
         f"""/* integral sliding mode with a boundary layer phi and conditional integration:
    S = e + lam int(e), psi low-passed eta sat(S / phi) (sign(S) for phi = 0),
@@ -437,8 +489,9 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     sw = sv * sv >= SMC_PHI * SMC_PHI ? sign_of(sv) : sv / SMC_PHI;
     s->smc_psi = SMC_A * s->smc_psi + (1 - SMC_A) * SMC_ETA * sw;
     s->smc_ui = ui_prev + TS * SMC_KI * e;
-    u = {base}{dh} + (SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K + s->smc_ui);
-    out = sat(u);
+{start}    u = {bl}(s, {base}{dh}
+        + (SMC_T * (rdot + SMC_LAM * e + s->smc_psi) / SMC_K + s->smc_ui));
+    out = sat_drive(s, u);
     if (out != u) {{
         s->smc_ie = ie_prev;
         s->smc_ui = ui_prev;
@@ -447,6 +500,14 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
 }}"""
     )
     return p
+
+
+def _observer_start(obs: bool, with_ff: bool) -> tuple[str, str]:
+    """C snippets of a bumpless start: the observer's start line, and the bias function."""
+    if not obs:
+        return "", "bumpless"
+    p0 = "s->bl_target - u_ff + r / OBS_K" if with_ff else "s->bl_target"
+    return f"    if (s->bl_pending) obs_start(s, y, {p0});\n", "bumpless_obs"
 
 
 def _observer_terms(obs: bool, with_ff: bool) -> tuple[str, str]:
@@ -465,6 +526,7 @@ def _backstepping(
     law = BacksteppingLaw(doc["gains"], doc["extra"]["second_order"], ts, v_range)
     p = _observer(doc, ts, lit, with_ff)
     dh, pred = _observer_terms(bool(p.funcs), with_ff)
+    start, bl = _observer_start(bool(p.funcs), with_ff)
     p.consts += [
         lit.const("BS_K1", law.k1),
         lit.const("BS_K2", law.k2),
@@ -497,8 +559,8 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     e2 = s->bs_xd - v;
     v_dot = rddot - BS_K1 * (s->bs_xd - rdot) - BS_KI * e1;
     w = (BS_A1 * s->bs_xd + BS_A0 * y + v_dot - BS_K2 * e2 - BS_BETA * sign_of(e2)) / BS_DELTA;
-    u = {u}{dh};
-    out = sat(u);
+{start}    u = {bl}(s, {u}{dh});
+    out = sat_drive(s, u);
     if (out != u) s->bs_z -= TS * e1;{pred}
     return out;
 }}"""
@@ -519,8 +581,8 @@ def _pid_family(doc: dict[str, Any], ts: float, v_range: tuple[float, float], li
     body = []
     if h_blk is not None:
         b, a = np.asarray(h_blk["b"], float), np.asarray(h_blk["a"], float)
-        p.add(_filter("hy", b, a, lit))
-        p.add(_filter("hr", b, a, lit))
+        p.add(_filter("hy", b, a, lit, prime=True))
+        p.add(_filter("hr", b, a, lit, prime=True))
         body += ["y = hy_step(s, y);", "r = hr_step(s, r);"]
     if method == "rc":
         p.add(_repetitive(doc["gains"], lit))
@@ -626,7 +688,9 @@ def feedback_part(
         if len(names) != 2:
             raise ParameterError(f"a {method} controller needs two blocks, got {names}")
         cd, ct = (blocks[n] for n in names)
-        p.add(_filter("cd", np.asarray(cd["b"], float), np.asarray(cd["a"], float), lit))
+        p.add(
+            _filter("cd", np.asarray(cd["b"], float), np.asarray(cd["a"], float), lit, prime=True)
+        )
         p.add(_filter("ct", np.asarray(ct["b"], float), np.asarray(ct["a"], float), lit))
         p.funcs.append(
             f"""/* {method}: u = sat(u_ff + {names[1]}[r - y] + {names[0]}[y]) */
@@ -635,7 +699,7 @@ static real law_step(piezoid_ctl_state *s, real r, real rdot, real rddot, real y
     real t = ct_step(s, r - y);
     (void)rdot;
     (void)rddot;
-    return sat(u_ff + t + cd_step(s, y));
+    return sat_drive(s, bumpless(s, u_ff + t + cd_step(s, y)));
 }}"""
         )
         return p

@@ -32,6 +32,7 @@ from piezoid.errors import ParameterError
 __all__ = [
     "ExportedLaw",
     "controller_period",
+    "controller_slew",
     "controller_v_range",
     "feedforward_period",
     "inverse_model",
@@ -64,6 +65,17 @@ def controller_v_range(doc: dict[str, Any]) -> tuple[float, float]:
     if not hi > lo:
         raise ParameterError(f"controller amplifier range must have vmax > vmin, got {lo}:{hi}")
     return lo, hi
+
+
+def controller_slew(doc: dict[str, Any]) -> float | None:
+    """The slew limit the controller's drive keeps [V/s] (``extra.max_slew_v_per_s``), if any."""
+    v = doc.get("extra", {}).get("max_slew_v_per_s")
+    if v is None:
+        return None
+    v = float(v)
+    if not (np.isfinite(v) and v > 0):
+        raise ParameterError(f"controller slew limit extra.max_slew_v_per_s must be > 0, got {v}")
+    return v
 
 
 def feedforward_period(doc: dict[str, Any]) -> float:
@@ -159,17 +171,28 @@ class ExportedLaw:
 
     def __post_init__(self) -> None:
         check_exportable(self.controller)
-        self.reset()
+        self.reset(0.0, controller_v_range(self.controller)[0])
 
-    def reset(self) -> None:
-        """Back to the initial state (as ``piezoid_ctl_reset``)."""
+    def reset(self, y_um: float, u_v: float) -> None:
+        """Back to the initial state (as ``piezoid_ctl_reset(s, y_um, u_v)``).
+
+        The stage is at ``y_um`` [µm] under the drive ``u_v`` [V]: the first output is
+        ``u_v`` (a bumpless start).
+        """
         from piezoid.design.laws import controller_law
 
         self.ts = controller_period(self.controller)
         self.v_range = controller_v_range(self.controller)
         self.law = controller_law(
-            self.controller, self.ts, self.v_range, with_feedforward=self.hysteresis is not None
+            self.controller,
+            self.ts,
+            self.v_range,
+            with_feedforward=self.hysteresis is not None,
+            max_slew_v_per_s=controller_slew(self.controller),
         )
+        self.law.start(y_um, u_v)
+        self.pending = True
+        self.u0 = float(u_v)
         self.inv = (
             None
             if self.hysteresis is None
@@ -193,6 +216,8 @@ class ExportedLaw:
         if not self.multirate:
             raise ParameterError("ff_step exists for multirate controllers only")
         self.u_ff = self._ff(r_um)
+        if self.pending:  # before the first feedback sample the drive is held
+            self.u_fb = self.u0 - self.u_ff
         lo, hi = self.v_range
         return min(max(self.u_ff + self.u_fb, lo), hi)
 
@@ -204,5 +229,6 @@ class ExportedLaw:
         self.n = min(self.n + 1, 2)
         u_ff = self.u_ff if self.multirate else self._ff(r_um)
         u = float(self.law(r_um, rdot, rddot, y_um, u_ff))
+        self.pending = False
         self.u_fb = u - u_ff
         return u

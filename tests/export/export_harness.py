@@ -3,7 +3,7 @@
 The driver reads commands on stdin, one per line, and prints one number per ``C`` or
 ``F`` line with 17 significant digits:
 
-    R a        reset axis a
+    R a y u    reset axis a at the measured position y [um] and the present drive u [V]
     C a r y    piezoid_ctl_step of axis a with reference r and measurement y [um]
     F a r      piezoid_ff_step of axis a (multirate) with reference r [um]
 """
@@ -155,7 +155,7 @@ def build(exports: list[CExport], directory: Path, name: str) -> Path:
         )
         cases.append(
             f"        case {i}:\n"
-            f"            if (op == 'R') {e.prefix}_ctl_reset(&s{i});\n"
+            f"            if (op == 'R') {e.prefix}_ctl_reset(&s{i}, ({real})r, ({real})y);\n"
             f"            else if (op == 'C')\n"
             f'                printf("%.17g\\n",\n'
             f"                       (double){pre}_ctl_step(&s{i}, ({real})r, ({real})y));\n"

@@ -68,7 +68,7 @@ def _commands_and_reference(controllers, single: bool):
     lines, expected, labels = [], [], []
     for a, (m, h, ctl, hyst) in enumerate(_cases(controllers)):
         law = ExportedLaw(ctl, hyst)
-        lines.append(f"R {a}")
+        lines.append(f"R {a} 0 {law.u0:.17g}")  # at rest at the amplifier minimum
         n_ff = int(ctl["gains"]["N"]) if m == "multirate" else 0
         for k in range(r.size):
             if n_ff:  # the fast step at the feedback instant comes first
@@ -87,9 +87,10 @@ def _commands_and_reference(controllers, single: bool):
                 lines.append(f"F {a} {rf:.17g}")
                 expected.append(law.ff_step(rf))
                 labels.append((m, h, "ff"))
-        # a reset gives the same run again: replay the first 100 samples
-        lines.append(f"R {a}")
-        law.reset()
+        # a reset restarts it bumpless elsewhere (the stage at y[0] under 60 V): replay the
+        # first 100 samples
+        lines.append(f"R {a} {y[0]:.17g} 60")
+        law.reset(y[0], 60.0)
         for k in range(100):
             if n_ff:
                 lines.append(f"F {a} {r[k]:.17g}")
@@ -278,7 +279,7 @@ def test_type1_pid_velocity_feedforward_and_sensor_filter(tmp_path):
         lines, want = [], []
         for a, c in enumerate((ctl, with_h, rc)):
             law = ExportedLaw(c)
-            lines.append(f"R {a}")
+            lines.append(f"R {a} 0 {law.u0:.17g}")
             for rk, yk in zip(r, y, strict=True):
                 lines.append(f"C {a} {rk:.17g} {yk:.17g}")
                 want.append(law.step(rk, yk))
@@ -334,7 +335,7 @@ def test_fitted_creep_and_rate_clamp_models_export_and_match(controllers, fitted
     lines, expected = [], []
     for a, n in enumerate(names):
         law = ExportedLaw(ctl, fitted_models[n])
-        lines.append(f"R {a}")
+        lines.append(f"R {a} 0 {law.u0:.17g}")
         for k in range(r.size):
             lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
             expected.append(law.step(r[k], y[k]))
@@ -363,3 +364,76 @@ def test_float_export_refuses_constants_a_float_cannot_hold(controllers, tmp_pat
     e = export_c(ctl, None)  # double: it fits, and it compiles
     assert f"PID_KP = {value:.17g}" in e.source
     build([e], tmp_path / "double", "kp")
+
+
+#: Held at r = y, a bumpless law may drift from the present drive only by what its
+#: integrators do with zero error: nothing, to rounding (the observer laws' estimate
+#: starts where the drive holds the stage).
+HOLD_ATOL_V = 1e-6
+
+
+@pytest.mark.parametrize("single", [False, True], ids=["double", "float"])
+def test_bumpless_start_first_output_is_the_present_drive(controllers, tmp_path, single):
+    """Switched on with r = y = 20 um while the amplifier holds 64 V: every exported law's
+    first output is 64 V and it stays there (before: 0 V, then 15, 45, 59 V), in C as in
+    piezoid's law; restarted elsewhere it starts from that drive instead."""
+    methods = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc")
+    exports = [export_c(controllers[m], single=single, prefix=f"piezoid_{m}") for m in methods]
+    exe = build(exports, tmp_path, "bumpless")
+    lines, want = [], []
+    for a, m in enumerate(methods):
+        law = ExportedLaw(controllers[m])
+        lines.append(f"R {a} 20 64")
+        law.reset(20.0, 64.0)
+        for _ in range(50):
+            lines.append(f"C {a} 20 20")
+            want.append(law.step(20.0, 20.0))
+        lines.append(f"R {a} 35 90")  # a restart: the drive it finds then
+        law.reset(35.0, 90.0)
+        lines.append(f"C {a} 50 35")  # even with an error, the first output is the drive
+        want.append(law.step(50.0, 35.0))
+    got = run(exe, "\n".join(lines) + "\n").reshape(len(methods), 51)
+    want = np.array(want).reshape(len(methods), 51)
+    atol = ATOL_FLOAT if single else ATOL_DOUBLE
+    np.testing.assert_allclose(got, want, rtol=0, atol=atol)
+    for k, m in enumerate(methods):
+        assert got[k, 0] == pytest.approx(64.0, rel=0, abs=atol), m
+        np.testing.assert_allclose(got[k, :50], 64.0, rtol=0, atol=HOLD_ATOL_V + atol, err_msg=m)
+        assert got[k, 50] == pytest.approx(90.0, rel=0, abs=atol), m
+
+
+def test_slew_limit_of_the_design_is_kept_by_the_exported_rails(controllers, tmp_path):
+    """A controller carrying the bench's slew limit moves its drive by at most S Ts per
+    sample, from the present drive on, in C as in the validation loop's law."""
+    from piezoid.errors import ParameterError
+
+    slew = 2e4  # V/s: 4 V per 0.2 ms sample
+    methods = ("pid", "smc", "pavpf")
+    ctls = []
+    for m in methods:
+        c = copy.deepcopy(controllers[m])
+        c["extra"]["max_slew_v_per_s"] = slew
+        ctls.append(c)
+    exports = [export_c(c, prefix=f"piezoid_{m}") for c, m in zip(ctls, methods, strict=True)]
+    assert "SLEW_STEP = 4" in exports[0].source
+    assert "moves by at most 20000.0 V/s" in exports[0].header
+    exe = build(exports, tmp_path, "slew")
+    r, y = reference_and_measurement(600)
+    lines, want = [], []
+    for a, c in enumerate(ctls):
+        law = ExportedLaw(c)
+        lines.append(f"R {a} 0 10")
+        law.reset(0.0, 10.0)
+        for k in range(r.size):
+            lines.append(f"C {a} {r[k]:.17g} {y[k]:.17g}")
+            want.append(law.step(r[k], y[k]))
+    got = run(exe, "\n".join(lines) + "\n").reshape(len(methods), -1)
+    np.testing.assert_allclose(got.ravel(), want, rtol=0, atol=ATOL_DOUBLE)
+    for k, m in enumerate(methods):
+        steps = np.abs(np.diff(np.r_[10.0, got[k]]))
+        assert steps.max() <= slew * TS * (1 + 1e-12), m
+        assert steps.max() >= 0.99 * slew * TS, m  # the limit is reached: it acts
+    mr = copy.deepcopy(controllers["multirate"])
+    mr["extra"]["max_slew_v_per_s"] = slew
+    with pytest.raises(ParameterError, match="slew limit is not implemented for multirate"):
+        export_c(mr)

@@ -88,6 +88,7 @@ def test_readme_main_runs_the_export_on_a_csv(files, tmp_path):
     law = ExportedLaw(
         json.loads(Path(files["pvpf.PEA1"]).read_text()), hysteresis_models(TS)["mpi"]
     )
+    law.reset(y[0], 0.0)  # as the main() does at the first row, no drive given
     want = np.array([law.step(a, b) for a, b in zip(ref, y, strict=True)])
     # the main() prints 9 significant digits: 1e-7 of 150 V
     np.testing.assert_allclose(u, want, rtol=0, atol=2e-6)
@@ -120,8 +121,8 @@ int main(void)
     piezoid_pea1_ctl_state a;
     piezoid_pea2_ctl_state b;
     int k;
-    piezoid_pea1_ctl_reset(&a);
-    piezoid_pea2_ctl_reset(&b);
+    piezoid_pea1_ctl_reset(&a, 29.5f, 0.0f);
+    piezoid_pea2_ctl_reset(&b, 29.5f, 0.0f);
     for (k = 0; k < 2000; ++k) {
         float r = 30.0f + (float)(k % 400) * 0.1f, y = r - 0.5f;
         printf("%.9g %.9g\\n", (double)piezoid_pea1_ctl_step(&a, r, y),
