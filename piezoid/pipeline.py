@@ -26,6 +26,8 @@ __all__ = [
 ]
 
 CONTROLLERS = tuple(DESIGN_METHODS)
+#: A plan's limits when none were given: the designs' own defaults, nothing recorded.
+DEFAULT_LIMITS = {"v_min": 0.0, "v_max": 150.0, "max_slew_v_per_s": None}
 
 
 @dataclass
@@ -71,6 +73,10 @@ class Dataset:
     plant_log: Any = None
     #: Wall time of the reading [s] (counted in the pipeline's total).
     read_s: float = 0.0
+    #: The bench limits of the directory's plan.json (``v_min``, ``v_max`` [V],
+    #: ``max_slew_v_per_s``), None without a plan: the designs, the validation loop and
+    #: an exported controller keep them.
+    limits: dict[str, Any] | None = None
 
     @property
     def channels(self) -> list[str] | None:
@@ -97,7 +103,25 @@ def read_dataset(dataset_dir: str | Path) -> Dataset:
         return Dataset(d)
     t0 = time.perf_counter()
     ident, held, plant_log = _read_dataset(d)
-    return Dataset(d, ident, held, plant_log, time.perf_counter() - t0)
+    return Dataset(d, ident, held, plant_log, time.perf_counter() - t0, _plan_limits(d))
+
+
+def _plan_limits(d: Path) -> dict[str, Any] | None:
+    """``v_min``, ``v_max`` [V] and ``max_slew_v_per_s`` of the directory's plan.json, if any."""
+    if not (d / "plan.json").is_file():
+        return None
+    from piezoid.excitation import load_plan
+
+    lim = load_plan(d / "plan.json").get("limits") or {}
+    try:
+        lo, hi = float(lim.get("v_min", 0.0)), float(lim.get("v_max", 150.0))
+        slew = lim.get("max_slew_v_per_s")
+        slew = None if slew is None else float(slew)
+    except (TypeError, ValueError):
+        raise DataError(f"{d}/plan.json: limits must be numbers, got {lim!r}") from None
+    if not hi > lo or (slew is not None and not slew > 0):
+        raise DataError(f"{d}/plan.json: limits {lim!r} need v_max > v_min and a slew > 0")
+    return {"v_min": lo, "v_max": hi, "max_slew_v_per_s": slew}
 
 
 def dataset_channels(dataset_dir: str | Path) -> list[str] | None:
@@ -146,6 +170,7 @@ def _identify_and_design(
     files: dict[str, Path],
     timings: list[tuple[str, float]],
     warnings: list[str],
+    limits: dict[str, Any] | None = None,
 ) -> tuple[list[dict], dict, list[dict]]:
     """Hysteresis (RDPI forward + inverse), plant and every controller of one actuator.
 
@@ -189,10 +214,23 @@ def _identify_and_design(
     t2 = time.perf_counter()
     ts = pl.dt
     cdocs = []
+    v_range = (0.0, 150.0) if limits is None else (limits["v_min"], limits["v_max"])
+    slew = None if limits is None else limits["max_slew_v_per_s"]
     for m in CONTROLLERS:
+        if slew is not None and m == "multirate":
+            warnings.append(
+                f"{label}{m}: left out: the plan's slew limit is not implemented for multirate"
+            )
+            continue
         try:
-            design = design_method(pdoc, m, ts, hysteresis=files[f"hysteresis_inverse{key}"].name)
+            design = design_method(
+                pdoc, m, ts, hysteresis=files[f"hysteresis_inverse{key}"].name, v_range=v_range
+            )
             body = controller_body(design, pdoc, ts, "tustin")
+            if limits is not None and limits != DEFAULT_LIMITS:  # for validation, export-c
+                body["extra"] = {**body["extra"], "v_range": list(v_range)}
+                if slew is not None:
+                    body["extra"]["max_slew_v_per_s"] = slew
         except (FitError, ParameterError) as exc:
             warnings.append(f"{label}{m}: {exc}")
             continue
@@ -234,11 +272,15 @@ def run_pipeline(
         return run_walking_pipeline(d, out_dir, stage=stage)
     ident, held, plant_log = dataset.ident, dataset.held, dataset.plant_log
     if ident.n_channels > 1:
-        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs)
+        return _run_multi(
+            d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs, dataset.limits
+        )
     files = pipeline_outputs(out_dir)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
-    _, _, cdocs = _identify_and_design(ident, held, plant_log, None, files, timings, warnings)
+    _, _, cdocs = _identify_and_design(
+        ident, held, plant_log, None, files, timings, warnings, dataset.limits
+    )
     controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
     t3 = time.perf_counter()
@@ -297,6 +339,7 @@ def _run_multi(
     stage: str | None,
     t0: float,
     jobs: int = 1,
+    limits: dict[str, Any] | None = None,
 ) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
@@ -321,7 +364,8 @@ def _run_multi(
     def one(ch: str) -> tuple[Any, ...]:
         tim: list[tuple[str, float]] = []
         warn: list[str] = []
-        return (*_identify_and_design(ident, held, plant_log, ch, files, tim, warn), tim, warn)
+        done = _identify_and_design(ident, held, plant_log, ch, files, tim, warn, limits)
+        return (*done, tim, warn)
 
     from piezoid.parallel import map_outcomes
 

@@ -111,3 +111,46 @@ def test_bad_plan_json(tmp_path, text, fragment):
     r = CliRunner().invoke(cli, ["pipeline", str(plan), "-o", str(tmp_path / "out")])
     assert r.exit_code == 1 and fragment in r.output
     assert "Traceback" not in r.output
+
+
+def test_plan_limits_reach_the_designs_the_validation_and_the_export(tmp_path):
+    """A plan made for a 0-120 V amplifier under a 30 kV/s slew limit: the pipeline's
+    controllers record both, the validation loop keeps them (no step faster than the
+    limit), multirate is left out with the reason, and export-c writes the rails."""
+    import numpy as np
+
+    from piezoid.artifacts import load_artifact
+    from piezoid.validate.loop import simulate_loop
+
+    runner = CliRunner()
+    plan = tmp_path / "plan"
+    slew = 3e4
+    _ok(runner.invoke(cli, ["excitation", "--plan", "identification", "--quick", "--fs", "2000",
+                            "--vmax", "120", "--max-slew", str(slew), "--limit",
+                            "-o", str(plan)]))  # fmt: skip
+    doc = json.loads((plan / "plan.json").read_text())
+    assert doc["limits"]["max_slew_v_per_s"] == slew and doc["limits"]["v_max"] == 120
+    for f in doc["files"]:
+        if f["log"] in ("ident_multirate.csv", "stepped_sine.csv", "sine_10hz.csv"):
+            args = ["simulate", "--drive", str(plan / f["drive"]), "-o", str(plan / f["log"])]
+            _ok(runner.invoke(cli, args))
+    out = tmp_path / "out"
+    r = _ok(runner.invoke(cli, ["pipeline", str(plan), "-o", str(out)]))
+    assert "multirate: left out: the plan's slew limit" in r.stderr
+    assert not (out / "controller.multirate.json").exists()
+    ctl = load_artifact(out / "controller.pid.json", "controller")
+    assert ctl["extra"]["v_range"] == [0.0, 120.0]
+    assert ctl["extra"]["max_slew_v_per_s"] == slew
+    plant = load_artifact(out / "plant.json", "plant-model")
+    ts = ctl["discrete"]["ts"]
+    t = np.arange(2000) * ts
+    ref = np.where(t > 0.2, 60.0, 10.0)  # a step the drive cannot follow at once
+    res = simulate_loop(ref, ts, (plant["tf"]["num"], plant["tf"]["den"]), controller=ctl)
+    assert res.bounded
+    assert np.abs(np.diff(res.u)).max() <= slew * ts * (1 + 1e-9)
+    assert res.u.max() <= 120.0
+    assert res.u[0] == 0.0  # bumpless from the stage at rest at the amplifier minimum
+    c_out = tmp_path / "c"
+    _ok(runner.invoke(cli, ["export-c", str(out / "controller.pid.json"), "-o", str(c_out)]))
+    src = (c_out / "piezoid_ctl.c").read_text()
+    assert f"SLEW_STEP = {slew * ts:.17g}" in src and "VMAX = 120.0" in src
