@@ -325,6 +325,9 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
+        fit_warnings = list(fit.info.get("warnings", []))
+        for w in fit_warnings:
+            say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:
@@ -355,7 +358,7 @@ def _fit_directions(
             validation,
             o["train_range"],
             uncertainty=uncertainty,
-            warnings=poor,
+            warnings=poor + fit_warnings,
         )
         out.append(
             HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held_out, fit=fit)

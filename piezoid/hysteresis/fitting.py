@@ -277,6 +277,15 @@ def fit_rdpi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any])
     )
     info["max_input_rate"] = fit.max_rate
     info["search_evaluations"] = fit.evaluations
+    if fit.unexcited:
+        info["unexcited_thresholds"] = list(fit.unexcited)
+        shown = ", ".join(f"{v:.4g}" for v in fit.unexcited)
+        info.setdefault("warnings", []).append(
+            f"{len(fit.unexcited)} of {fit.model.thresholds.size} operators never moved on "
+            f"this log (thresholds {shown}, at c3 = {fit.model.c3:.3g} s, c4 = "
+            f"{fit.model.c4:.3g} s): their weights are not identified and set to 0; the "
+            "log does not reach those thresholds"
+        )
     return _LogFit(fit.model, fit.model.to_params(), x, target)
 
 

@@ -44,6 +44,8 @@ __all__ = ["RDPIFit", "RDPIModel", "fit_rdpi", "input_rate"]
 
 #: Ridge weight on the column-scaled coefficients, per sample (relative to a unit-RMS target).
 RIDGE = 1e-8
+#: Column norms at or below this are zero columns (squared, still far above underflow).
+NORM_FLOOR = 1e-150
 
 
 def input_rate(x: np.ndarray, dt: float) -> np.ndarray:
@@ -168,12 +170,17 @@ class RDPIFit:
         the model is only identified up to about this rate.
     evaluations : int
         Number of (c3, c4) points evaluated by the outer search.
+    unexcited : tuple of float
+        Thresholds [unit of x] whose operator never left its zero start on the
+        identification input: not identified, weight 0.
     """
 
     model: RDPIModel
     residual_rms: float
     max_rate: float
     evaluations: int
+    #: Thresholds whose operator never moved at the identified (c3, c4): weight 0.
+    unexcited: tuple[float, ...] = ()
 
 
 #: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation;
@@ -272,7 +279,11 @@ def _linear_fit(
     # column scaling keeps x³ (1e6 for 150 V) and the operators on one footing (RMS 1);
     # a light ridge on the scaled coefficients (not c0) settles the near-collinearity of
     # x and the r = 0 operator when c3, c4 are small
-    norms = np.maximum(np.sqrt(np.diag(g)[:p] / n), np.finfo(float).tiny)
+    norms = np.sqrt(np.maximum(np.diag(g)[:p], 0.0) / n)
+    # a column that never moves (an operator whose threshold the rate-shifted input never
+    # reaches) is all zero: scale 1, so the ridge holds its weight at 0 (a floor at tiny
+    # underflows to 0 in the outer product of the norms, and 0/0 breaks the solve)
+    norms = np.where(norms > NORM_FLOOR, norms, 1.0)
     aug = _ridged_factor(g, norms, RIDGE * n)
     scaled, _ = bounded_lstsq_r(aug, n + p - 1, lb * norms, ub * norms)
     theta = scaled / norms
@@ -281,6 +292,22 @@ def _linear_fit(
     # about 1e-8 of the target's norm)
     sq = max(float(v @ g @ v), 0.0)
     return theta, float(np.sqrt(sq / n))
+
+
+def unexcited_operators(
+    x: np.ndarray, dt: float, thresholds: np.ndarray, c3: float, c4: float
+) -> np.ndarray:
+    """Mask of the rate-dependent plays that stay at their zero start on input ``x``.
+
+    ``F`` starts at 0 and stays there while 0 lies in ``[s1 - r, s2 + r]`` at every sample
+    (``s1 = x - c3 |x'|``, ``s2 = x + c4 |x'|``): such an operator's column is all zero and
+    its weight cannot be identified.
+    """
+    rate = input_rate(np.asarray(x, dtype=np.float64), dt)
+    s1 = x - c3 * rate
+    s2 = x + c4 * rate
+    r = np.asarray(thresholds, dtype=np.float64)
+    return (float(np.max(s1)) <= r) & (float(np.min(s2)) >= -r)
 
 
 def _ridged_factor(g: np.ndarray, norms: np.ndarray, ridge: float) -> np.ndarray:
@@ -498,4 +525,11 @@ def fit_rdpi(
         # the inverse is run on references (steps): clamp its rate to what it was fitted on
         max_rate=float(max_rate) if direction == "inverse" else None,
     )
-    return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))
+    idle = unexcited_operators(x, dt, r, model.c3, model.c4)
+    return RDPIFit(
+        model=model,
+        residual_rms=rms,
+        max_rate=max_rate,
+        evaluations=len(cache),
+        unexcited=tuple(float(v) for v in r[idle]),
+    )

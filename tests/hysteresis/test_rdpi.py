@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -81,3 +83,57 @@ def test_linear_fit_in_chunks_equals_one_shot(monkeypatch):
     direct = rdpi.RDPIModel(one[-1], one[0], one[1], one[2:-1], 1e-4, 3e-4, r, np.zeros(8))
     # the RMS read off the factor is the RMS of the model's own residual
     assert rms1 == pytest.approx(np.sqrt(np.mean((direct.predict(x, dt) - y) ** 2)), rel=1e-9)
+
+
+def _never_reached_log(tmp_path):
+    """A 0-150 V triangle log (1 Hz, |u'| = 300 V/s) and its displacement, from a file."""
+    from piezoid.data import read_log
+    from piezoid.signals import triangle
+
+    fs = 1000.0
+    t = time_vector(3.0, fs)
+    u = triangle(t, 1.0, 150.0)
+    y = 0.5 * u + 3.0 * np.sin(2 * np.pi * t)
+    path = tmp_path / "never_reached.csv"
+    np.savetxt(path, np.c_[t, u, y], delimiter=",", header="t_s,u_V,y_um", comments="")
+    return read_log(path)
+
+
+def test_an_operator_the_log_never_moves_is_a_zero_column_not_a_crash(tmp_path):
+    # at c3 >= 0.275 s the rate-shifted input u - c3 |u'| never reaches the largest
+    # threshold (67.5 V): its operator column is all zero. The column norms were floored at
+    # finfo.tiny, whose square underflows to 0 in np.outer: 0/0, then "SVD did not converge"
+    from piezoid.hysteresis.operators import rate_play
+    from piezoid.hysteresis.rdpi import unexcited_operators
+
+    log = _never_reached_log(tmp_path)
+    fit = fit_rdpi(log.u, log.y, log.dt, c_bounds=(0.3, 0.6), grid=3, polish_iter=5)
+    m = fit.model
+    assert np.all(np.isfinite(m.d)) and np.isfinite(fit.residual_rms)
+    assert fit.unexcited == (67.5,)
+    assert m.d[-1] == 0.0  # not identified: held at 0
+    # the mask is the operators whose output stays exactly at its zero start
+    f, _ = rate_play(log.u, m.thresholds, m.c3, m.c4, log.dt, np.zeros(m.thresholds.size))
+    still = np.all(f == 0.0, axis=0)
+    assert np.array_equal(still, unexcited_operators(log.u, log.dt, m.thresholds, m.c3, m.c4))
+
+
+def test_fit_hysteresis_names_the_unexcited_thresholds(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from piezoid.cli.main import cli
+    from piezoid.hysteresis import rdpi
+
+    log = _never_reached_log(tmp_path)
+    real = rdpi.fit_rdpi
+    # the rate search of the benchmark log that failed ends where this one's does
+    monkeypatch.setattr(
+        rdpi, "fit_rdpi", lambda *a, **k: real(*a, **{**k, "c_bounds": (0.3, 0.6), "grid": 3})
+    )
+    out = tmp_path / "m.json"
+    args = ["fit-hysteresis", str(tmp_path / log.source), "--model", "rdpi", "-o", str(out)]
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 0, r.output
+    assert "1 of 10 operators never moved on this log (thresholds 67.5" in r.stderr
+    doc = json.loads(out.read_text())
+    assert any("never moved" in w for w in doc["warnings"])
