@@ -117,6 +117,8 @@ def convert(path: str | Path, *, read: Callable[[str], Any] | None = None) -> Cs
     log = read(text)
     cols, fmt = canonical_columns(log)
     note = "resampled onto a uniform grid; " if log.resampled else ""
+    if log.origin:
+        note = f"{log.origin}; {note}"
     comments = [f"converted by piezoid from {log.source}; {note}sha256 {log.sha256}"]
     return CsvLog(cols, fmt, comments, {"kind": "log", "n": log.n, "fs_hz": log.fs})
 

@@ -115,8 +115,70 @@ def test_aixacct_like_table_option():
     log = read_log(AIX, input_col="V+", output_col="S1", table=3)
     assert log.n == 20
     assert_allclose(log.dt, 2e-3, rtol=1e-9, atol=0)
-    with pytest.raises(DataError, match="the file has 3 table"):
+    with pytest.raises(DataError, match="the file labels no table 'Table 4' \\(its tables: "):
         read_log(AIX, input_col="V+", output_col="S1", table=4)
+
+
+def _relabelled(tmp_path: Path) -> Path:
+    """The export as an instrument numbers only its data tables: the settings block at the
+    top has no label, the data tables are 'Table 1' and 'Table 2'."""
+    text = AIX.read_text(encoding="utf-8")
+    text = text.replace("Table 1\t\n", "", 1).replace("Table 2\t", "Table 1\t", 1)
+    text = text.replace("Table 3\t", "Table 2\t", 1)
+    p = tmp_path / "relabelled.txt"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_table_option_is_the_table_the_instrument_names(tmp_path):
+    # by position the data would be table 2 and 3; the user sees 'Table 1' and 'Table 2'
+    p = _relabelled(tmp_path)
+    first = read_log(p, input_col="V+", output_col="S1", table=1)
+    assert first.n == 40 and first.origin == "Table 1 at line 13"
+    assert read_log(p, input_col="V+", output_col="S1", table=2).n == 20
+    with pytest.raises(DataError, match="labels no table 'Table 3'"):
+        read_log(p, input_col="V+", output_col="S1", table=3)
+
+
+def test_unlabelled_tables_are_counted_from_one_from_the_top(tmp_path):
+    text = AIX.read_text(encoding="utf-8")
+    for k in (1, 2, 3):
+        text = text.replace(f"Table {k}\t\n", "\n", 1)
+    p = tmp_path / "nolabels.txt"
+    p.write_text(text, encoding="utf-8")
+    log = read_log(p, input_col="V+", output_col="S1", table=2)
+    assert log.n == 40 and log.origin == "table at line 14"
+    with pytest.raises(DataError, match="has 3 table\\(s\\), counted from 1 from the top"):
+        read_log(p, input_col="V+", output_col="S1", table=4)
+
+
+def test_convert_records_the_table_and_names_channels_by_their_stem(tmp_path):
+    # an export with two displacement sensors D1 [nm], D2 [nm]: converted, the columns were
+    # 'y_D1 [nm]_um' (the unit inside the channel name), which info then refused
+    text = AIX.read_text(encoding="utf-8").splitlines()
+    out = []
+    for ln in text:
+        if ln.startswith("Time [ms]\tV+ [V]\tV- [V]"):
+            ln = ln.replace("S1 [nm]", "D1 [nm]\tD2 [nm]")
+        elif out and out[-1].count("\t") >= 5 and ln[:1].isdigit() and ln.count("\t") == 5:
+            f = ln.rstrip("\t").split("\t")
+            ln = "\t".join([*f, f"{0.98 * float(f[4]):.6f}"]) + "\t"
+        out.append(ln)
+    src = tmp_path / "two_sensors.txt"
+    src.write_text("\n".join(out) + "\n", encoding="utf-8")
+    csv = tmp_path / "c.csv"
+    args = ["convert", str(src), "--input-col", "V+", "--output-col", "D1,D2", "--table", "2"]
+    r = CliRunner().invoke(cli, [*args, "-o", str(csv)])
+    assert r.exit_code == 0, r.output
+    lines = csv.read_text().splitlines()
+    assert "Table 2 at line 14" in lines[0]  # which table of the export it is
+    assert lines[1] == "t_s,u_V,y_D1_um,y_D2_um"
+    r = CliRunner().invoke(cli, ["info", str(csv)])  # and it reads back
+    assert r.exit_code == 0, r.output
+    assert "channels D1, D2" in r.output
+    back = read_log(csv)
+    assert back.channels == ("D1", "D2")
+    assert_allclose(back.y[:, 1], 0.98 * back.y[:, 0], rtol=0, atol=2e-6)  # 6 decimals in nm
 
 
 def test_skip_rows(tmp_path):

@@ -52,7 +52,9 @@ def log_options(f: F) -> F:
         click.option(
             "--table",
             type=click.IntRange(min=1),
-            help="Table N of a file with several (default: the first with known columns).",
+            help="Table N of a file with several: the one the file labels 'Table N' "
+            "(instrument exports), else the N-th from the top, counted from 1 (default: the "
+            "first with known columns).",
         ),
     ]
     for opt in reversed(opts):

@@ -16,6 +16,7 @@ from piezoid.data.columns import (
     PLAUSIBLE_SPAN,
     _parse_name,
     _role_of,
+    _stem,
     _unit_for,
     detect_columns,
     unit_scale,
@@ -264,16 +265,11 @@ def _read_instrument(
             "rows with as many fields)"
         )
     if table is not None:
-        if table > len(tables):
-            raise DataError(f"{source}: --table {table}: the file has {len(tables)} table(s)")
-        chosen = tables[table - 1]
+        chosen = _table_by_number(tables, table, source, start)
     else:
         found = [t for t in tables if accept is None or accept(list(t.names))]
         if not found and len(tables) > 1:
-            listed = "; ".join(
-                f"{k + 1} at line {start + t.header + 1}: {', '.join(t.names)}"
-                for k, t in enumerate(tables)
-            )
+            listed = "; ".join(f"{t.describe(start)}: {', '.join(t.names)}" for t in tables)
             raise DataError(
                 f"{source}: no table with recognised input and output columns (tables: "
                 f"{listed}); pass --input-col/--output-col, and --table N"
@@ -300,7 +296,33 @@ def _read_instrument(
         usecols=range(len(names)),
     )
     frame.columns = names
+    frame.attrs["table"] = chosen.describe(start)
     return frame
+
+
+def _table_by_number(tables: list[Any], number: int, source: str, start: int) -> Any:
+    """``--table N``: the table the file labels ``Table N``, else the N-th from the top.
+
+    An instrument export that numbers its tables (``Table 1``, ``Table 2`` ...) is read by
+    its own numbers, the ones its user sees; a file without labels by position, counting
+    from 1 every block of a header line followed by numeric rows.
+    """
+    listed = ", ".join(t.describe(start) for t in tables)
+    labelled = [t for t in tables if t.label is not None]
+    if labelled:
+        for t in labelled:
+            if t.label == number:
+                return t
+        raise DataError(
+            f"{source}: --table {number}: the file labels no table 'Table {number}' "
+            f"(its tables: {listed})"
+        )
+    if number > len(tables):
+        raise DataError(
+            f"{source}: --table {number}: the file has {len(tables)} table(s), counted from 1 "
+            f"from the top ({listed})"
+        )
+    return tables[number - 1]
 
 
 def read_log(
@@ -453,6 +475,7 @@ def _log_from_frame(
         frequency_hz=freq,
         resampled=resampled,
         warnings=tuple(warnings),
+        origin=str(frame.attrs.get("table", "")),
     )
 
 
@@ -585,7 +608,9 @@ def _channel_names(cols: str | tuple[str, ...]) -> tuple[str, ...]:
     if isinstance(cols, str):
         ch = _parse_name(cols).channel
         return (ch,) if ch else ("",)
-    names = tuple(_parse_name(c).channel or c for c in cols)
+    # a column without a channel suffix of its own (an instrument's "D1 [nm]") is named
+    # by its stem: its unit is converted, so it must not end up in the channel's name
+    names = tuple(_parse_name(c).channel or _stem(c) for c in cols)
     return names
 
 

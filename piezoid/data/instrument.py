@@ -47,12 +47,40 @@ class TableSpan:
         Column names (trailing empty ones dropped).
     rows : int
         Number of data rows.
+    label : int or None
+        The number the file gives the table itself, from a ``Table N`` line just above
+        its header (aixACCT-style exports number their tables), else None.
     """
 
     header: int
     end: int
     names: tuple[str, ...]
     rows: int
+    label: int | None = None
+
+    def describe(self, start: int = 0) -> str:
+        """``Table N at line L`` (the file's own label) or ``table at line L``, 1-based."""
+        line = start + self.header + 1
+        return f"Table {self.label} at line {line}" if self.label else f"table at line {line}"
+
+
+_LABEL = re.compile(r"^\s*table\s*(\d+)\s*[:.]?\s*$", re.I)
+
+
+def _label_above(lines: list[str], header: int, sep: str, start: int) -> int | None:
+    """The ``Table N`` label on one of the two non-blank lines above a header, if any."""
+    seen = 0
+    for k in range(header - 1, max(start, header - 4) - 1, -1):
+        text = " ".join(split_fields(lines[k], sep))
+        if not text:
+            continue
+        m = _LABEL.match(text)
+        if m:
+            return int(m.group(1))
+        seen += 1
+        if seen >= 2:
+            break
+    return None
 
 
 def find_tables(
@@ -82,7 +110,8 @@ def find_tables(
             last = j
             j += 1
         if rows >= min_rows:
-            tables.append(TableSpan(i, last + 1, tuple(names), rows))
+            label = _label_above(lines, i, sep, start)
+            tables.append(TableSpan(i, last + 1, tuple(names), rows, label))
             i = last + 1
         else:
             i += 1

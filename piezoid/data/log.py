@@ -51,6 +51,9 @@ class Log:
         True when the log was resampled onto a uniform grid (``allow_jitter``).
     warnings : tuple of str
         What the reader found doubtful (e.g. a span implausible for the unit).
+    origin : str
+        Where in the file the data came from when it holds several tables
+        (``Table 2 at line 14``), else empty.
     """
 
     t: np.ndarray
@@ -65,6 +68,7 @@ class Log:
     frequency_hz: np.ndarray | None = None
     resampled: bool = False
     warnings: tuple[str, ...] = ()
+    origin: str = ""
 
     @classmethod
     def from_arrays(
