@@ -305,7 +305,7 @@ def _fit_directions(
     say: Report,
 ) -> list[HysteresisFit]:
     """One channel's fits, one per direction: fit, check, score, bootstrap, artifact."""
-    from piezoid.checks import hysteresis_fit_problems
+    from piezoid.checks import hysteresis_fit_problems, hysteresis_fit_warnings
     from piezoid.errors import PoorFitError
     from piezoid.hysteresis.fitting import evaluate, fit_log
     from piezoid.registry import hysteresis_spec
@@ -325,7 +325,7 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
-        fit_warnings = list(fit.info.get("warnings", []))
+        fit_warnings = hysteresis_fit_warnings(fit.train) + list(fit.info.get("warnings", []))
         for w in fit_warnings:
             say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]

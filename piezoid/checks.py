@@ -15,7 +15,9 @@ Thresholds (stated in ``--help`` and the README):
   below :data:`MIN_COHERENCE` (0.5) at 90 % or more of the frequencies (no usable
   excitation);
 * a hysteresis fit explains nothing when its training R² is below
-  :data:`MIN_HYSTERESIS_R2` (0.5).
+  :data:`MIN_HYSTERESIS_R2` (0.5), and is written with a warning when its R² is below
+  :data:`WEAK_HYSTERESIS_R2` (0.9) or its RMSE above :data:`WEAK_HYSTERESIS_RMSE_PCT`
+  (10 % of the output span).
 
 Library module: no click, no printing.
 """
@@ -36,11 +38,14 @@ __all__ = [
     "MAX_PLANT_REL_ERROR",
     "MIN_COHERENCE",
     "MIN_HYSTERESIS_R2",
+    "WEAK_HYSTERESIS_R2",
+    "WEAK_HYSTERESIS_RMSE_PCT",
     "check_artifact",
     "check_log_magnitudes",
     "check_positive",
     "check_range_order",
     "hysteresis_fit_problems",
+    "hysteresis_fit_warnings",
     "plant_fit_problems",
     "plant_order_problem",
     "unbounded_verdict",
@@ -58,6 +63,11 @@ MIN_COHERENCE = 0.5
 COHERENCE_LOW_FRACTION = 0.9
 #: A hysteresis fit with a lower R² on its training data explains nothing.
 MIN_HYSTERESIS_R2 = 0.5
+#: Below this training R² a hysteresis fit is kept with a warning (the sample stage's
+#: fits reach 0.99 and more; one branch of a butterfly loop fitted by MPI gave 0.59).
+WEAK_HYSTERESIS_R2 = 0.9
+#: Above this training RMSE [% of the output span] a fit is kept with a warning.
+WEAK_HYSTERESIS_RMSE_PCT = 10.0
 
 #: Factor from a column unit to V (input) or µm (output).
 _VOLT = {"V": 1.0, "kV": 1e3, "mV": 1e-3}
@@ -271,6 +281,28 @@ def hysteresis_fit_problems(
             "(check the column roles, the sign and the units of the data)"
         ]
     return []
+
+
+def hysteresis_fit_warnings(
+    train_metrics: Mapping[str, Any], *, data: str = "training"
+) -> list[str]:
+    """Reasons to distrust a usable hysteresis fit: R² below 0.9 or RMSE above 10 % of span.
+
+    Empty for a fit that :func:`hysteresis_fit_problems` refuses (it says more).
+    """
+    if hysteresis_fit_problems(train_metrics, data=data):
+        return []
+    r2 = float(train_metrics["r2"])
+    pct = train_metrics.get("rmse_pct")
+    pct = float(pct) if isinstance(pct, (int, float)) and math.isfinite(pct) else None
+    if r2 >= WEAK_HYSTERESIS_R2 and (pct is None or pct <= WEAK_HYSTERESIS_RMSE_PCT):
+        return []
+    what = f"{data} R² {r2:.3g}" + ("" if pct is None else f", RMSE {pct:.3g} % of the span")
+    return [
+        f"a weak fit: {what} (below R² {WEAK_HYSTERESIS_R2:g} or above "
+        f"{WEAK_HYSTERESIS_RMSE_PCT:g} % RMSE); the model misses part of the loop (a branch "
+        "it cannot represent, such as one side of a butterfly loop, or the wrong model)"
+    ]
 
 
 # ---------------------------------------------------------------- validation verdict

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 from pathlib import Path
 
@@ -49,3 +50,36 @@ def test_compare_hysteresis_flags_fits_of_garbage(tmp_path):
     assert r.exit_code == 0, r.output
     assert "explains too little" in r.stderr
     assert json.loads(out.read_text())["models"][0]["warnings"]
+
+
+def _butterfly_branch(path: Path) -> None:
+    """A 1 Hz, ±100 V log whose displacement has a butterfly part (strain ~ |polarisation|,
+    switching with the sweep direction): one branch a PI-type model cannot represent."""
+    fs = 1000.0
+    t = np.arange(4000) / fs
+    u = 100.0 * np.sin(2 * np.pi * t)
+    p = np.tanh((u + 30.0 * np.sign(np.gradient(u))) / 25.0)
+    y = 0.05 * np.abs(u) + 0.02 * p * u + 0.02 * u
+    np.savetxt(path, np.c_[t, u, y], delimiter=",", header="t_s,u_V,y_um", comments="")
+
+
+def test_a_weak_fit_is_written_with_a_warning(tmp_path):
+    # R² 0.70 (RMSE 16 % of the span): above the 0.5 that refuses a fit, written; it was
+    # written without a word
+    log = tmp_path / "butterfly.csv"
+    _butterfly_branch(log)
+    out = tmp_path / "m.json"
+    r = CliRunner().invoke(cli, ["fit-hysteresis", str(log), "--model", "mpi", "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "warning: butterfly.csv: forward mpi: a weak fit: training R² 0.6" in r.stderr
+    doc = json.loads(out.read_text())
+    assert any(w.startswith("a weak fit") for w in doc["warnings"])
+    assert doc["metrics"]["train"]["r2"] < 0.9
+
+
+def test_a_good_fit_has_no_weak_fit_warning(tmp_path):
+    out = tmp_path / "m.json"
+    args = ["fit-hysteresis", str(STACK_A / "ident_two_tone.csv"), "--model", "pi", "-o", str(out)]
+    r = CliRunner().invoke(cli, args)
+    assert r.exit_code == 0, r.output
+    assert "weak fit" not in r.stderr
