@@ -313,7 +313,13 @@ def _table(result: Any, output: str) -> None:
         )
         click.echo("  d " + " ".join(f"{d:.4g}" for d in p["d"]))
     creep = _creep_params(fit.params)
-    if creep is not None:
+    if creep is not None and not any(creep["weights"]):
+        taus = ", ".join(f"{t:.3g}" for t in creep["time_constants_s"])
+        click.echo(
+            f"  creep: none found: all {len(creep['weights'])} lags (tau {taus} s) fitted "
+            "with weight 0"
+        )
+    elif creep is not None:
         taus = ", ".join(f"{t:.3g}" for t in creep["time_constants_s"])
         click.echo(
             f"  creep: {len(creep['weights'])} lags (tau {taus} s), dominant tau "

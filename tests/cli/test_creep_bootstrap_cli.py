@@ -163,3 +163,23 @@ def test_plant_bootstrap_with_a_fitted_delay(tmp_path):
     iv = doc["uncertainty"]["params"]["tf.delay_s"]
     assert 0 <= iv["low"] <= iv["high"]
     assert all("delay_s" in rep for rep in doc["uncertainty"]["replicates"])
+
+
+def test_creep_auto_that_finds_none_says_so(tmp_path):
+    # a PI stage whose output relaxes against the drive (the opposite of creep): every
+    # creep weight comes out 0 under c_j >= 0, and the summary said "dominant tau 0 s"
+    t = time_vector(6.0, 1e3)
+    u = two_tone(t, 75.0, 37.5)
+    r = equal_thresholds(u, 10)
+    w = np.array([0.3, 0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.01, 0.01, 0.005])
+    y = PIModel(r, w, np.zeros(10)).predict(u)
+    lag = CreepBank(np.array([0.2]), np.array([1.0])).predict(u, 1e-3)
+    log = tmp_path / "anticreep.csv"
+    np.savetxt(log, np.c_[t, u, y - 0.05 * (lag - u[0])], delimiter=",",
+               header="t_s,u_V,y_um", comments="", fmt="%.12g")  # fmt: skip
+    out = tmp_path / "m.json"
+    res = run("fit-hysteresis", log, "--model", "pi", "--creep", "auto", "-o", out)
+    assert res.exit_code == 0, res.output
+    assert not any(load_artifact(out)["params"]["creep"]["weights"])
+    assert "creep: none found: all 6 lags" in res.stdout
+    assert "dominant tau" not in res.stdout
