@@ -123,7 +123,7 @@ def design_backstepping(
     )
     if g is None:
         raise FitError(
-            "backstepping: no candidate (k1, ki, beta) keeps the loop on the full plant bounded "
+            "no candidate gains (k1, ki, beta) keep the loop on the full plant bounded "
             "with 3.5 dB of gain margin"
         )
     g["m_over_kd"] = 1.0 / second["delta"]

@@ -193,7 +193,7 @@ def design_smc(
     )
     if g is None or not cands:
         raise FitError(
-            "sliding mode: no candidate (lam, eta) keeps the loop on the full plant bounded "
+            "no candidate gains (lam, eta) keep the loop on the full plant bounded "
             "with 3.5 dB of gain margin"
         )
     notes = [
@@ -300,7 +300,7 @@ def design_smc_second_order(
     )
     if g is None:
         raise FitError(
-            "sliding mode: no candidate (lam, eta, phi, omega_o) keeps the loop on the full "
+            "no candidate gains (lam, eta, phi, omega_o) keep the loop on the full "
             "plant bounded with 3.5 dB of gain margin"
         )
     notes = [

@@ -88,3 +88,19 @@ def test_refusals(plant, tmp_path):
         "--allow-unstable",
     )
     assert "the sample period is too slow" in r.stderr
+
+
+def test_a_failed_design_is_named_once(plant, tmp_path, monkeypatch):
+    # "warning: backstepping: backstepping: no candidate ...": the designers named
+    # themselves and every caller named them again
+    from piezoid.design import tracking
+
+    monkeypatch.setattr(tracking, "tune_with_observer", lambda *a, **k: (None, float("inf"), 0))
+    r = run("design-controller", plant, "--method", "all", "-o", tmp_path / "c.json")
+    assert r.exit_code == 0, r.output
+    lines = [ln for ln in r.stderr.splitlines() if "no candidate gains" in ln]
+    assert lines, r.stderr
+    for ln in lines:
+        method = ln.removeprefix("warning: ").split(":")[0]
+        assert method in ("smc", "backstepping"), ln
+        assert f"{method}: {method}" not in ln and "sliding mode:" not in ln, ln
