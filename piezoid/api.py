@@ -25,6 +25,8 @@ from piezoid.api_files import (
     simulate,
 )
 from piezoid.errors import FitError, ParameterError
+from piezoid.progress import advance as progress_advance
+from piezoid.progress import stage as progress_stage
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
@@ -315,6 +317,7 @@ def _fit_directions(
     shared: dict[str, Any] = {}
     out = []
     for direction in directions:
+        progress_stage(f"fitting {o['model']} {direction} on {train.source}")
         fit = fit_log(train, o["model"], direction, progress=progress, **o["fit"])
         poor = hysteresis_fit_problems(fit.train)
         if poor and not o["accept_poor_fit"]:
@@ -325,6 +328,8 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
+        if held_out:
+            progress_stage(f"scoring {o['model']} {direction} on {len(held_out)} held-out logs")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:
@@ -425,7 +430,8 @@ def compare_hysteresis(
         ]
         import scipy.signal  # noqa: F401  (the creep lags' filter: imported outside the timing)
     rows = []
-    for m, c in variants:
+    for k, (m, c) in enumerate(variants):
+        progress_advance(f"fitting {m}" + ("+creep" if c != "none" else ""), k, len(variants))
         t0 = time.perf_counter()
         fit = fit_log(lg, m, direction, tdnn={"epochs": epochs, "seed": seed}, creep=c)
         seconds = time.perf_counter() - t0
@@ -447,6 +453,7 @@ def compare_hysteresis(
                 row["creep_warning"] = info["warning"]
                 say(f"warning: {m}: {lg.source}: {info['warning']}")
         rows.append(row)
+    progress_advance("models fitted", len(variants), len(variants))
     return {"train_file": lg.source, "direction": direction, "models": rows}
 
 
@@ -921,7 +928,10 @@ def design_controller_all(
                 "pass --ts"
             )
         out: dict[str, Design | str] = {}
-        for m in methods:
+        for k, m in enumerate(methods):
+            progress_advance(
+                f"{label}: designing {m}" if label else f"designing {m}", k, len(methods)
+            )
             try:
                 out[m] = _design_one(
                     pl, m, step, design_options, extra, discretisation, bootstrap_plant, say
@@ -942,6 +952,7 @@ def design_controller_all(
                     raise FitError(msg)
                 say(f"warning: {msg}")
                 out[m] = msg
+        progress_advance(f"{label}: designs" if label else "designs", len(methods), len(methods))
         if not any(isinstance(d, Design) for d in out.values()):
             raise FitError("no design succeeded")
         if outputs is not None:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from piezoid import progress
 from piezoid.errors import DataError, FitError, ParameterError
 from piezoid.registry import DESIGN_METHODS
 
@@ -169,6 +170,7 @@ def _identify_and_design(
     lg = pick(ident)
     hdocs = []
     for direction, name in (("forward", "hysteresis"), ("inverse", "hysteresis_inverse")):
+        progress.stage(f"{label}hysteresis: fitting rdpi {direction}")
         fit = fit_log(lg, "rdpi", direction)
         require_usable_fit(hysteresis_fit_problems(fit.train), f"{lg.source}: {direction} rdpi")
         doc = hysteresis_artifact(fit, lg, [pick(v) for v in held])
@@ -177,6 +179,7 @@ def _identify_and_design(
     timings.append((f"{label}hysteresis (rdpi forward + inverse)", time.perf_counter() - t0))
 
     t1 = time.perf_counter()
+    progress.stage(f"{label}plant: frequency response and transfer-function fit")
     pl = pick(plant_log)
     method = "stepped-sine" if pl.frequency_hz is not None else "broadband"
     frf = frf_from_log(pl, method)
@@ -189,7 +192,8 @@ def _identify_and_design(
     t2 = time.perf_counter()
     ts = pl.dt
     cdocs = []
-    for m in CONTROLLERS:
+    for k, m in enumerate(CONTROLLERS):
+        progress.advance(f"{label}controllers: {m}", k, len(CONTROLLERS))
         try:
             design = design_method(pdoc, m, ts, hysteresis=files[f"hysteresis_inverse{key}"].name)
             body = controller_body(design, pdoc, ts, "tustin")
@@ -202,6 +206,7 @@ def _identify_and_design(
         cdoc = controller_artifact(body, pdoc, files[f"plant{key}"].name, ts)
         save_artifact(files[f"controller{key}_{m}"], cdoc)
         cdocs.append(cdoc)
+    progress.advance(f"{label}controllers", len(CONTROLLERS), len(CONTROLLERS))
     timings.append((f"{label}controllers ({len(cdocs)} designs)", time.perf_counter() - t2))
     return hdocs, pdoc, cdocs
 
@@ -242,6 +247,7 @@ def run_pipeline(
     controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
     t3 = time.perf_counter()
+    progress.stage("validation: closed loops on every reference")
     if stage is None and d.name in ("stack-a",):
         stage = d.name
     doc, html_text = run_report(
@@ -344,6 +350,7 @@ def _run_multi(
         pdocs.append(pdoc)
         cdocs_all.append(cdocs)
     t3 = time.perf_counter()
+    progress.stage("pose validation")
     if stage is None and d.name in ("ttp",):
         stage = d.name
     st = None

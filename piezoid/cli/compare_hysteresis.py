@@ -15,6 +15,7 @@ from piezoid.cli.options import (
     note,
     read_log_from_options,
 )
+from piezoid.cli.progress import progress_option
 from piezoid.registry import HYSTERESIS_MODELS
 
 
@@ -55,6 +56,7 @@ from piezoid.registry import HYSTERESIS_MODELS
 @click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
 @log_options
 @json_option
+@progress_option
 @click.pass_context
 def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     """Fit each model on LOG and compare train and held-out errors and fit time.

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid import progress
 from piezoid.errors import ParameterError
 
 __all__ = [
@@ -274,6 +275,7 @@ def bootstrap_refit(
     for start in range(0, n_boot, BATCH):
         e = block_residuals(resid, min(BATCH, n_boot - start), block, rng)
         for k in range(e.shape[0]):
+            progress.advance("bootstrap refits", start + k, n_boot)
             try:
                 flat = _flatten(refit(y_hat + e[k]))
             except (FitError, ParameterError, FloatingPointError, np.linalg.LinAlgError):
@@ -282,6 +284,7 @@ def bootstrap_refit(
             for name in names:
                 if name in flat:
                     got[name].append(flat[name])
+    progress.advance("bootstrap refits", n_boot, n_boot)
     if failed == n_boot:
         raise FitError(f"every one of the {n_boot} bootstrap refits failed")
     samples = {k: np.asarray(v, dtype=np.float64) for k, v in got.items() if v}
@@ -411,8 +414,10 @@ def _tdnn_ensemble(
     opts = {k: v for k, v in opts.items() if k != "seed"}
     preds = np.empty((n, x.size))
     for k in range(n):
+        progress.advance("TDNN ensemble", k, n)
         net, _ = fit_tdnn(x, target, seed=seed + 1 + k, **opts)
         preds[k] = net.predict(x)
+    progress.advance("TDNN ensemble", n, n)
     lo_q, hi_q = 0.5 * (1.0 - level), 0.5 * (1.0 + level)
     lo, hi = np.quantile(preds, [lo_q, hi_q], axis=0)
     width = hi - lo

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid import progress
 from piezoid.errors import FitError, ParameterError
 from piezoid.hysteresis.bootstrap import check_bootstrap, percentile_intervals
 from piezoid.plant.identify import PlantFit, fit_plant, plant_body
@@ -128,7 +129,8 @@ def bootstrap_plant(
         samples.setdefault(name, []).append(value)
 
     n_blocks = -(-m // block)
-    for _ in range(n_boot):
+    for i in range(n_boot):
+        progress.advance("plant bootstrap refits", i, n_boot)
         starts = rng.integers(0, m - block + 1, size=n_blocks)
         idx = (starts[:, None] + np.arange(block)).ravel()[:m]
         frf_star = replace(pf.frf, h=h_hat * (1.0 + eps[idx]), notes=())
@@ -178,6 +180,7 @@ def bootstrap_plant(
                 continue
             for k in keys:
                 add(f"reduced.{order}.{k}", float(red[k]))
+    progress.advance("plant bootstrap refits", n_boot, n_boot)
     if not replicates:
         raise FitError(f"every one of the {n_boot} bootstrap refits of the plant failed")
     arrays = {}

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from piezoid import progress
 from piezoid.checks import unbounded_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
@@ -136,6 +137,13 @@ def step_metrics(
     return {"overshoot_pct": over, "settling_time_s": settle}
 
 
+def _runs_on(rname: str, name: str) -> bool:
+    """Whether configuration ``name`` runs on reference ``rname`` (progress counts)."""
+    if rname in REF_CONFIGS and name not in REF_CONFIGS[rname]:
+        return False
+    return not (name == "multirate + feedforward" and rname not in MULTIRATE_REFS)
+
+
 @dataclass
 class Validation:
     """All runs of a validation: ``runs[reference][configuration] -> metrics``.
@@ -216,6 +224,8 @@ def run_validation(
     )
     runs: dict[str, dict[str, dict[str, Any]]] = {}
     traces: dict[str, dict[str, LoopResult]] = {}
+    n_loops = sum(_runs_on(rname, name) for rname in refs for name, _, _ in configs)
+    n_done = 0
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
         period = round(PERIODS[rname] / ts) if rname in PERIODS else None
@@ -249,6 +259,8 @@ def run_validation(
                 delay_s=delay_s,
             )
             traces[rname][name] = res
+            n_done += 1
+            progress.advance("validation: closed loops", n_done, n_loops)
             m: dict[str, Any] = {"bounded": res.bounded}
             if res.bounded:
                 m.update(tracking_metrics(r[skip:], res.y[skip:], res.u[skip:]))

@@ -146,6 +146,9 @@ def report_from_documents(
         criteria=criteria,
         inputs={"plant": names["plant"]},
     )
+    from piezoid import progress
+
+    progress.stage("report: figures and HTML")
     images = report_images(val, plant_doc, controllers, forward, ts)
     prov = {
         "plant": names["plant"],
