@@ -42,7 +42,7 @@ SCHEMA: dict[str, int] = {
     "hysteresis-model": 1,
     "plant-model": 1,
     "controller": 1,
-    "report": 1,
+    "report": 2,
 }
 KINDS = tuple(SCHEMA)
 

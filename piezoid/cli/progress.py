@@ -52,6 +52,11 @@ class StderrProgress:
             if not self._open:
                 self.stream.write("\n")
         else:
+            # a log file gets a line at the start, at every tenth and at the end
+            tenth = 10 * done // max(total, 1)
+            if done not in (0, total) and name == self._last[0] and tenth == self._last[1]:
+                return
+            self._last = (name, tenth)
             self.stream.write(f"{self._elapsed()} {name} {done}/{total}\n")
         self.stream.flush()
 

@@ -77,7 +77,8 @@ def figure_png(fig, dpi: int = 110) -> bytes:
 
     plt = _pyplot()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    # bbox "tight": rotated or long tick labels are kept inside the image, not clipped
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None}, bbox_inches="tight")
     plt.close(fig)
     return buf.getvalue()
 
@@ -227,18 +228,36 @@ def plot_rmse_bars(runs: dict[str, dict[str, dict]], references: Sequence[str]):
     return fig
 
 
+#: Markers of the pole map: one per design (filled or line) and one per pattern (open),
+#: so no two legend entries look alike even in grey print.
+DESIGN_MARKERS = ("x", "+", "^", "v", "s", "D", "*", "P", "X", "<")
+PATTERN_MARKERS = ("o", "h", "p", "8")
+
+
 def plot_pole_map(designs: dict, pattern: dict):
     """Closed-loop poles per design [rad/s] and the Butterworth patterns they were matched to."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.2, 4.6))
-    for name, poles in designs.items():
+    colour = {}
+    for i, (name, poles) in enumerate(designs.items()):
         p = np.asarray(poles, dtype=complex)
-        ax.plot(p.real, p.imag, "x", ms=7, label=name)
-    for name, (wb, poles) in pattern.items():
+        (line,) = ax.plot(
+            p.real, p.imag, DESIGN_MARKERS[i % len(DESIGN_MARKERS)], ms=7, mew=1.4, label=name
+        )
+        colour[name] = line.get_color()
+    for i, (name, (wb, poles)) in enumerate(pattern.items()):
         th = np.linspace(np.pi / 2, 3 * np.pi / 2, 200)
         ax.plot(wb * np.cos(th), wb * np.sin(th), color="0.7", lw=0.8)
         p = np.asarray(poles, dtype=complex)
-        ax.plot(p.real, p.imag, "o", mfc="none", color="0.4", ms=8, label=f"{name} pattern")
+        ax.plot(
+            p.real,
+            p.imag,
+            PATTERN_MARKERS[i % len(PATTERN_MARKERS)],
+            mfc="none",
+            color=colour.get(name, "0.3"),
+            ms=9,
+            label=f"{name} pattern",
+        )
     ax.axvline(0, color="k", lw=0.6)
     ax.set_xlabel("Re [rad/s]")
     ax.set_ylabel("Im [rad/s]")

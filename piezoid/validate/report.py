@@ -9,7 +9,6 @@ and del Rio et al. 2025 define them) are computed after the first tenth of the r
 
 from __future__ import annotations
 
-import base64
 import html
 from dataclasses import dataclass
 from typing import Any
@@ -21,6 +20,7 @@ from piezoid.checks import unbounded_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.validate.loop import LoopResult, simulate_loop
+from piezoid.validate.report_html import render_html
 
 __all__ = ["Validation", "references", "render_html", "run_validation", "step_metrics"]
 
@@ -115,6 +115,16 @@ def references(
     )
     out["multi"] = low + span * multi / multi.max()
     return out
+
+
+def step_start(r: np.ndarray) -> int:
+    """First sample at which a step reference leaves its start value (0 if it never does).
+
+    Step metrics are measured from there: before it the loop only settles from rest onto
+    the reference's start value, an error that says nothing about the controller.
+    """
+    moved = np.flatnonzero(np.asarray(r) != r[0])
+    return max(int(moved[0]) - 1, 0) if moved.size else 0
 
 
 def step_metrics(
@@ -234,6 +244,8 @@ def run_validation(
             period = None
             rc_n = round(SLOW_PERIODS[rname] / ts) if rname in SLOW_PERIODS else None
         skip = score_start(rname, r.size, ts)
+        if rname.startswith("step"):
+            skip = step_start(r)  # the move, not the settling from rest onto r[0]
         base = None
         if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range,
@@ -460,58 +472,6 @@ def _fmt(v: Any) -> str:
     return html.escape(str(v))
 
 
-def _table(headers: list[str], rows: list[list[Any]]) -> str:
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return (
-        f"<div class='tbl'><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>"
-    )
-
-
-def render_html(doc: dict[str, Any], images: dict[str, bytes]) -> str:
-    """One self-contained HTML page (PNG images inlined) from a report document."""
-    s = doc["summary"]
-    parts = [
-        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-        "<title>piezoid validation report</title>",
-        "<style>body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}"
-        ".tbl{overflow-x:auto;max-width:100%}"
-        "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;"
-        "text-align:right}th{background:#eee}.pass{color:#070}.fail{color:#b00}img{max-width:100%}"
-        "</style></head><body>",
-        "<h1>piezoid validation report</h1>",
-        "<section id='summary'><h2>Summary</h2>",
-        _table(["item", "value"], [[k, v] for k, v in s["items"].items()]),
-        f"<p class='{'pass' if s['pass'] else 'fail'}'>acceptance: "
-        f"{'PASS' if s['pass'] else 'FAIL'}</p>",
-        "<ul>" + "".join(f"<li>{html.escape(c)}</li>" for c in s["criteria"]) + "</ul></section>",
-    ]
-    for key, title in (
-        ("hysteresis", "Hysteresis"),
-        ("plant", "Plant"),
-        ("controllers", "Controllers"),
-        ("closed_loop", "Closed loop"),
-    ):
-        sec = doc["sections"][key]
-        parts.append(f"<section id='{key}'><h2>{title}</h2>")
-        for t in sec.get("tables", []):
-            parts.append(f"<h3>{html.escape(t['title'])}</h3>")
-            parts.append(_table(t["headers"], t["rows"]))
-            if t.get("note"):
-                parts.append(f"<p class='note'>{html.escape(t['note'])}</p>")
-        for note in sec.get("notes", []):
-            parts.append(f"<p>{html.escape(note)}</p>")
-        for img in sec.get("images", []):
-            data = base64.b64encode(images[img]).decode("ascii")
-            parts.append(
-                f"<figure><img alt='{html.escape(img)}' src='data:image/png;base64,{data}'>"
-                f"<figcaption>{html.escape(img)}</figcaption></figure>"
-            )
-        parts.append("</section>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
-
-
 def headline(val: Validation, reference: str = "triangle_5hz") -> tuple[str, dict[str, Any]]:
     """The best configuration (lowest RMSE) on the headline reference."""
     runs = val.runs.get(reference) or next(iter(val.runs.values()))
@@ -717,40 +677,33 @@ def report_document(
     checks, passed = acceptance(criteria, hm, SINGLE_AXIS_METRICS, f"'{best}' on triangle_5hz")
     bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
     passed, checks = unbounded_verdict(passed, checks, val.runs)
+    from piezoid.validate import report_tables as rt
+
+    sentence, figures = rt.headline_sentence(
+        val.runs.get("triangle_5hz") or next(iter(val.runs.values()), {}),
+        "triangle_5hz",
+        bool(passed),
+        len(criteria),
+    )
     items = {
         "plant": inputs.get("plant", ""),
         "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
         or "none",
         "controllers": ", ".join(c["method"] for c in controllers) or "none",
         "best configuration (triangle 5 Hz)": best or "none (no loop was bounded)",
-        "its RMSE [um]": hm.get("rmse"),
-        "its max error [um]": hm.get("e_ma"),
-        "its e_mr": hm.get("e_mr"),
+        "its RMSE [µm]": hm.get("rmse"),
+        "its max error e_ma [µm]": hm.get("e_ma"),
+        "its e_mr = e_ma / max ref [-]": hm.get("e_mr"),
+        "RMSE margin over feedforward only [µm]": figures.get("margin_over_feedforward_um"),
+        "runner-up": figures.get("runner_up"),
+        "RMSE margin over the runner-up [µm]": figures.get("margin_over_runner_up_um"),
         "every loop bounded": bounded,
     }
-    hyst_rows = []
-    for d in hysteresis_docs:
-        tr = d["metrics"]["train"]
-        hyst_rows.append(
-            [
-                d["model"],
-                d["direction"],
-                d["provenance"].get("file", ""),
-                tr["rmse"],
-                tr["max_error"],
-                tr["rmse_pct"],
-            ]
-        )
-        for v in d["metrics"]["validation"]:
-            m = v["metrics"]
-            hyst_rows.append(
-                [d["model"], d["direction"], v["file"], m["rmse"], m["max_error"], m["rmse_pct"]]
-            )
     diag = plant_doc["diagnostics"]
     plant_rows = [
         [p["re"], p["im"], p["omega_n"], p["zeta"], p["freq_hz"]] for p in plant_doc["poles"]
     ]
-    ctl_rows = []
+    ctl_rows, gain_rows = [], []
     for c in controllers:
         full = Prediction.of(c).full
         gains = ", ".join(
@@ -763,23 +716,22 @@ def report_document(
                 full.get("gain_margin_db"),
                 full.get("phase_margin_deg"),
                 c.get("stable_on_full_plant"),
-                gains,
             ]
         )
-    loop_tables = []
-    cols = ["rmse", "e_ma", "e_MA", "e_MSD", "e_mr", "IAE", "RRMSE", "IAU"]
-    for rname, runs in val.runs.items():
-        extra = (
-            ["overshoot_pct", "settling_time_s"]
-            if rname.startswith("step")
-            else ["loop_width_pct", "loop_width_reduction_pct", "rmse_first_two_periods"]
-        )
-        rows = [
-            [name, m.get("bounded")] + [m.get(k) for k in cols + extra] for name, m in runs.items()
-        ]
-        loop_tables.append(
-            {"title": rname, "headers": ["configuration", "bounded", *cols, *extra], "rows": rows}
-        )
+        gain_rows.append([c["method"], gains])
+    subsets = {
+        k: f"{k} runs only {', '.join(v)} (the configurations of the paper table it serves; "
+        "the others are left out to save time)"
+        for k, v in REF_CONFIGS.items()
+    }
+    for k in val.runs:
+        if k.startswith("step"):
+            subsets[k] = (
+                f"{k} is scored from the instant the reference starts to move (the loop "
+                "first settles from rest onto the reference's start value)"
+                + ("; multirate + feedforward runs here" if k in MULTIRATE_REFS else "")
+            )
+    loop_tables = rt.loop_tables(val.runs, subsets)
     if val.multirate is not None:
         mr = val.multirate
         loop_tables.append(
@@ -790,7 +742,13 @@ def report_document(
                     f"feedforward at {1e3 * mr['feedback_ts'] / mr['N']:.3g} ms (N = {mr['N']}), "
                     "triangle 5 Hz, last two periods"
                 ),
-                "headers": ["configuration", "bounded", "rmse", "e_ma", "IAE"],
+                "headers": [
+                    "configuration",
+                    "bounded",
+                    rt.METRIC_HEADERS["rmse"],
+                    rt.METRIC_HEADERS["e_ma"],
+                    rt.METRIC_HEADERS["IAE"],
+                ],
                 "rows": [
                     [k, m.get("bounded"), m.get("rmse"), m.get("e_ma"), m.get("IAE")]
                     for k, m in mr["runs"].items()
@@ -805,33 +763,35 @@ def report_document(
             "pass": bool(passed),
             "criteria": checks,
             "headline_reference": "triangle_5hz",
+            "headline": sentence,
         },
         "sections": {
             "hysteresis": {
-                "tables": [
-                    {
-                        "title": "fit metrics (train and held-out)",
-                        "headers": ["model", "direction", "data", "RMSE", "max", "RMSE %"],
-                        "rows": hyst_rows,
-                    }
-                ],
+                "tables": rt.hysteresis_tables(hysteresis_docs),
                 "images": ["hysteresis_loops.png"],
+                "captions": {"hysteresis_loops.png": rt.CAPTIONS["hysteresis_loops.png"]},
             },
             "plant": {
                 "tables": [
                     {
                         "title": "poles",
-                        "headers": ["re", "im", "omega_n [rad/s]", "zeta", "f [Hz]"],
+                        "headers": [
+                            "re [rad/s]",
+                            "im [rad/s]",
+                            "omega_n [rad/s]",
+                            "zeta [-]",
+                            "f [Hz]",
+                        ],
                         "rows": plant_rows,
                     },
                     {
                         "title": "fit",
                         "headers": [
-                            "relative error",
-                            "mag dB rms",
-                            "phase deg rms",
-                            "DC gain",
-                            "gain limit",
+                            "relative error [-]",
+                            "magnitude RMS error [dB]",
+                            "phase RMS error [deg]",
+                            "DC gain [µm/V]",
+                            "gain limit [V/µm]",
                         ],
                         "rows": [
                             [
@@ -843,25 +803,32 @@ def report_document(
                             ]
                         ],
                     },
+                    rt.plant_departure_table(plant_doc),
                 ],
                 "images": ["bode.png"],
+                "captions": {"bode.png": rt.CAPTIONS["bode.png"]},
             },
             "controllers": {
                 "tables": [
                     {
-                        "title": "designs on the full plant",
+                        "title": "designs on the full plant (linear prediction)",
                         "headers": [
                             "method",
                             "bandwidth [Hz]",
-                            "GM [dB]",
-                            "PM [deg]",
+                            "gain margin [dB]",
+                            "phase margin [deg]",
                             "stable",
-                            "gains",
                         ],
                         "rows": ctl_rows,
-                    }
+                    },
+                    {
+                        "title": "gains (SI units of each law: V, µm, s)",
+                        "headers": ["method", "gains"],
+                        "rows": gain_rows,
+                    },
                 ],
                 "images": ["pole_map.png"],
+                "captions": {"pole_map.png": rt.CAPTIONS["pole_map.png"]},
             },
             "closed_loop": {
                 "tables": [
@@ -874,6 +841,10 @@ def report_document(
                 ],
                 "notes": val.notes,
                 "images": ["rmse_bars.png", "step_responses.png", "tracking.png"],
+                "captions": {
+                    k: rt.CAPTIONS[k]
+                    for k in ("rmse_bars.png", "step_responses.png", "tracking.png")
+                },
             },
         },
         "runs": val.runs,

@@ -239,3 +239,14 @@ def test_smc_table_explains_why_the_inverse_does_not_help(out):
     note = table["note"]
     assert f"{curv[1]:.2g} at 5 Hz" in note and "5 Hz" in note.split("on this stage")[0]
     assert note in (out / "report.html").read_text().replace("&#x27;", "'")
+
+
+def test_report_renders_in_a_browser_at_1280_px_and_in_print(out):
+    """Headless Chromium: no overflow, no table wider than the body, every image decodes,
+    no "nan"/"None"/"undefined" in the visible text; the same laid out for A4 print."""
+    from browser import check_page
+
+    for width, media in ((1280, False), (700, True)):
+        check = check_page(out / "report.html", width=width, print_media=media)
+        assert check.problems() == [], (width, check.problems())
+    assert "Best on triangle_5hz" in check.text
