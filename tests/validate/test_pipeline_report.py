@@ -77,7 +77,7 @@ def test_report_numbers_equal_json(out):
     runs = doc["runs"]["triangle_5hz"]
     for name, m in runs.items():
         assert f"{m['rmse']:.4g}" in text, name  # the HTML shows the JSON's numbers
-    assert f"{doc['summary']['items']['its RMSE [um]']:.4g}" in text
+    assert f"{doc['summary']['items']['its RMSE [µm]']:.4g}" in text
 
 
 def test_composite_beats_each_part(out):
