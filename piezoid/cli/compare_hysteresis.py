@@ -38,7 +38,12 @@ from piezoid.registry import HYSTERESIS_MODELS
     "--models", default="pi,mpi,rdpi,tdnn", show_default=True, help="Comma-separated models."
 )
 @click.option(
-    "--direction", type=click.Choice(["forward", "inverse"]), default="forward", show_default=True
+    "--direction",
+    type=click.Choice(["forward", "inverse"]),
+    default="forward",
+    show_default=True,
+    help="forward: voltage to displacement (errors in um); inverse: displacement to voltage "
+    "(errors in V).",
 )
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
 @click.option("--seed", type=int, default=0, show_default=True, help="TDNN seed.")

@@ -32,7 +32,12 @@ METHODS = tuple(DESIGN_METHODS)
 @click.option("--wb", type=float, help="Butterworth radius omega_b [rad/s] (pavpf, pvpf).")
 @click.option("--ts", type=float, help="Sample period [s] (default: the plant log's).")
 @click.option(
-    "--discretise", type=click.Choice(["tustin", "zoh"]), default="tustin", show_default=True
+    "--discretise",
+    type=click.Choice(["tustin", "zoh"]),
+    default="tustin",
+    show_default=True,
+    help="How the continuous controller becomes a difference equation at --ts: tustin "
+    "(bilinear, keeps the frequency response up to Nyquist) or zoh (zero-order hold).",
 )
 @click.option(
     "--period", type=float, default=0.2, show_default=True, help="Reference period [s] (rc)."

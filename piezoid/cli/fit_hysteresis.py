@@ -99,7 +99,12 @@ CREEP_HELP = (
     show_default=True,
     help="forward: V -> um; inverse: um -> V (the compensator).",
 )
-@click.option("--smooth", type=float, help="Gaussian smoothing of the displacement [samples].")
+@click.option(
+    "--smooth",
+    type=float,
+    help="Gaussian smoothing of the displacement [samples] (default: 2 for the inverse rdpi, "
+    "whose input is differentiated; 0 otherwise).",
+)
 @click.option("--train-range", help="Fit on T0:T1 [s] of the log only.")
 @click.option(
     "--initial",

@@ -42,7 +42,9 @@ from piezoid.cli.progress import progress_option
 @click.option(
     "--iter", "max_iter", type=int, default=50, show_default=True, help="Gauss-Newton iterations."
 )
-@click.option("--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance.")
+@click.option(
+    "--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance [-]."
+)
 @click.option(
     "--weights",
     type=click.Choice(["auto", "ones", "coherence", "inv-mag2"]),
@@ -65,7 +67,7 @@ from piezoid.cli.progress import progress_option
     type=float,
     default=2.0,
     show_default=True,
-    help="Settling periods dropped per segment.",
+    help="Settling time dropped at the start of each stepped-sine segment [periods].",
 )
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")

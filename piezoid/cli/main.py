@@ -18,7 +18,8 @@ import click
 from piezoid import __version__
 from piezoid.errors import PiezoidError
 
-#: command name -> (module under piezoid.cli, function name)
+#: command name -> (module under piezoid.cli, function name), in workflow order (the order
+#: ``piezoid --help`` lists them)
 COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "simulate_cmd"),
     "excitation": ("excitation", "excitation_cmd"),
@@ -51,13 +52,28 @@ class LazyGroup(click.Group):
     """A group that imports a command's module only when the command is needed."""
 
     def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(COMMANDS)
+        return list(COMMANDS)
 
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in COMMANDS:
             return None
+        from piezoid.cli.examples import epilog
+
         module, attr = COMMANDS[cmd_name]
-        return getattr(importlib.import_module(f"piezoid.cli.{module}"), attr)
+        cmd = getattr(importlib.import_module(f"piezoid.cli.{module}"), attr)
+        cmd.epilog = cmd.epilog or epilog(cmd_name)
+        return cmd
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """Every command with its whole first sentence (click would cut it at 45 characters)."""
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is not None and not cmd.hidden:
+                rows.append((name, cmd.get_short_help_str(limit=10_000)))
+        if rows:
+            with formatter.section("Commands (in the order of a workflow)"):
+                formatter.write_dl(rows)
 
     def invoke(self, ctx: click.Context) -> Any:
         from piezoid.artifacts import reset_no_replace
@@ -122,16 +138,32 @@ def _report_warnings(
         click.echo(f"piezoid: warning: {msg}{more}{tail}", err=True)
 
 
-@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(
+    cls=LazyGroup,
+    context_settings={"help_option_names": ["-h", "--help"], "show_default": True},
+    epilog="\b\nStart here (from the repository root):\n"
+    "  piezoid pipeline datasets/stack-a -o out    # logs in, report out/report.html\n"
+    "  piezoid COMMAND --help                      # options, defaults, units, examples",
+)
 @click.version_option(__version__, "--version", prog_name="piezoid")
-@click.option("-v", "--verbose", count=True, help="More detail on stderr; -v shows tracebacks.")
-@click.option("-q", "--quiet", count=True, help="Less detail on stderr.")
+@click.option(
+    "-v",
+    "--verbose",
+    count=True,
+    show_default=False,
+    help="More detail on stderr; -v shows tracebacks.",
+)
+@click.option(
+    "-q", "--quiet", count=True, show_default=False, help="Less detail on stderr, no progress."
+)
 @click.pass_context
 def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
     """Hysteresis models, plant fits and controllers for piezo actuators, from CSV logs.
 
-    Results go to stdout (--json for one JSON document), messages to stderr.
-    Exit codes: 0 ok, 1 data/fit/I-O error, 2 usage error, 3 acceptance criteria failed.
+    Results go to stdout (--json for one JSON document), messages and progress to
+    stderr (progress when stderr is a terminal; --progress/--no-progress on the long
+    commands, -q turns it off). Exit codes: 0 ok, 1 data/fit/I-O error, 2 usage
+    error, 3 acceptance criteria failed.
     """
     ctx.ensure_object(dict)
     ctx.obj["verbose"] = verbose - quiet

@@ -148,7 +148,7 @@ def level_option(f: F) -> F:
         type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
         default=0.9,
         show_default=True,
-        help="Coverage of the bootstrap intervals.",
+        help="Coverage of the bootstrap intervals [-] (0.9: 5th to 95th percentile).",
     )(f)
 
 

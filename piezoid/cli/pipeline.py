@@ -36,6 +36,20 @@ def pipeline_cmd(
 ) -> None:
     """Fit hysteresis and plant, design the controllers, validate, and write the report.
 
+    DATASET_DIR holds the logs (CSV as `piezoid simulate` or `piezoid convert` writes
+    them, t_s, u_*, y_*):
+
+    \b
+      ident_multirate.csv (else ident_two_tone.csv)  hysteresis identification
+      stepped_sine.csv (else noise.csv)              plant identification
+      sine_*hz.csv, minor_loops.csv, steps.csv       held-out logs (optional)
+
+    or a plan.json (from `piezoid excitation --plan identification`) that names the
+    recorded logs by role, whatever their file names. A folder of three-actuator logs
+    (u_PEA1..3) runs per actuator and validates the pose.
+
+    Writes into OUT_DIR: hysteresis.json, hysteresis.inverse.json, plant.json,
+    controller.<method>.json, report.html (open it in a browser) and report.json.
     Prints the time each stage took and the path of report.html.
     """
     from piezoid.cli.outputs import plan_outputs

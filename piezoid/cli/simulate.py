@@ -121,7 +121,11 @@ def signal_options(default_signal: str | None) -> Any:
                 "--high", type=float, help="Highest drive [V] (default: amplifier maximum)."
             ),
             click.option(
-                "--decay", type=float, default=0.8, show_default=True, help="Minor-loop decay."
+                "--decay",
+                type=float,
+                default=0.8,
+                show_default=True,
+                help="Minor-loop peak ratio from one period to the next [-].",
             ),
             click.option(
                 "--band",

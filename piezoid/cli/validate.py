@@ -93,7 +93,18 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
     """Simulate the closed loops and write report.html (self-contained) and report.json.
 
     Compares feedforward only, each controller alone and each with the feedforward, on
-    a step, a 5 Hz triangle, sines at 1, 5, 10, 20 Hz and a multi-frequency profile.
+    these references (names as in report.json), between 10 % and 45 % of the stroke:
+
+    \b
+      step           20 % -> 60 % of the range at 0.02 s, shaped by fhan (scored from
+                     the step: RMSE, max error, overshoot, settling time)
+      step_unshaped  the same step, raw (ringing for comparison)
+      triangle_5hz   full range, 10 periods, scored over the last two (the headline)
+      triangle_1hz   1.2 s, run for pid and backstepping, each with and without feedforward
+      sine_1hz, sine_5hz, sine_10hz, sine_20hz   sines (the PI + ISMC paper)
+      sine_15hz      run for feedforward only, pid + feedforward, smc, smc + feedforward
+      multi          1 + 5 + 10 Hz multi-frequency profile, 1.2 s
+      (--reference FILE adds one more, named after the file)
 
     A plant with an integrator (a walking stage) is run as identified, without
     hysteresis: feedback, feedback + velocity feedforward and + RC, on point-to-point
