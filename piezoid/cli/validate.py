@@ -167,6 +167,8 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         echo_json({"report": opts["output"], "json": out_json, "summary": s})
     else:
         click.echo(f"wrote {opts['output']} and {out_json}")
+        if s.get("headline"):
+            click.echo(f"  {s['headline']}")
         for k, v in s["items"].items():
             click.echo(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
         for c in s["criteria"]:
