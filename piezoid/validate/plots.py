@@ -221,9 +221,10 @@ def plot_rmse_bars(runs: dict[str, dict[str, dict]], references: Sequence[str]):
     else:
         # no bounded loop left a finite RMSE: an empty linear axis, and say so
         ax.text(0.5, 0.5, "no bounded loop", transform=ax.transAxes, ha="center")
-    ax.set_ylabel("RMSE [um]")
+    ax.set_ylabel("RMSE [µm]")
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, ncol=min(len(refs), 4))
+    # above the axes, so no bar hides behind it
+    ax.legend(fontsize=7, ncol=max(len(refs), 1), loc="lower center", bbox_to_anchor=(0.5, 1.0))
     fig.tight_layout()
     return fig
 
