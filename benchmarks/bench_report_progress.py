@@ -29,6 +29,7 @@ def _pipeline(out: Path, reporter=None) -> float:
     from piezoid import progress
     from piezoid.pipeline import run_pipeline
 
+    out.mkdir()
     t0 = time.process_time()
     with progress.reporting(reporter):
         run_pipeline(REPO / "datasets" / "stack-a", out)
