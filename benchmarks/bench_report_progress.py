@@ -3,7 +3,7 @@
 Goal: neither slows ``pipeline datasets/stack-a`` by more than 5 %. Measured in one
 process, CPU time (``time.process_time``, steadier than wall time on a shared machine):
 
-* the pipeline with progress off, then on (a terminal bar drawn into a buffer that
+* the pipeline with progress off and on, alternated, best of two each (a terminal bar drawn into a buffer that
   claims to be a terminal, so every redraw is paid for);
 * the presentation work of the report: the document's tables (units, splits, headline,
   the plant-departure bands), the HTML, and the figures with and without the
@@ -40,22 +40,26 @@ def main() -> None:
     from piezoid.cli.progress import StderrProgress
 
     with tempfile.TemporaryDirectory() as d:
-        off = _pipeline(Path(d) / "off")
-        tty = _Tty()
-        on = _pipeline(Path(d) / "on", StderrProgress(tty, bar=True))
+        # alternated, best of two each: the first run also pays for imports and caches
+        offs, ons = [], []
+        for k in range(2):
+            offs.append(_pipeline(Path(d) / f"off{k}"))
+            tty = _Tty()
+            ons.append(_pipeline(Path(d) / f"on{k}", StderrProgress(tty, bar=True)))
+        off, on = min(offs), min(ons)
         redraws = tty.getvalue().count("\r")
 
         from piezoid.artifacts import load_artifact
         from piezoid.validate import report_tables as rt
         from piezoid.validate.report_html import render_html
 
-        doc = load_artifact(Path(d) / "off" / "report.json", "report")
-        plant = load_artifact(Path(d) / "off" / "plant.json", "plant-model")
+        doc = load_artifact(Path(d) / "off0" / "report.json", "report")
+        plant = load_artifact(Path(d) / "off0" / "plant.json", "plant-model")
         hyst = [
-            load_artifact(Path(d) / "off" / "hysteresis.json"),
-            load_artifact(Path(d) / "off" / "hysteresis.inverse.json"),
+            load_artifact(Path(d) / "off0" / "hysteresis.json"),
+            load_artifact(Path(d) / "off0" / "hysteresis.inverse.json"),
         ]
-        html = (Path(d) / "off" / "report.html").read_text(encoding="utf-8")
+        html = (Path(d) / "off0" / "report.html").read_text(encoding="utf-8")
         images = {"x.png": b"\x89PNG"}
         t0 = time.process_time()
         for _ in range(10):
@@ -67,10 +71,10 @@ def main() -> None:
         tables = (time.process_time() - t0) / 10
         tight, plain = _figure_cost()
     print("bench_report_progress: pipeline datasets/stack-a, CPU time, one process")
-    print(f"  progress off {off:7.2f} s")
+    print(f"  progress off {off:7.2f} s (runs: {', '.join(f'{v:.2f}' for v in offs)})")
     print(
-        f"  progress on  {on:7.2f} s  ({100 * (on / off - 1):+.1f} %, {redraws} bar redraws; "
-        "goal < +5 %)"
+        f"  progress on  {on:7.2f} s (runs: {', '.join(f'{v:.2f}' for v in ons)}; "
+        f"{100 * (on / off - 1):+.1f} %, {redraws} bar redraws; goal < +5 %)"
     )
     print(
         f"  report tables + HTML {1e3 * tables:.1f} ms ({100 * tables / off:.2f} % of the "

@@ -133,17 +133,15 @@ def pose_report_document(
         "its theta_y RMSE [mrad]": bm.get("theta_y_rmse_mrad"),
         "every loop bounded": bounded,
     }
-    hyst_rows = [
-        [
-            ch,
-            d["model"],
-            d["direction"],
-            d["metrics"]["train"]["rmse"],
-            d["metrics"]["train"]["rmse_pct"],
+    hyst_rows = {
+        direction: [
+            [ch, d["model"], d["metrics"]["train"]["rmse"], d["metrics"]["train"]["rmse_pct"]]
+            for ch, docs in zip(names, hysteresis_docs, strict=True)
+            for d in docs
+            if d["direction"] == direction
         ]
-        for ch, docs in zip(names, hysteresis_docs, strict=True)
-        for d in docs
-    ]
+        for direction in ("forward", "inverse")
+    }
     plant_rows = []
     for ch, d in zip(names, plant_docs, strict=True):
         r2 = d["reduced"]["second_order"]
@@ -185,10 +183,12 @@ def pose_report_document(
             "hysteresis": {
                 "tables": [
                     {
-                        "title": "fit metrics per actuator",
-                        "headers": ["actuator", "model", "direction", "RMSE", "RMSE %"],
-                        "rows": hyst_rows,
+                        "title": f"{direction} models per actuator, training log ({unit})",
+                        "headers": ["actuator", "model", f"RMSE [{unit}]", "RMSE [% of span]"],
+                        "rows": hyst_rows[direction],
                     }
+                    for direction, unit in (("forward", "µm"), ("inverse", "V"))
+                    if hyst_rows[direction]
                 ],
                 "images": [],
             },
@@ -196,11 +196,23 @@ def pose_report_document(
                 "tables": [
                     {
                         "title": "plants per actuator",
-                        "headers": ["actuator", "resonance [Hz]", "xi_m", "DC gain", "fit error"],
+                        "headers": [
+                            "actuator",
+                            "resonance [Hz]",
+                            "xi_m [-]",
+                            "DC gain [µm/V]",
+                            "relative fit error [-]",
+                        ],
                         "rows": plant_rows,
                     }
                 ],
                 "images": [f"bode_{ch}.png" for ch in names],
+                "captions": {
+                    f"bode_{ch}.png": f"Actuator {ch}: measured frequency response (grey points) "
+                    "and the fitted transfer function (blue), magnitude [dB] and phase [deg] "
+                    "against frequency [Hz]."
+                    for ch in names
+                },
             },
             "controllers": {
                 "tables": [
@@ -227,6 +239,11 @@ def pose_report_document(
                 ],
                 "notes": vals[0].notes if vals else [],
                 "images": ["pose_tracking.png"],
+                "captions": {
+                    "pose_tracking.png": "Piston dz [µm] of the pose reference and of each "
+                    "configuration against time [s] (top), and the dz tracking error [µm] "
+                    "(bottom)."
+                },
             },
         },
         "runs": {ch: v.runs for ch, v in zip(names, vals, strict=True)},

@@ -599,6 +599,17 @@ def run_walking_report(
 
     images = walking_images(val)
     body["sections"]["closed_loop"]["images"] = list(images)
+    body["sections"]["closed_loop"]["captions"] = {
+        name: (
+            "Sine tracking over the last scored periods: reference and output [µm] of each "
+            "configuration against time [s] (top), tracking error [µm] (bottom)."
+            if name == "sine.png"
+            else "The largest point-to-point move (fhan-shaped): distance to the target [µm, "
+            "log scale] of each configuration against time [s]; the dashed line is the "
+            "settling band."
+        )
+        for name in images
+    }
     doc = make_artifact("report", body, provenance=prov)
     return doc, render_html(doc, images)
 
