@@ -3,8 +3,8 @@
 Goal: neither slows ``pipeline datasets/stack-a`` by more than 5 %. Measured in one
 process, CPU time (``time.process_time``, steadier than wall time on a shared machine):
 
-* the pipeline with progress off and on, alternated, best of two each (a terminal bar drawn into a buffer that
-  claims to be a terminal, so every redraw is paid for);
+* the pipeline with progress off and on, alternated, best of two each (a terminal bar
+  drawn into a buffer that claims to be a terminal, so every redraw is paid for);
 * the presentation work of the report: the document's tables (units, splits, headline,
   the plant-departure bands), the HTML, and the figures with and without the
   ``bbox_inches="tight"`` that keeps labels unclipped.
