@@ -213,7 +213,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         seed=opts["seed"],
         score_all=opts["score_all"],
         accept_poor_fit=opts["accept_poor_fit"],
-        progress=_progress(),
+        progress=_progress(opts["epochs"]),
         report=lambda message: note(ctx, message),
         outputs=outputs_for,
         jobs=opts["jobs"],
@@ -276,15 +276,12 @@ def _json_entry(fit: Any, output: str, channel: str | None) -> dict[str, Any]:
     }
 
 
-def _progress() -> Any:
-    """Epoch, MSE and mu on stderr, only when stderr is a terminal."""
-    import sys
-
-    if not sys.stderr.isatty():
-        return None
+def _progress(epochs: int) -> Any:
+    """TDNN epochs as a counted stage of the command's progress (shown per --progress)."""
+    from piezoid import progress
 
     def show(epoch: int, mse: float, mu: float) -> None:
-        click.echo(f"\r  epoch {epoch:5d}  mse {mse:.4e}  mu {mu:.1e}", err=True, nl=False)
+        progress.advance("TDNN training epochs (stops early on validation)", epoch, epochs)
 
     return show
 
