@@ -15,6 +15,7 @@ from piezoid.cli.options import (
     note,
     read_log_from_options,
 )
+from piezoid.cli.progress import progress_option
 from piezoid.registry import HYSTERESIS_MODELS
 
 
@@ -37,7 +38,12 @@ from piezoid.registry import HYSTERESIS_MODELS
     "--models", default="pi,mpi,rdpi,tdnn", show_default=True, help="Comma-separated models."
 )
 @click.option(
-    "--direction", type=click.Choice(["forward", "inverse"]), default="forward", show_default=True
+    "--direction",
+    type=click.Choice(["forward", "inverse"]),
+    default="forward",
+    show_default=True,
+    help="forward: voltage to displacement (errors in um); inverse: displacement to voltage "
+    "(errors in V).",
 )
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
 @click.option("--seed", type=int, default=0, show_default=True, help="TDNN seed.")
@@ -55,6 +61,7 @@ from piezoid.registry import HYSTERESIS_MODELS
 @click.option("--overwrite", is_flag=True, help="Replace the output file if it exists.")
 @log_options
 @json_option
+@progress_option
 @click.pass_context
 def compare_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     """Fit each model on LOG and compare train and held-out errors and fit time.
