@@ -135,7 +135,12 @@ def pose_report_document(
     }
     hyst_rows = {
         direction: [
-            [ch, d["model"], d["metrics"]["train"].get("rmse"), d["metrics"]["train"].get("rmse_pct")]
+            [
+                ch,
+                d["model"],
+                d["metrics"]["train"].get("rmse"),
+                d["metrics"]["train"].get("rmse_pct"),
+            ]
             for ch, docs in zip(names, hysteresis_docs, strict=True)
             for d in docs
             if d["direction"] == direction
