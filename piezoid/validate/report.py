@@ -19,6 +19,7 @@ import numpy as np
 from piezoid.checks import unbounded_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
+from piezoid.validate.approach import APPROACH_S, HOLD_S, after_approach, with_approach
 from piezoid.validate.loop import LoopResult, simulate_loop
 
 __all__ = ["Validation", "references", "render_html", "run_validation", "step_metrics"]
@@ -204,6 +205,12 @@ def run_validation(
         "the reference's period; other references are scored after their first tenth"
     )
     notes.append(
+        f"each reference is preceded by an approach from rest to its first value "
+        f"({APPROACH_S:g} s raised-cosine move, {HOLD_S:g} s hold) run by the same "
+        "configuration, as a bench run starts once the stage has settled at the scan's start; "
+        "scores and plots begin where the reference does"
+    )
+    notes.append(
         "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
         "own static model inverse (u = u_ff + u_fb); both subtract a disturbance observer's "
         "estimate of what the feedforward leaves (observer on the full identified plant)"
@@ -234,8 +241,9 @@ def run_validation(
                 continue
             if name == "multirate + feedforward" and rname not in MULTIRATE_REFS:
                 continue
+            r_run, n_pre = with_approach(r, ts)
             res = simulate_loop(
-                r,
+                r_run,
                 ts,
                 plant,
                 hysteresis=hysteresis,
@@ -248,6 +256,7 @@ def run_validation(
                 period_samples=rc_n,
                 delay_s=delay_s,
             )
+            res = after_approach(res, n_pre)
             traces[rname][name] = res
             m: dict[str, Any] = {"bounded": res.bounded}
             if res.bounded:
@@ -420,8 +429,9 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip) -> fl
     dc = float(plant[0][-1]) / float(plant[1][-1])
     if not np.isfinite(dc) or dc <= 0:
         return None
+    r_run, n_pre = with_approach(r, ts)
     res = simulate_loop(
-        r,
+        r_run,
         ts,
         plant,
         hysteresis=hysteresis,
@@ -430,6 +440,7 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip) -> fl
         seed=seed,
         channel=channel,
     )
+    res = after_approach(res, n_pre)
     if not res.bounded:
         return None
     u = res.u[skip:]
