@@ -329,6 +329,8 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
+        for note in fit.info.get("notes", []):
+            say(f"note: {train.source}: {direction} {fit.model_name}: {note}")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:

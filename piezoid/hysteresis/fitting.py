@@ -277,6 +277,13 @@ def fit_rdpi_log(log: Log, direction: str, o: _FitOptions, info: dict[str, Any])
     )
     info["max_input_rate"] = fit.max_rate
     info["search_evaluations"] = fit.evaluations
+    info["c_search_box_s"] = list(fit.c_bounds)
+    if fit.on_bound:
+        info.setdefault("notes", []).append(
+            f"the rate search ended on its upper bound (c3 {fit.model.c3:.3g} s, c4 "
+            f"{fit.model.c4:.3g} s, box up to {fit.c_bounds[1]:.3g} s): a larger rate "
+            "constant might fit better; the data may hold too few rates to pin it"
+        )
     return _LogFit(fit.model, fit.model.to_params(), x, target)
 
 

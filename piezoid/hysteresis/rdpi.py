@@ -168,12 +168,25 @@ class RDPIFit:
         the model is only identified up to about this rate.
     evaluations : int
         Number of (c3, c4) points evaluated by the outer search.
+    c_bounds : (float, float)
+        The search box of c3 and c4 [s] it ended in (after any widening).
+    on_bound : bool
+        The optimum lies on the box's upper edge (for the default box: still, after
+        :data:`MAX_WIDENINGS` widenings): a larger c3 or c4 might fit better.
     """
 
     model: RDPIModel
     residual_rms: float
     max_rate: float
     evaluations: int
+    c_bounds: tuple[float, float] = (0.0, 0.0)
+    on_bound: bool = False
+
+
+#: Times the (c3, c4) box is widened upwards when the optimum lands on its upper edge.
+MAX_WIDENINGS = 2
+#: Factor of each widening of the upper edge.
+WIDEN_FACTOR = 8.0
 
 
 #: Rows per chunk of the least-squares accumulation (bounds the memory of one evaluation;
@@ -422,8 +435,10 @@ def fit_rdpi(
     direction : {"forward", "inverse"}
         Sets the sign constraint of d (>= 0 forward, <= 0 inverse).
     c_bounds : (float, float), optional
-        Search range of c3 and c4 [s]. Default: from 1e-6 to 0.5 of the time in which the
-        fastest identification rate crosses half the input span.
+        Search range of c3 and c4 [s], kept as given. Default: from 1e-6 to 0.5 of the
+        time in which the fastest identification rate crosses half the input span, its
+        upper edge widened (by :data:`WIDEN_FACTOR`, at most :data:`MAX_WIDENINGS` times)
+        while the optimum lies on it.
     grid : int
         Points per axis of the log-spaced starting grid.
     polish_iter : int
@@ -451,6 +466,7 @@ def fit_rdpi(
     # the rate, x³ and the creep lags do not depend on (c3, c4): computed once per fit
     fixed = _fixed(x, y, dt, taus)
     max_rate = float(np.quantile(fixed.rate, 0.999))
+    default_box = c_bounds is None
     if c_bounds is None:
         half = 0.5 * float(np.ptp(x))
         c_hi = 0.5 * half / max(max_rate, np.finfo(float).tiny)
@@ -482,6 +498,18 @@ def fit_rdpi(
     if key not in cache:
         evaluate(q)
     key = min(cache, key=lambda k: cache[k][1])
+    # The default box ends at half the time in which the fastest rate crosses half the
+    # span; on burst logs the optimum can lie just beyond (stack-a's multirate log: c3
+    # 1.05 ms against a 1.00 ms edge). Widen the upper edge and polish again from there.
+    widened = 0
+    while max(key) >= hi - 1e-3 and widened < MAX_WIDENINGS and default_box and start is None:
+        hi += np.log(WIDEN_FACTOR)
+        widened += 1
+        b = np.array(key)
+        simplex = np.array([b, (b[0] + 0.5, b[1]), (b[0], b[1] + 0.5)])
+        _nelder_mead(evaluate, np.clip(simplex, lo, hi), polish_iter, xatol=1e-3)
+        key = min(cache, key=lambda k: cache[k][1])
+    on_bound = max(key) >= hi - 1e-3
     theta, rms = cache[key]
     n_op = r.size
     model = RDPIModel(
@@ -498,4 +526,11 @@ def fit_rdpi(
         # the inverse is run on references (steps): clamp its rate to what it was fitted on
         max_rate=float(max_rate) if direction == "inverse" else None,
     )
-    return RDPIFit(model=model, residual_rms=rms, max_rate=max_rate, evaluations=len(cache))
+    return RDPIFit(
+        model=model,
+        residual_rms=rms,
+        max_rate=max_rate,
+        evaluations=len(cache),
+        c_bounds=(float(np.exp(lo)), float(np.exp(hi))),
+        on_bound=bool(on_bound),
+    )

@@ -173,3 +173,23 @@ def test_rdpi_fit_needs_no_scipy_optimize():
         [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == "False"
+
+
+def test_box_widens_when_the_optimum_is_on_its_edge():
+    """stack-a's burst log has its forward optimum just beyond the default box's edge."""
+    from pathlib import Path
+
+    from piezoid.data import read_log
+    from piezoid.hysteresis.rdpi import fit_rdpi
+
+    log = read_log(Path(__file__).resolve().parents[2] / "datasets/stack-a/ident_multirate.csv")
+    fit = fit_rdpi(log.u, log.y, log.dt)
+    rate = float(np.quantile(np.abs(np.gradient(log.u, log.dt)), 0.999))
+    edge = 0.25 * float(np.ptp(log.u)) / rate  # the default box's upper edge [s]
+    assert fit.c_bounds[1] > edge  # widened ...
+    assert max(fit.model.c3, fit.model.c4) > edge  # ... because the optimum lies beyond it
+    assert not fit.on_bound
+    narrow = fit_rdpi(log.u, log.y, log.dt, c_bounds=(1e-6 * edge, edge))
+    # a box the caller gives is kept, and an optimum on its edge is flagged
+    assert narrow.c_bounds[1] == pytest.approx(edge, rel=1e-12) and narrow.on_bound
+    assert narrow.residual_rms >= fit.residual_rms
