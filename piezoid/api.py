@@ -337,6 +337,8 @@ def _fit_directions(
             say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
         if held_out:
             progress_stage(f"scoring {o['model']} {direction} on {len(held_out)} held-out logs")
+        for note in fit.info.get("notes", []):
+            say(f"note: {train.source}: {direction} {fit.model_name}: {note}")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:
