@@ -463,6 +463,7 @@ def fit_plant(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -489,6 +490,11 @@ def fit_plant(
         As the ``fit-plant`` options.
     delay : {"none", "auto"} or float
         Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
+    allow_fast_poles : bool
+        Keep poles above ten times the highest fitted frequency (``--allow-fast-poles``);
+        without it such a fit raises :class:`~piezoid.errors.FitError`. A fit with fewer
+        independent frequency points than parameters always raises
+        :class:`~piezoid.plant.support.TooFewPointsError`.
     bootstrap : int
         Replicates of the FRF residual bootstrap (0: none; ``--bootstrap``), stored in
         the artifact's ``uncertainty``.
@@ -521,6 +527,7 @@ def fit_plant(
         tol=tol,
         allow_unstable=allow_unstable,
         delay=delay,
+        allow_fast_poles=allow_fast_poles,
         bootstrap=bootstrap,
         level=level,
         seed=seed,
@@ -561,6 +568,7 @@ def fit_plant_all(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -611,6 +619,7 @@ def fit_plant_all(
         "allow_unstable": allow_unstable,
         "delay": parse_delay(delay),
         "delay_text": str(delay),
+        "allow_fast_poles": allow_fast_poles,
         "bootstrap": bootstrap,
         "level": level,
         "seed": seed,
@@ -683,6 +692,7 @@ def _fit_one_plant(
         "tol": o["tol"],
         "allow_unstable": o["allow_unstable"],
         "delay": o["delay"],
+        "allow_fast_poles": o["allow_fast_poles"],
     }
     pf = _fit(frf, o["nb"], o["na"], full=full, **fit_opts)
     poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)

@@ -67,6 +67,12 @@ from piezoid.cli.options import (
     help="Settling periods dropped per segment.",
 )
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
+@click.option(
+    "--allow-fast-poles",
+    is_flag=True,
+    help="Keep a model with poles above 10 x the highest measured frequency (the data do "
+    "not determine them; refused without this flag).",
+)
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
 @click.option(
@@ -158,6 +164,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         max_iter=opts["max_iter"],
         tol=opts["tol"],
         allow_unstable=opts["allow_unstable"],
+        allow_fast_poles=opts["allow_fast_poles"],
         delay=opts["delay"],
         bootstrap=opts["bootstrap"],
         level=opts["level"],

@@ -81,6 +81,7 @@ def bootstrap_plant(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str | None = None,
+    allow_fast_poles: bool = False,
     level: float = 0.9,
     seed: int = 0,
 ) -> dict[str, Any]:
@@ -92,7 +93,7 @@ def bootstrap_plant(
         The fit (its FRF and transfer function).
     n_boot : int
         Replicates.
-    nb, na, weights, max_iter, tol, allow_unstable, delay
+    nb, na, weights, max_iter, tol, allow_unstable, delay, allow_fast_poles
         The fit's own options, repeated for the refits (a fitted delay, ``"auto"``, is
         refitted per replicate and gets an interval, ``tf.delay_s``).
     level : float
@@ -142,6 +143,7 @@ def bootstrap_plant(
                 tol=tol,
                 allow_unstable=allow_unstable,
                 delay=delay,
+                allow_fast_poles=allow_fast_poles,
             )
         except (FitError, ParameterError, np.linalg.LinAlgError):
             failed += 1

@@ -22,6 +22,7 @@ from piezoid.plant.reduce import (
     second_order,
     third_order,
 )
+from piezoid.plant.support import check_fit_support, fast_pole_problem, resolution_warnings
 
 __all__ = [
     "METHODS",
@@ -134,6 +135,7 @@ def fit_plant(
     allow_unstable: bool = False,
     delay: float | str | None = None,
     full: FRF | None = None,
+    allow_fast_poles: bool = False,
 ) -> PlantFit:
     """Fit ``B(s)/A(s)·e^(-sτ)`` to an FRF and derive the reduced models.
 
@@ -155,11 +157,17 @@ def fit_plant(
         The whole measured response when ``frf`` is a band of it: the fit over ``full``
         is one more start, so the band fit is never worse on the band than the
         full-range fit scored there.
+    allow_fast_poles : bool
+        Keep poles above ten times the highest fitted frequency instead of raising
+        (see :mod:`piezoid.plant.support`).
 
     Raises
     ------
+    TooFewPointsError
+        Fewer independent frequency points than parameters (before any fitting).
     FitError
-        When the fitted model is unstable and ``allow_unstable`` is False.
+        When the fitted model is unstable and ``allow_unstable`` is False, or has a pole
+        the data do not determine and ``allow_fast_poles`` is False.
     ParameterError
         Bad delay: negative, not finite, or not shorter than the period of the lowest
         fitted frequency (such a delay turns the phase by more than a full turn before
@@ -167,6 +175,7 @@ def fit_plant(
     """
     w = _weights(frf, weights)
     check_delay(delay, frf)
+    check_fit_support(frf.freq_hz, frf.h, nb, na, delay)
     start = None
     if full is not None and full.freq_hz.size != frf.freq_hz.size:
         start = fit_tf(
@@ -203,6 +212,12 @@ def fit_plant(
         if not allow_unstable:
             raise FitError(f"{msg}; pass --allow-unstable to keep it")
         warnings.append(msg + " (kept: --allow-unstable)")
+    fast = fast_pole_problem(fit.den, float(frf.freq_hz.max()))
+    if fast:
+        if not allow_fast_poles:
+            raise FitError(fast)
+        warnings.append(fast.split(" (")[0] + " (kept: --allow-fast-poles)")
+    warnings.extend(resolution_warnings(frf.freq_hz, fit.den))
     reduced: dict[str, dict[str, Any]] = {}
     poles = np.roots(fit.den)
     # a fitted integrator sits near, not at, s = 0: its "DC gain" would be meaningless

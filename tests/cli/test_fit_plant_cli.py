@@ -77,8 +77,9 @@ def test_errors(tmp_path):
     r = run(
         "fit-plant", DATASETS / "stack-a" / "stepped_sine.csv", *band, "-o", tmp_path / "p.json"
     )
-    assert r.exit_code == 1
-    assert "2 frequency points give 4 real equations, fewer than the 6" in r.output
+    # fewer independent points than parameters: refused before the fit, as a usage error
+    assert r.exit_code == 2
+    assert "2 independent frequency points (5-5.728 Hz) for 6 parameters (nb=2, na=3)" in r.output
     r = run(
         "fit-plant",
         DATASETS / "stack-a" / "steps.csv",

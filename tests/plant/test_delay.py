@@ -104,7 +104,8 @@ def test_band_fit_never_worse_than_full_fit_on_band(case, tau, orders, delay, fr
     on_band = np.sqrt(np.sum(np.abs(band.h - model) ** 2) / np.sum(np.abs(band.h) ** 2))
     alone = fit_tf(band.omega, band.h, *orders, delay=delay)
     assert alone.rel_error > on_band  # the case where a band-only fit stops too early
-    pf = fit_plant(band, *orders, delay=delay, full=full)
+    # (2, 4) with a delay puts a pole near 70 kHz, far above the band: kept on purpose here
+    pf = fit_plant(band, *orders, delay=delay, full=full, allow_fast_poles=True)
     assert pf.fit.rel_error <= on_band * (1 + 1e-12)
 
 
