@@ -41,6 +41,7 @@ __all__ = [
     "check_positive",
     "check_range_order",
     "hysteresis_fit_problems",
+    "loop_verdict",
     "plant_fit_problems",
     "plant_order_problem",
     "unbounded_verdict",
@@ -274,6 +275,82 @@ def hysteresis_fit_problems(
 
 
 # ---------------------------------------------------------------- validation verdict
+
+
+#: Why a validation without a feedback controller fails (its verdict line).
+NO_CONTROLLER_LINE = (
+    "controller given: FAIL (no feedback controller: nothing closed a loop to validate; "
+    "give --controller, feedforward-only runs are reported but not accepted)"
+)
+#: Why a validation without any loop fails.
+NO_LOOP_LINE = "loops run: FAIL (no loop was run: the controllers given close no loop)"
+
+
+def loop_verdict(
+    passed: bool,
+    checks: list[str],
+    runs: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    reference_rms: Mapping[str, float] | None = None,
+    *,
+    n_controllers: int | None = None,
+) -> tuple[bool, list[str]]:
+    """The verdict of a validation: its criteria, and conditions no criterion overrides.
+
+    A validation fails, with one FAIL line each, when
+
+    * no feedback controller was given (``n_controllers`` 0), or no loop was run at all;
+    * a loop is unbounded (:func:`unbounded_verdict`);
+    * on some reference even its best bounded configuration does not track: its RMSE is
+      not below the reference's RMS about its own mean over the scored window
+      (``reference_rms`` [µm]), i.e. holding the reference's mean would do as well.
+
+    Parameters
+    ----------
+    passed : bool
+        The verdict of the acceptance criteria.
+    checks : list of str
+        Their lines; "no acceptance criteria given" is dropped when a condition fails.
+    runs : mapping
+        Reference name -> configuration -> metrics with ``bounded`` and ``rmse`` [µm].
+    reference_rms : mapping, optional
+        Reference name -> RMS of the reference about its mean [µm]; references not
+        named are not judged for tracking.
+
+    Returns
+    -------
+    (bool, list of str)
+    """
+
+    def without_default(lines: list[str]) -> list[str]:
+        return [c for c in lines if c != "no acceptance criteria given"]
+
+    if n_controllers == 0:
+        return False, [*without_default(checks), NO_CONTROLLER_LINE]
+    if not any(len(cfgs) for cfgs in runs.values()):
+        return False, [*without_default(checks), NO_LOOP_LINE]
+    passed, checks = unbounded_verdict(passed, checks, runs)
+    bad = []
+    for ref, cfgs in runs.items():
+        size = (reference_rms or {}).get(ref)
+        ok = {c: m for c, m in cfgs.items() if m.get("bounded") and "rmse" in m}
+        if size is None or not ok:
+            continue
+        best = min(ok, key=lambda c: float(ok[c]["rmse"]))
+        rmse = float(ok[best]["rmse"])
+        if not rmse < size:
+            bad.append(f"{ref}: best '{best}' RMSE {rmse:.4g} um >= {size:.4g} um")
+    if not bad:
+        return passed, checks
+    more = (
+        f"; and {len(bad) - 3} more reference{'s' if len(bad) > 4 else ''}" if len(bad) > 3 else ""
+    )
+    line = (
+        "tracking error below the reference's RMS about its mean: FAIL ("
+        + "; ".join(bad[:3])
+        + more
+        + "; holding the reference's mean would track as well)"
+    )
+    return False, [*without_default(checks), line]
 
 
 def unbounded_verdict(

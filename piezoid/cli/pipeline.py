@@ -34,7 +34,8 @@ def pipeline_cmd(
 ) -> None:
     """Fit hysteresis and plant, design the controllers, validate, and write the report.
 
-    Prints the time each stage took and the path of report.html.
+    Prints the time each stage took and the path of report.html. Exit code 3 when the
+    report fails (no controller could be designed, a loop is unbounded or does not track).
     """
     from piezoid.cli.outputs import plan_outputs
     from piezoid.errors import DataError
@@ -59,8 +60,15 @@ def pipeline_cmd(
         note(ctx, f"warning: {w}")
     if opts["as_json"]:
         echo_json({"outputs": res.outputs, "timings_s": dict(res.timings), "summary": res.summary})
-        return
-    click.echo(f"pipeline {dataset_dir} -> {out_dir}")
-    for name, sec in res.timings:
-        click.echo(f"  {name:<48} {sec:7.2f} s")
-    click.echo(f"report: {res.outputs['report']}")
+    else:
+        click.echo(f"pipeline {dataset_dir} -> {out_dir}")
+        for name, sec in res.timings:
+            click.echo(f"  {name:<48} {sec:7.2f} s")
+        click.echo(f"report: {res.outputs['report']}")
+    if not res.summary.get("pass", False):
+        from piezoid.errors import AcceptanceError
+
+        failed = [c for c in res.summary.get("criteria", []) if "FAIL" in c]
+        raise AcceptanceError(
+            f"the report fails ({res.outputs['report']}): " + ("; ".join(failed) or "pass: false")
+        )

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.checks import unbounded_verdict
+from piezoid.checks import loop_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
 from piezoid.validate.report import POSE_METRICS, Validation, acceptance, run_validation
@@ -121,13 +121,21 @@ def pose_report_document(
     best = min(pose_metrics, key=lambda k: pose_metrics[k]["dz_rmse_um"]) if pose_metrics else ""
     bm = pose_metrics.get(best, {})
     checks, passed = acceptance(criteria, bm, POSE_METRICS, f"'{best}' on the pose trajectory")
-    bounded = all(m.get("bounded") for v in vals for runs in v.runs.values() for m in runs.values())
+    loops = [m for v in vals for runs in v.runs.values() for m in runs.values()]
+    bounded = bool(loops) and all(m.get("bounded") for m in loops)
     for v in vals:
-        passed, checks = unbounded_verdict(passed, checks, v.runs)
+        passed, checks = loop_verdict(
+            passed,
+            checks,
+            v.runs,
+            v.reference_rms,
+            n_controllers=sum(c["method"] != "fhan" for cs in controllers for c in cs),
+        )
     items = {
         "actuators": ", ".join(names),
         "controllers": ", ".join(sorted({c["method"] for cs in controllers for c in cs})),
-        "best configuration (pose, dz RMSE)": best or "none (no loop was bounded)",
+        "best configuration (pose, dz RMSE)": best
+        or ("none (no loop was bounded)" if loops else "none (no loop was run)"),
         "its dz RMSE [um]": bm.get("dz_rmse_um"),
         "its theta_x RMSE [mrad]": bm.get("theta_x_rmse_mrad"),
         "its theta_y RMSE [mrad]": bm.get("theta_y_rmse_mrad"),

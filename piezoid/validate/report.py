@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import base64
 import html
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from piezoid.checks import unbounded_verdict
+from piezoid.checks import loop_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
 from piezoid.validate.loop import LoopResult, simulate_loop
@@ -149,6 +149,9 @@ class Validation:
     notes: list[str]
     multirate: dict[str, Any] | None = None
     smc_inverse: dict[str, Any] | None = None
+    #: Reference -> its RMS about its mean over the scored window [µm] (the size tracking
+    #: must beat; see :func:`piezoid.checks.loop_verdict`).
+    reference_rms: dict[str, float] = field(default_factory=dict)
 
 
 def run_validation(
@@ -216,6 +219,7 @@ def run_validation(
     )
     runs: dict[str, dict[str, dict[str, Any]]] = {}
     traces: dict[str, dict[str, LoopResult]] = {}
+    ref_rms: dict[str, float] = {}
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
         period = round(PERIODS[rname] / ts) if rname in PERIODS else None
@@ -224,6 +228,7 @@ def run_validation(
             period = None
             rc_n = round(SLOW_PERIODS[rname] / ts) if rname in SLOW_PERIODS else None
         skip = score_start(rname, r.size, ts)
+        ref_rms[rname] = float(np.std(r[skip:]))
         base = None
         if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range,
@@ -288,7 +293,7 @@ def run_validation(
     if smc_doc is not None and feedforward is not None:
         dc = float(plant[0][-1]) / float(plant[1][-1])
         diag = smc_inverse_diagnosis(traces, ts, dc, smc_doc)
-    return Validation(runs, traces, [c[0] for c in configs], notes, mr, diag)
+    return Validation(runs, traces, [c[0] for c in configs], notes, mr, diag, ref_rms)
 
 
 #: Sine frequencies [Hz] of the sliding-mode table (the PI + ISMC paper's Table 1).
@@ -703,14 +708,19 @@ def report_document(
     """The ``report`` artifact body: summary (with pass/fail) and four sections."""
     best, hm = headline(val)
     checks, passed = acceptance(criteria, hm, SINGLE_AXIS_METRICS, f"'{best}' on triangle_5hz")
-    bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
-    passed, checks = unbounded_verdict(passed, checks, val.runs)
+    loops = [m for runs in val.runs.values() for m in runs.values()]
+    bounded = bool(loops) and all(m.get("bounded") for m in loops)
+    feedback = sum(c["method"] != "fhan" for c in controllers)
+    passed, checks = loop_verdict(
+        passed, checks, val.runs, val.reference_rms, n_controllers=feedback
+    )
     items = {
         "plant": inputs.get("plant", ""),
         "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
         or "none",
         "controllers": ", ".join(c["method"] for c in controllers) or "none",
-        "best configuration (triangle 5 Hz)": best or "none (no loop was bounded)",
+        "best configuration (triangle 5 Hz)": best
+        or ("none (no loop was bounded)" if loops else "none (no loop was run)"),
         "its RMSE [um]": hm.get("rmse"),
         "its max error [um]": hm.get("e_ma"),
         "its e_mr": hm.get("e_mr"),

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.checks import unbounded_verdict
+from piezoid.checks import loop_verdict
 from piezoid.design.velocity_ff import MOVE_ERROR_SHARE
 from piezoid.errors import ParameterError
 
@@ -424,7 +424,9 @@ def walking_report_document(
     for cfg, per in val.ptp.items():
         for move, m in per.items():
             runs.setdefault(f"ptp {move:g} um", {})[cfg] = m
-    passed, checks = unbounded_verdict(passed, checks, runs)
+    # the scored window is whole periods of A sin + A: its RMS about the mean is A / sqrt(2)
+    sine_rms = {"sine": float(val.settings["sine_amp_um"]) / np.sqrt(2.0)} if val.sine else {}
+    passed, checks = loop_verdict(passed, checks, runs, sine_rms)
     items: dict[str, Any] = {
         "plant": inputs.get("plant", ""),
         "plant type": "1 (integrator: walking drive)",
