@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from piezoid import __version__
-from piezoid.errors import ArtifactError, OutputExistsError
+from piezoid.errors import ArtifactError, ArtifactFieldError, OutputExistsError
 
 __all__ = [
     "FIXED_FIELDS",
@@ -266,6 +266,43 @@ def _parse_float(text: str) -> float:
     return value
 
 
+#: Longest integer literal [digits] an artifact may hold (a 64-bit integer has 20).
+MAX_INT_DIGITS = 30
+#: Deepest nesting of objects and lists an artifact may hold (piezoid writes fewer than 10).
+MAX_DEPTH = 100
+
+
+def _parse_int(text: str) -> int:
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        raise ArtifactFieldError(
+            f"an integer of {digits} digits (more than {MAX_INT_DIGITS}: no artifact field "
+            "holds one)"
+        )
+    return int(text)
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """An object's members; a key given twice is refused (JSON readers differ on which wins)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise ArtifactFieldError(f"duplicate key {key!r} in one object")
+        out[key] = value
+    return out
+
+
+def _check_depth(doc: Any) -> None:
+    """Refuse objects and lists nested deeper than :data:`MAX_DEPTH` (iteratively)."""
+    stack = [(doc, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise ArtifactFieldError(f"nested deeper than {MAX_DEPTH} levels")
+        children = node.values() if isinstance(node, dict) else node
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+
+
 def load_artifact(
     path: str | Path, kind: str | tuple[str, ...] | None = None, *, check: bool = True
 ) -> dict[str, Any]:
@@ -304,9 +341,18 @@ def load_artifact(
     except OSError as exc:
         raise ArtifactError(f"{path}: cannot read ({exc.strerror})") from None
     try:
-        doc = json.loads(text, parse_constant=_reject_constant, parse_float=_parse_float)
+        doc = json.loads(
+            text,
+            parse_constant=_reject_constant,
+            parse_float=_parse_float,
+            parse_int=_parse_int,
+            object_pairs_hook=_unique_keys,
+        )
+        _check_depth(doc)
     except ArtifactError as exc:
-        raise ArtifactError(f"{path}: {exc}") from None
+        raise type(exc)(f"{path}: {exc}") from None
+    except RecursionError:
+        raise ArtifactFieldError(f"{path}: nested deeper than {MAX_DEPTH} levels") from None
     except json.JSONDecodeError as exc:
         what = "truncated JSON" if exc.pos >= len(text.rstrip()) else "invalid JSON"
         raise ArtifactError(
@@ -316,6 +362,11 @@ def load_artifact(
         raise ArtifactError(f"{path}: not a piezoid artifact (no 'piezoid' kind field)")
     found = doc["piezoid"]
     wanted = (kind,) if isinstance(kind, str) else (kind or KINDS)
+    if not isinstance(found, str):
+        raise ArtifactFieldError(
+            f"{path}: field 'piezoid' must be a kind string ({', '.join(KINDS)}), "
+            f"got {type(found).__name__}"
+        )
     if found not in SCHEMA:
         raise ArtifactError(f"{path}: unknown artifact kind {found!r}")
     if found not in wanted:

@@ -27,19 +27,25 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from piezoid.errors import ArtifactError, DataError, OptionError
+from piezoid.errors import ArtifactError, ArtifactFieldError, DataError, OptionError
 
 __all__ = [
     "COHERENCE_LOW_FRACTION",
     "MAX_ABS_DISPLACEMENT_UM",
     "MAX_ABS_VOLTAGE_V",
+    "MAX_DELAY_S",
     "MAX_PLANT_REL_ERROR",
+    "MAX_Q_ORDER",
+    "MAX_RC_N",
+    "MAX_SAMPLES",
     "MIN_COHERENCE",
     "MIN_HYSTERESIS_R2",
     "check_artifact",
     "check_log_magnitudes",
     "check_positive",
     "check_range_order",
+    "check_rc_period",
+    "check_samples",
     "hysteresis_fit_problems",
     "loop_verdict",
     "plant_fit_problems",
@@ -87,6 +93,65 @@ def check_range_order(lo: float | None, hi: float | None, lo_name: str, hi_name:
             raise OptionError(f"{name} must be finite, got {v:g}")
     if not lo < hi:
         raise OptionError(f"{lo_name} {lo:g} must be below {hi_name} {hi:g}")
+
+
+#: Most samples one signal may hold: 5e7 (400 MB as float64; 2.8 h at 5 kHz). Larger
+#: requests are refused before anything is allocated, with the estimate in the message.
+MAX_SAMPLES = 50_000_000
+#: Longest repetitive-control memory N [samples] (Li et al. 2019 use 4000; 1e6 is 200 s at
+#: 5 kHz): a design option and an artifact field share this bound.
+MAX_RC_N = 1_000_000
+#: Highest order p of the zero-phase RC filter ((z^-1 + 2 + z)/4)^p (default 4).
+MAX_Q_ORDER = 64
+#: Longest plant dead time [s] a plant-model artifact may carry (a piezo stage's is µs-ms).
+MAX_DELAY_S = 1.0
+
+
+def _bytes(n: float) -> str:
+    for unit, size in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n:.0f} B"
+
+
+def check_samples(n: float, what: str) -> None:
+    """Refuse a signal of more than :data:`MAX_SAMPLES` samples, before it is allocated.
+
+    Parameters
+    ----------
+    n : float
+        The estimated number of samples.
+    what : str
+        What asked for them, for the message (e.g. ``--duration 1e7 at 5000 Hz``).
+
+    Raises
+    ------
+    OptionError
+        ``"--duration 1e7 s at 5000 Hz is 5e+10 samples, 400 GB; ..."`` (exit 2).
+    """
+    if n <= MAX_SAMPLES:
+        return
+    raise OptionError(
+        f"{what} is {n:.3g} samples, {_bytes(8.0 * n)} as float64; piezoid holds at most "
+        f"{MAX_SAMPLES:.3g} samples ({_bytes(8.0 * MAX_SAMPLES)}) in one signal"
+    )
+
+
+def check_rc_period(period_s: float, ts: float, what: str = "--period") -> int:
+    """The repetitive-control memory ``N = period / ts`` [samples], refused above MAX_RC_N.
+
+    Raises
+    ------
+    OptionError
+        Naming ``what``, the period, the sample period and N (exit 2).
+    """
+    n = period_s / ts
+    if not n <= MAX_RC_N:
+        raise OptionError(
+            f"{what} {period_s:g} s at Ts {ts:g} s is N = {n:.3g} samples of repetitive-control "
+            f"memory; at most {MAX_RC_N:g} (a shorter period or a longer Ts)"
+        )
+    return round(n)
 
 
 def plant_order_problem(nb: int, na: int) -> str | None:
@@ -448,6 +513,13 @@ def _check_plant(doc: Mapping[str, Any], source: str) -> None:
     num = _numbers(tf["num"], "tf.num", source)
     den = _numbers(tf["den"], "tf.den", source)
     _check_tf(num, den, "tf", source)
+    tau = tf.get("delay_s", 0.0)
+    if tau is not None and not (
+        isinstance(tau, (int, float)) and not isinstance(tau, bool) and 0 <= tau <= MAX_DELAY_S
+    ):
+        raise ArtifactFieldError(
+            f"{source}: tf.delay_s must be a dead time of 0..{MAX_DELAY_S:g} s, got {tau!r}"
+        )
     frf = doc["frf"]
     if isinstance(frf, Mapping):
         lens = {k: len(frf[k]) for k in ("freq_hz", "re", "im") if isinstance(frf[k], list)}
@@ -532,6 +604,7 @@ def _check_controller(doc: Mapping[str, Any], source: str) -> None:
                 )
     if method in ("pavpf", "pvpf") and not (isinstance(blocks, Mapping) and len(blocks) >= 2):
         raise ArtifactError(f"{source}: a {method} controller needs two discrete.blocks")
+    _check_gain_ranges(method, gains, source)
     if method == "rc":
         n, m1 = gains["N"], gains["m1"]
         if not (int(n) == n and int(m1) == m1 and 0 <= m1 < n):
@@ -539,6 +612,30 @@ def _check_controller(doc: Mapping[str, Any], source: str) -> None:
                 f"{source}: gains.N = {n!r} and gains.m1 = {m1!r} must be integers, 0 <= m1 < N"
             )
     _trial(doc, source, "controller")
+
+
+#: Most feedforward updates per feedback sample of a multirate controller (gains.N).
+MAX_MULTIRATE_N = 1000
+
+#: Integer gains that size buffers or loops: method -> gain -> (lowest, highest).
+_INTEGER_GAINS: dict[str, dict[str, tuple[int, int]]] = {
+    "rc": {"N": (4, MAX_RC_N), "q_order": (0, MAX_Q_ORDER)},
+    "multirate": {"N": (1, MAX_MULTIRATE_N)},
+}
+
+
+def _check_gain_ranges(method: str, gains: Mapping[str, Any], source: str) -> None:
+    """Refuse integer gains that would size a buffer or a loop beyond reason (exit 2)."""
+    for key, (lo, hi) in _INTEGER_GAINS.get(method, {}).items():
+        if key not in gains:
+            continue
+        v = gains[key]
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        if not (ok and int(v) == v and lo <= v <= hi):
+            raise ArtifactFieldError(
+                f"{source}: gains.{key} ({method} controller) must be an integer "
+                f"{lo}..{hi:g}, got {v!r}"
+            )
 
 
 def _check_hysteresis(doc: Mapping[str, Any], source: str) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "AcceptanceError",
     "ArtifactError",
+    "ArtifactFieldError",
     "DataError",
     "FitError",
     "OptionError",
@@ -33,6 +34,18 @@ class DataError(PiezoidError):
 
 class ArtifactError(PiezoidError):
     """An artifact cannot be written, or a file is not a valid artifact of the expected kind."""
+
+
+class ArtifactFieldError(ArtifactError):
+    """An artifact field is out of its range, or the JSON is one piezoid refuses (exit 2).
+
+    Duplicate keys, integers of more than 30 digits, nesting deeper than 100 levels, a
+    kind that is not a string, or a field value no design produces (``gains.N`` 1e300,
+    ``q_order`` 1e9, ``tf.delay_s`` 1e6): like an option out of range, the input is
+    refused before any work.
+    """
+
+    exit_code = 2
 
 
 class ParameterError(PiezoidError, ValueError):

@@ -27,6 +27,7 @@ __all__ = [
     "linear_grid",
     "log_grid",
     "sawtooth",
+    "signal_samples",
     "sine",
     "stepped_sine",
     "steps",
@@ -233,6 +234,28 @@ class SteppedSine:
     frequency_hz: np.ndarray
 
 
+def _segment_samples(f: float, fs_hz: float, periods: int, min_segment_s: float) -> int:
+    """Samples of one stepped-sine segment: whole periods, at least ``min_segment_s`` long."""
+    periods = max(periods, int(np.ceil(min_segment_s * f)))
+    return round(periods * fs_hz / f)
+
+
+def signal_samples(
+    name: str, fs_hz: float, duration_s: float, freqs_hz: Sequence[float] = ()
+) -> int:
+    """How many samples :func:`excitation` would generate, without generating them.
+
+    ``stepped-sine`` sums its segments (as :func:`stepped_sine` with its defaults);
+    every other signal is ``duration_s`` long.
+    """
+    if name == "stepped-sine":
+        f = np.asarray(freqs_hz, dtype=np.float64)
+        f = f[np.isfinite(f) & (f > 0)]
+        # stepped_sine's defaults: 2 settling + 6 scored periods, segments >= 0.05 s
+        return sum(_segment_samples(float(x), fs_hz, 8, 0.05) for x in f)
+    return round(float(duration_s) * float(fs_hz))
+
+
 def stepped_sine(
     freqs_hz: Sequence[float],
     fs_hz: float,
@@ -257,9 +280,7 @@ def stepped_sine(
         raise ParameterError("cycles must be >= 1 and settle_cycles >= 0")
     us, fl = [], []
     for f in freqs:
-        periods = settle_cycles + cycles
-        periods = max(periods, int(np.ceil(min_segment_s * f)))
-        n = round(periods * fs_hz / f)
+        n = _segment_samples(f, fs_hz, settle_cycles + cycles, min_segment_s)
         tau = np.arange(n) / fs_hz
         us.append(offset + amplitude * np.sin(2 * np.pi * f * tau))
         fl.append(np.full(n, f))

@@ -14,6 +14,7 @@ from piezoid.cli.options import (
     log_options,
     note,
     read_log_from_options,
+    seed_option,
 )
 from piezoid.registry import HYSTERESIS_MODELS
 
@@ -40,7 +41,7 @@ from piezoid.registry import HYSTERESIS_MODELS
     "--direction", type=click.Choice(["forward", "inverse"]), default="forward", show_default=True
 )
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
-@click.option("--seed", type=int, default=0, show_default=True, help="TDNN seed.")
+@seed_option("TDNN seed.")
 @click.option(
     "--creep",
     type=CreepSpec(),

@@ -6,7 +6,15 @@ from typing import Any
 
 import click
 
-from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.options import (
+    SAMPLE_RATE,
+    check_outputs,
+    echo_json,
+    json_option,
+    note,
+    output_option,
+    seed_option,
+)
 
 
 @click.command("compensate")
@@ -14,11 +22,13 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
 @click.argument("ref_path", metavar="REFERENCE.csv", type=click.Path(dir_okay=False))
 @click.option("--time-col", help="Time column of the reference [s].")
 @click.option("--ref-col", help="Reference column [um] (default: auto-detect).")
-@click.option("--fs", type=float, help="Sample rate [Hz] when the reference has no time column.")
+@click.option(
+    "--fs", type=SAMPLE_RATE, help="Sample rate [Hz] when the reference has no time column."
+)
 @click.option("--vmin", type=float, default=0.0, show_default=True, help="Amplifier minimum [V].")
 @click.option("--vmax", type=float, default=150.0, show_default=True, help="Amplifier maximum [V].")
 @click.option("--stage", help="Also run the drive through this virtual stage (stack-a, ttp, FILE).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed (--stage).")
+@seed_option("Sensor-noise seed (--stage).")
 @click.option(
     "--pose",
     is_flag=True,

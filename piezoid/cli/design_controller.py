@@ -7,7 +7,15 @@ from typing import Any
 import click
 
 from piezoid.cli.channels import channel_error, column_table, tagged_path
-from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.options import (
+    PERIOD_S,
+    SAMPLE_PERIOD,
+    check_outputs,
+    echo_json,
+    json_option,
+    note,
+    output_option,
+)
 from piezoid.registry import DESIGN_METHODS
 
 METHODS = tuple(DESIGN_METHODS)
@@ -29,12 +37,12 @@ METHODS = tuple(DESIGN_METHODS)
     help="Design method; all writes NAME.<method>.json for each.",
 )
 @click.option("--wb", type=float, help="Butterworth radius omega_b [rad/s] (pavpf, pvpf).")
-@click.option("--ts", type=float, help="Sample period [s] (default: the plant log's).")
+@click.option("--ts", type=SAMPLE_PERIOD, help="Sample period [s] (default: the plant log's).")
 @click.option(
     "--discretise", type=click.Choice(["tustin", "zoh"]), default="tustin", show_default=True
 )
 @click.option(
-    "--period", type=float, default=0.2, show_default=True, help="Reference period [s] (rc)."
+    "--period", type=PERIOD_S, default=0.2, show_default=True, help="Reference period [s] (rc)."
 )
 @click.option("--vmin", type=float, default=0.0, show_default=True, help="Amplifier minimum [V].")
 @click.option("--vmax", type=float, default=150.0, show_default=True, help="Amplifier maximum [V].")
@@ -98,6 +106,11 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
 
     several = len(plant_paths) > 1
     plants = label_plants(plant_paths)
+    if "rc" in methods:
+        from piezoid.checks import check_rc_period
+
+        for plant in plants.values():  # N = period / Ts, before any design allocates it
+            check_rc_period(opts["period"], opts["ts"] if opts["ts"] is not None else plant.dt)
 
     def outputs_for(label: str) -> dict[str, str]:
         base = tagged_path(opts["output"], label) if several else opts["output"]

@@ -14,6 +14,7 @@ from piezoid.cli.channels import (
     tagged_path,
 )
 from piezoid.cli.options import (
+    SMOOTH_SAMPLES,
     check_outputs,
     echo_json,
     json_option,
@@ -23,6 +24,7 @@ from piezoid.cli.options import (
     output_option,
     parse_range,
     read_log_from_options,
+    seed_option,
 )
 from piezoid.registry import HYSTERESIS_MODELS
 
@@ -68,13 +70,7 @@ CREEP_HELP = (
 @click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
 @click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
-@click.option(
-    "--seed",
-    type=int,
-    default=0,
-    show_default=True,
-    help="Seed of the TDNN initialisation and of the bootstrap resampling.",
-)
+@seed_option("Seed of the TDNN initialisation and of the bootstrap resampling.")
 @click.option(
     "--division",
     type=click.Choice(["contiguous", "random"]),
@@ -98,7 +94,9 @@ CREEP_HELP = (
     show_default=True,
     help="forward: V -> um; inverse: um -> V (the compensator).",
 )
-@click.option("--smooth", type=float, help="Gaussian smoothing of the displacement [samples].")
+@click.option(
+    "--smooth", type=SMOOTH_SAMPLES, help="Gaussian smoothing of the displacement [samples]."
+)
 @click.option("--train-range", help="Fit on T0:T1 [s] of the log only.")
 @click.option(
     "--initial",

@@ -23,6 +23,7 @@ from piezoid.cli.options import (
     output_option,
     parse_range,
     read_log_from_options,
+    seed_option,
 )
 
 
@@ -91,7 +92,7 @@ from piezoid.cli.options import (
     "neighbouring bins for broadband H1), intervals in the artifact's uncertainty.",
 )
 @level_option
-@click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
+@seed_option("Bootstrap seed.")
 @log_options
 @jobs_option
 @output_option()

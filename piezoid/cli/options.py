@@ -12,6 +12,89 @@ import click
 F = Callable[..., Any]
 
 
+class Bounded(click.ParamType):
+    """A number checked for range while the command line is parsed (before any work).
+
+    One instance per option meaning (:data:`SEED`, :data:`SAMPLE_RATE`, ...), shared by
+    every command that has the option, so each range is written once. Out of range,
+    NaN or infinite values are refused with one line naming the option (exit 2, via
+    :class:`~piezoid.errors.OptionError`).
+    """
+
+    def __init__(
+        self,
+        kind: type,
+        low: float | None = None,
+        high: float | None = None,
+        *,
+        low_open: bool = False,
+        unit: str = "",
+    ) -> None:
+        self.kind, self.low, self.high, self.low_open, self.unit = kind, low, high, low_open, unit
+        self.name = "integer" if kind is int else "float"
+
+    def describe(self) -> str:
+        """The range in words, e.g. ``> 0 and <= 1e+07 Hz``."""
+
+        def num(x: float) -> str:
+            return str(int(x)) if self.kind is int else f"{x:g}"
+
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {num(self.low)}")
+        if self.high is not None:
+            parts.append(f"<= {num(self.high)}")
+        text = " and ".join(parts) or "finite"
+        return f"{text} {self.unit}".rstrip()
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        from piezoid.errors import OptionError
+
+        name = max(param.opts, key=len) if param is not None and param.opts else "value"
+        if isinstance(value, self.kind) and not isinstance(value, bool):
+            v = value
+        else:
+            try:
+                v = self.kind(str(value).strip())
+            except ValueError:
+                what = "an integer" if self.kind is int else "a number"
+                raise OptionError(f"{name} must be {what}, got {value!r}") from None
+        bad = not math.isfinite(v)
+        if not bad and self.low is not None:
+            bad = v <= self.low if self.low_open else v < self.low
+        if not bad and self.high is not None:
+            bad = v > self.high
+        if bad:
+            raise OptionError(f"{name} must be {self.describe()}, got {value}")
+        return v
+
+
+#: A seed: what every common generator accepts (0 .. 2^32 - 1, as MATLAB's rng).
+SEED = Bounded(int, 0, 2**32 - 1)
+#: A sample rate [Hz]: piezo logs and controllers run from below 1 Hz to a few MHz.
+SAMPLE_RATE = Bounded(float, 0.0, 1e7, low_open=True, unit="Hz")
+#: A controller sample period [s]: 1 µs (1 MHz) to 0.1 s (10 Hz).
+SAMPLE_PERIOD = Bounded(float, 1e-6, 0.1, unit="s")
+#: A duration [s] of a generated signal (its sample count is checked with the rate:
+#: :func:`piezoid.checks.check_samples`).
+DURATION = Bounded(float, 0.0, low_open=True, unit="s")
+#: An RMS sensor noise [µm].
+NOISE_RMS = Bounded(float, 0.0, unit="um")
+#: A strictly positive length [µm] (bands, tolerances).
+POSITIVE_UM = Bounded(float, 0.0, low_open=True, unit="um")
+#: Gaussian smoothing σ [samples] (its kernel is 8 σ + 1 samples long).
+SMOOTH_SAMPLES = Bounded(float, 0.0, 1e5, unit="samples")
+#: A reference period [s] (rc); its length in samples is checked against the sample period.
+PERIOD_S = Bounded(float, 0.0, low_open=True, unit="s")
+#: A stepped-sine log grid size.
+GRID_SIZE = Bounded(int, 2, 100_000)
+
+
+def seed_option(help_text: str) -> Callable[[F], F]:
+    """``--seed`` (0 .. 2^32 - 1, default 0) with a command's own help text."""
+    return click.option("--seed", type=SEED, default=0, show_default=True, help=help_text)
+
+
 def log_options(f: F) -> F:
     """Column and sampling options of every command that reads a log."""
     opts = [
@@ -24,7 +107,9 @@ def log_options(f: F) -> F:
             "--output-col",
             help="Output (displacement) column; comma-separated for channels (default: auto).",
         ),
-        click.option("--fs", type=float, help="Sample rate [Hz] when the log has no time column."),
+        click.option(
+            "--fs", type=SAMPLE_RATE, help="Sample rate [Hz] when the log has no time column."
+        ),
         click.option(
             "--channel",
             help="Channel of a multi-channel log (e.g. PEA2), or all where a command supports it.",

@@ -8,7 +8,17 @@ from typing import Any
 
 import click
 
-from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.options import (
+    DURATION,
+    GRID_SIZE,
+    SAMPLE_RATE,
+    SEED,
+    check_outputs,
+    echo_json,
+    json_option,
+    note,
+    output_option,
+)
 from piezoid.registry import EXCITATIONS as SIGNALS
 
 
@@ -97,7 +107,12 @@ def signal_options(default_signal: str | None) -> Any:
                 "Process. 2019), or --n log-spaced in --band.",
             ),
             click.option(
-                "--n", "n_freqs", type=int, default=40, show_default=True, help="Grid size (log)."
+                "--n",
+                "n_freqs",
+                type=GRID_SIZE,
+                default=40,
+                show_default=True,
+                help="Grid size (log).",
             ),
             click.option(
                 "--dense",
@@ -106,13 +121,17 @@ def signal_options(default_signal: str | None) -> Any:
             ),
             click.option(
                 "--duration",
-                type=float,
+                type=DURATION,
                 default=2.0,
                 show_default=True,
                 help="Duration [s] (not stepped).",
             ),
             click.option(
-                "--fs", type=float, default=5000.0, show_default=True, help="Sample rate [Hz]."
+                "--fs",
+                type=SAMPLE_RATE,
+                default=5000.0,
+                show_default=True,
+                help="Sample rate [Hz].",
             ),
             click.option(
                 "--low", type=float, help="Lowest drive [V] (default: amplifier minimum)."
@@ -135,7 +154,7 @@ def signal_options(default_signal: str | None) -> Any:
             ),
             click.option(
                 "--seed",
-                type=int,
+                type=SEED,
                 default=0,
                 show_default=True,
                 help="Seed of the noise signal (in simulate also of the sensor noise).",
@@ -168,6 +187,15 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
         dense=_dense(opts["dense"]),
     )
     levels = _floats(opts["levels"], "--levels")
+    from piezoid.checks import check_samples
+    from piezoid.signals import signal_samples
+
+    fs = float(opts["fs"])
+    if name == "stepped-sine":
+        what = f"a stepped sine over {len(freqs)} frequencies at {fs:g} Hz"
+    else:
+        what = f"--duration {float(opts['duration']):g} s at {fs:g} Hz"
+    check_samples(signal_samples(name, fs, float(opts["duration"]), freqs), what)
     return SignalSpec(
         name=name,
         fs_hz=float(opts["fs"]),

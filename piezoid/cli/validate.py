@@ -7,7 +7,17 @@ from typing import Any
 
 import click
 
-from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.options import (
+    NOISE_RMS,
+    POSITIVE_UM,
+    SAMPLE_PERIOD,
+    check_outputs,
+    echo_json,
+    json_option,
+    note,
+    output_option,
+    seed_option,
+)
 
 
 @click.command("validate")
@@ -54,12 +64,12 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
     help="Extra reference CSV (um).",
 )
 @click.option(
-    "--noise", type=float, default=0.015, show_default=True, help="Sensor noise RMS [um]."
+    "--noise", type=NOISE_RMS, default=0.015, show_default=True, help="Sensor noise RMS [um]."
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Sensor-noise seed.")
+@seed_option("Sensor-noise seed.")
 @click.option(
     "--feedback-ts",
-    type=float,
+    type=SAMPLE_PERIOD,
     help="Slower feedback period [s] of the multirate comparison (default 5 x the plant's Ts).",
 )
 @click.option(
@@ -69,7 +79,7 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
 )
 @click.option(
     "--settle-band",
-    type=float,
+    type=POSITIVE_UM,
     default=0.025,
     show_default=True,
     help="Settling band [um] of the point-to-point moves (default: 25 nm sensor resolution).",

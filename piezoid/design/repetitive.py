@@ -26,6 +26,7 @@ import functools
 
 import numpy as np
 
+from piezoid.checks import check_rc_period
 from piezoid.design.common import Design
 from piezoid.errors import ParameterError
 
@@ -140,7 +141,7 @@ def design_rc(
         raise ParameterError(f"alpha must lie in (0, 1), got {alpha}")
     if not (0 < k_r < 2):
         raise ParameterError(f"kR must lie in (0, 2), got {k_r}")
-    n = round(period_s / ts)
+    n = check_rc_period(period_s, ts, "reference period")
     if n < 4:
         raise ParameterError(f"reference period {period_s} s is only {n} samples at Ts = {ts} s")
     if abs(n * ts - period_s) > 1e-6 * period_s:
