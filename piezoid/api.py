@@ -491,8 +491,9 @@ def fit_plant(
     delay : {"none", "auto"} or float
         Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
     allow_fast_poles : bool
-        Keep poles above ten times the highest fitted frequency (``--allow-fast-poles``);
-        without it such a fit raises :class:`~piezoid.errors.FitError`. A fit with fewer
+        Keep poles above ten times the highest fitted frequency (``--allow-fast-poles``;
+        ``accept_poor_fit`` keeps them too); without it such a fit raises
+        :class:`~piezoid.errors.FitError`. A fit with fewer
         independent frequency points than parameters always raises
         :class:`~piezoid.plant.support.TooFewPointsError`.
     bootstrap : int
@@ -692,7 +693,9 @@ def _fit_one_plant(
         "tol": o["tol"],
         "allow_unstable": o["allow_unstable"],
         "delay": o["delay"],
-        "allow_fast_poles": o["allow_fast_poles"],
+        # fast poles are judged below, after the poor-fit check (a fit that explains
+        # nothing says so first); the bootstrap refits keep theirs like the fit
+        "allow_fast_poles": True,
     }
     pf = _fit(frf, o["nb"], o["na"], full=full, **fit_opts)
     poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
@@ -700,6 +703,12 @@ def _fit_one_plant(
         raise PoorFitError(
             f"{label}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
         )
+    if not (o["allow_fast_poles"] or o["accept_poor_fit"]):
+        from piezoid.plant.support import fast_pole_problem
+
+        fast = fast_pole_problem(pf.fit.den, float(frf.freq_hz.max()))
+        if fast:
+            raise FitError(fast)
     uncertainty = None
     if o["bootstrap"]:
         from piezoid.plant.bootstrap import bootstrap_plant

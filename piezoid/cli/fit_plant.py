@@ -72,7 +72,7 @@ from piezoid.cli.options import (
     "--allow-fast-poles",
     is_flag=True,
     help="Keep a model with poles above 10 x the highest measured frequency (the data do "
-    "not determine them; refused without this flag).",
+    "not determine them; refused without this flag or --accept-poor-fit).",
 )
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")

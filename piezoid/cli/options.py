@@ -73,8 +73,9 @@ class Bounded(click.ParamType):
 SEED = Bounded(int, 0, 2**32 - 1)
 #: A sample rate [Hz]: piezo logs and controllers run from below 1 Hz to a few MHz.
 SAMPLE_RATE = Bounded(float, 0.0, 1e7, low_open=True, unit="Hz")
-#: A controller sample period [s]: 1 µs (1 MHz) to 0.1 s (10 Hz).
-SAMPLE_PERIOD = Bounded(float, 1e-6, 0.1, unit="s")
+#: A controller sample period [s]: 1 µs (1 MHz) to 20 ms (50 Hz; the PID tuning
+#: simulation has too few samples per step beyond it).
+SAMPLE_PERIOD = Bounded(float, 1e-6, 0.02, unit="s")
 #: A duration [s] of a generated signal (its sample count is checked with the rate:
 #: :func:`piezoid.checks.check_samples`).
 DURATION = Bounded(float, 0.0, low_open=True, unit="s")

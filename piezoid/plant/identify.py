@@ -216,7 +216,7 @@ def fit_plant(
     if fast:
         if not allow_fast_poles:
             raise FitError(fast)
-        warnings.append(fast.split(" (")[0] + " (kept: --allow-fast-poles)")
+        warnings.append(fast.split(" (")[0] + " (kept on request)")
     warnings.extend(resolution_warnings(frf.freq_hz, fit.den))
     reduced: dict[str, dict[str, Any]] = {}
     poles = np.roots(fit.den)

@@ -22,12 +22,14 @@ from click.testing import CliRunner
 
 from piezoid.cli.main import cli
 
+REPO = Path(__file__).resolve().parents[2]
+
 # --------------------------------------------------------------------------- fixtures
 
 
-def _frf_csv(path: Path, pole: float) -> None:
+def _frf_csv(path: Path, pole: float, f: np.ndarray | None = None) -> None:
     """FRF of 3e9 / ((s + pole)(s^2 + 600 s + 6000^2)), 1 Hz - 2 kHz: not the sample stage."""
-    f = np.logspace(0, 3.3, 60)
+    f = np.logspace(0, 3.3, 60) if f is None else f
     s = 2j * np.pi * f
     h = 3e9 / ((s + pole) * (s**2 + 2 * 0.05 * 6000 * s + 6000**2))
     np.savetxt(path, np.c_[f, h.real, h.imag], delimiter=",", header="freq_hz,re,im", comments="")
@@ -74,8 +76,27 @@ def base(tmp_path_factory) -> Path:
     _log(d / "bigy_m.csv", u0, y0 * 0 + 2000.0 + np.arange(y0.size) % 3, 2000.0, "t,u [V],y [m]")
     _log(d / "hugeu.csv", u0 * 1e300, y0, 2000.0)
     (d / "ref.csv").write_text("t,ref\n" + "".join(f"{k / 1000},{5 + k % 7}\n" for k in range(200)))
+    _frf_csv(d / "frf3.csv", 800.0, np.array([50.0, 400.0, 1500.0]))  # 3 points, 6 parameters
+    run("design-controller", d / "p.json", "--method", "rc", "--ts", "2e-4", "-o", d / "c_rc.json")
     _edited_artifacts(d)
+    _odd_json(d)
     return d
+
+
+def _odd_json(d: Path) -> None:
+    """Artifacts whose JSON is legal but not an artifact piezoid can trust."""
+    text = (d / "p.json").read_text()
+    doc = json.loads(text)
+    (d / "j_kind_list.json").write_text(json.dumps({**doc, "piezoid": ["plant-model"]}))
+    (d / "j_bigint.json").write_text(text.replace('"schema": 1', '"schema": 1' + "0" * 5000, 1))
+    (d / "j_deep.json").write_text(text.rstrip()[:-1] + ', "x": ' + "[" * 100_000 + "]" * 100_000
+                                   + "}")  # fmt: skip
+    (d / "j_dup.json").write_text(text.replace('"schema": 1', '"schema": 1, "schema": 2', 1))
+    rc = json.loads((d / "c_rc.json").read_text())
+    _edit(d / "c_rc.json", d / "j_rc_n.json", lambda c: c["gains"].update(N=1e300))
+    _edit(d / "c_rc.json", d / "j_rc_q.json", lambda c: c["gains"].update(q_order=10**9))
+    assert rc["gains"]["q_order"] == 4  # the fixture is the design, not an edited copy
+    _edit(d / "p.json", d / "j_delay.json", lambda c: c["tf"].update(delay_s=1e6))
 
 
 def _edit(src: Path, dst: Path, change) -> None:
@@ -406,6 +427,168 @@ CATALOGUE: list[dict] = [
         "exit": 2,
         "first": P + r"--operators must be > 0, got 0",
     },
+    # 6b. option ranges: checked while the command line is parsed, before any file is read
+    *[
+        {
+            "id": f"seed-negative-{argv.split()[0]}",
+            "argv": argv + " --seed -1",
+            "exit": 2,
+            "first": P + r"--seed must be >= 0 and <= 4294967295, got -1",
+        }
+        for argv in (
+            "simulate -o q.csv",
+            "excitation -o q.csv",
+            "fit-hysteresis h.csv -o q.json",
+            "compare-hysteresis h.csv",
+            "fit-plant frf.csv -o q.json",
+            "compensate m.json ref.csv -o q.csv",
+            "validate --plant p.json --controller c.json -o q.html",
+        )
+    ],
+    {
+        "id": "ts-10-seconds",
+        "argv": "design-controller p.json --ts 10 -o q.json",
+        "exit": 2,
+        "first": P + r"--ts must be >= 1e-06 and <= 0\.02 s, got 10",
+    },
+    {
+        "id": "ts-1e-12",
+        "argv": "design-controller p.json --ts 1e-12 -o q.json",
+        "exit": 2,
+        "first": P + r"--ts must be >= 1e-06 and <= 0\.02 s, got 1e-12",
+    },
+    {
+        "id": "rc-period-1e6",
+        "argv": "design-controller p.json --method rc --ts 2e-4 --period 1e6 -o q.json",
+        "exit": 2,
+        "first": P + r"--period 1e\+06 s at Ts 0\.0002 s is N = 5e\+09 samples of "
+        r"repetitive-control memory; at most 1e\+06 .*",
+    },
+    {
+        "id": "simulate-duration-1e7",
+        "argv": "simulate --duration 1e7 -o q.csv",
+        "exit": 2,
+        "first": P + r"--duration 1e\+07 s at 5000 Hz is 5e\+10 samples, 400 GB as float64; "
+        r"piezoid holds at most 5e\+07 samples \(400 MB\) in one signal",
+    },
+    {
+        "id": "simulate-fs-1e12",
+        "argv": "simulate --fs 1e12 -o q.csv",
+        "exit": 2,
+        "first": P + r"--fs must be > 0 and <= 1e\+07 Hz, got 1e12",
+    },
+    {
+        "id": "stepped-sine-100000-frequencies",
+        "argv": "simulate --signal stepped-sine --n 100000 -o q.csv",
+        "exit": 2,
+        "first": P + r"a stepped sine over 100000 frequencies at 5000 Hz is 5\.82e\+08 samples, "
+        r"4\.66 GB as float64; .*",
+    },
+    {
+        "id": "excitation-duration-huge",
+        "argv": "excitation --signal noise --duration 1e5 --fs 2000 -o q.csv",
+        "exit": 2,
+        "first": P + r"--duration 100000 s at 2000 Hz is 2e\+08 samples, 1\.6 GB as float64; .*",
+    },
+    {
+        "id": "smooth-1e9",
+        "argv": "fit-hysteresis h.csv --model rdpi --smooth 1e9 -o q.json",
+        "exit": 2,
+        "first": P + r"--smooth must be >= 0 and <= 100000 samples, got 1e9",
+    },
+    {
+        "id": "validate-noise-negative",
+        "argv": "validate --plant p.json --controller c.json --noise -1 -o q.html",
+        "exit": 2,
+        "first": P + r"--noise must be >= 0 um, got -1",
+    },
+    {
+        "id": "validate-noise-nan",
+        "argv": "validate --plant p.json --controller c.json --noise nan -o q.html",
+        "exit": 2,
+        "first": P + r"--noise must be >= 0 um, got nan",
+    },
+    {
+        "id": "validate-settle-band-negative",
+        "argv": "validate --plant p.json --controller c.json --settle-band -1 -o q.html",
+        "exit": 2,
+        "first": P + r"--settle-band must be > 0 um, got -1",
+    },
+    # 6c. few-point FRFs: a fit needs as many independent frequencies as parameters, and
+    # no pole far above the highest measured one
+    {
+        "id": "fit-plant-3-point-frf",
+        "argv": "fit-plant frf3.csv -o q.json",
+        "exit": 2,
+        "first": P + r"3 independent frequency points \(50-1500 Hz\) for 6 parameters "
+        r"\(nb=2, na=3\): the fit would only interpolate them; .*",
+    },
+    {
+        "id": "fit-plant-sine-1hz-3-points",
+        "argv": f"fit-plant {REPO}/datasets/stack-a/sine_1hz.csv -o q.json",
+        "exit": 2,
+        "first": P + r"3 independent frequency points \(2-6 Hz\) for 6 parameters .*",
+    },
+    {
+        "id": "fit-plant-minor-loops-fast-pole",
+        "argv": f"fit-plant {REPO}/datasets/stack-a/minor_loops.csv -o q.json",
+        "exit": 1,
+        "first": P + r"fitted pole at 3\.8\de\+23 Hz, above 10 x the highest measured frequency "
+        r"5\.333 Hz: the data do not determine it .*pass --allow-fast-poles\)",
+    },
+    {
+        "id": "fit-plant-delay-auto-needs-one-more-point",
+        "argv": "fit-plant frf3.csv --nb 0 --na 2 --delay auto -o q.json",
+        "exit": 2,
+        "first": P + r"3 independent frequency points \(50-1500 Hz\) for 4 parameters "
+        r"\(nb=0, na=2 and a fitted delay\).*",
+    },
+    # 6d. odd JSON and artifact fields out of range: refused naming the key or field, exit 2
+    {
+        "id": "json-kind-is-a-list",
+        "argv": "info j_kind_list.json",
+        "exit": 2,
+        "first": P + r"j_kind_list\.json: field 'piezoid' must be a kind string "
+        r"\(hysteresis-model, plant-model, controller, report\), got list",
+    },
+    {
+        "id": "json-5000-digit-integer",
+        "argv": "design-controller j_bigint.json --ts 2e-4 -o q.json",
+        "exit": 2,
+        "first": P + r"j_bigint\.json: an integer of 5001 digits \(more than 30: .*",
+    },
+    {
+        "id": "json-100000-deep",
+        "argv": "info j_deep.json",
+        "exit": 2,
+        "first": P + r"j_deep\.json: nested deeper than 100 levels",
+    },
+    {
+        "id": "json-duplicate-key",
+        "argv": "info j_dup.json",
+        "exit": 2,
+        "first": P + r"j_dup\.json: duplicate key 'schema' in one object",
+    },
+    {
+        "id": "rc-gain-n-1e300",
+        "argv": "validate --plant p.json --controller j_rc_n.json -o q.html",
+        "exit": 2,
+        "first": P + r"j_rc_n\.json: gains\.N \(rc controller\) must be an integer 4\.\.1e\+06, "
+        r"got 1e\+300",
+    },
+    {
+        "id": "rc-q-order-1e9",
+        "argv": "export-c j_rc_q.json -o q.c",
+        "exit": 2,
+        "first": P + r"j_rc_q\.json: gains\.q_order \(rc controller\) must be an integer 0\.\.64, "
+        r"got 1000000000",
+    },
+    {
+        "id": "plant-delay-1e6",
+        "argv": "validate --plant j_delay.json --controller c.json -o q.html",
+        "exit": 2,
+        "first": P + r"j_delay\.json: tf\.delay_s must be a dead time of 0\.\.1 s, got 1000000\.0",
+    },
     # 7. numbers beyond physical sense
     {
         "id": "drive-beyond-1e6-volt",
@@ -492,7 +675,11 @@ def test_accept_poor_fit_writes_the_reason(workdir, argv, reason):
 
 
 def test_good_fits_have_no_poor_fit_warning(base):
-    assert json.loads((base / "p.json").read_text())["warnings"] == []
+    # the fixture's 955 Hz resonance (zeta 0.05) falls between its 60 log-spaced points:
+    # that is said (it is under-resolved), but it is no poor-fit warning
+    warnings = json.loads((base / "p.json").read_text())["warnings"]
+    assert [w for w in warnings if "under-resolved" not in w] == []
+    assert len(warnings) == 1 and "1 measured point in its half-power band" in warnings[0]
     assert json.loads((base / "m.json").read_text())["warnings"] == []
 
 

@@ -147,8 +147,7 @@ def test_failing_channel_does_not_hide_the_others(tmp_path):
     log = tmp_path / "two.csv"
     log.write_text("\n".join(rows) + "\n")
     # PEA1's FIR response is not a low-order continuous plant (relative error ~0.7): this
-    # test is about channel isolation, so the poor fit is accepted (and its pole near
-    # 5e10 Hz, far above the 500 Hz Nyquist frequency, kept)
+    # test is about channel isolation, so the poor fit is accepted
     r = run(
         "fit-plant",
         log,
@@ -157,7 +156,6 @@ def test_failing_channel_does_not_hide_the_others(tmp_path):
         "--method",
         "broadband",
         "--accept-poor-fit",
-        "--allow-fast-poles",
         "-o",
         tmp_path / "p.json",
     )
