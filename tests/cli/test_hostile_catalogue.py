@@ -97,6 +97,9 @@ def _odd_json(d: Path) -> None:
     _edit(d / "c_rc.json", d / "j_rc_q.json", lambda c: c["gains"].update(q_order=10**9))
     assert rc["gains"]["q_order"] == 4  # the fixture is the design, not an edited copy
     _edit(d / "p.json", d / "j_delay.json", lambda c: c["tf"].update(delay_s=1e6))
+    # a plant with the sample period of the log it would come from, and a PID gone mad
+    _edit(d / "p.json", d / "p_dt.json", lambda c: c["provenance"].update(dt_s=2e-4))
+    _edit(d / "c.json", d / "c_kp_huge.json", lambda c: c["gains"].update(kp=1e300))
 
 
 def _edit(src: Path, dst: Path, change) -> None:
@@ -652,6 +655,71 @@ def test_hostile_run(case, workdir):
     assert "Warning" not in r.stderr  # no raw numpy/scipy warning class names
     # nothing written, nothing changed, not even with --overwrite
     assert _hashes(workdir) == before
+
+
+# --------------------------------------------------------------------------- empty validations
+
+#: Validations that run but mean nothing: exit 3, the report written with its reason.
+VERDICTS: list[dict] = [
+    {
+        "id": "validate-without-controller",
+        "argv": "validate --plant p_dt.json -o v.html",
+        "exit": 3,
+        "first": P + r"acceptance criteria failed: controller given: FAIL \(no feedback "
+        r"controller: nothing closed a loop to validate; .*",
+    },
+    {
+        "id": "validate-kp-1e300",
+        "argv": "validate --plant p_dt.json --controller c_kp_huge.json -o v.html",
+        "exit": 3,
+        "first": P + r"acceptance criteria failed: tracking error below the reference's RMS about "
+        r"its mean: FAIL \(step: best 'pid' RMSE [\d.]+ um >= [\d.]+ um; .*",
+    },
+    {
+        "id": "validate-noise-1e9",
+        "argv": "validate --plant p_dt.json --controller c.json --noise 1e9 -o v.html",
+        "exit": 3,
+        "first": P + r"acceptance criteria failed: (tracking error below the reference's RMS "
+        r"about its mean|every loop bounded): FAIL .*",
+    },
+]
+
+
+@pytest.mark.parametrize("case", VERDICTS, ids=[c["id"] for c in VERDICTS])
+def test_empty_validation_fails_with_its_reason(case, workdir):
+    before = _hashes(workdir)
+    r = CliRunner().invoke(cli, _argv(case))
+    assert r.exit_code == case["exit"], r.output
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("piezoid: error: ")]
+    assert errors and re.fullmatch(case["first"], errors[0]), r.stderr
+    assert "Traceback" not in r.output and "internal error" not in r.output
+    s = json.loads((workdir / "v.json").read_text())["summary"]
+    assert s["pass"] is False and any("FAIL" in c for c in s["criteria"])
+    # never "none (no loop was bounded)" beside "every loop bounded: yes"
+    best = next(v for k, v in s["items"].items() if k.startswith("best configuration"))
+    assert not (str(best).startswith("none") and s["items"]["every loop bounded"] is True)
+    html = (workdir / "v.html").read_text()
+    assert "acceptance: FAIL" in html
+    after = _hashes(workdir)
+    assert {k: v for k, v in after.items() if k not in ("v.html", "v.json")} == before
+
+
+def test_coarse_grid_warns_of_the_under_resolved_resonance(workdir):
+    """50 log points over 5-1500 Hz: stack-a's 207 Hz resonance gets a warning with its count."""
+    r = CliRunner().invoke(cli, ["simulate", "--signal", "stepped-sine", "--grid", "log",
+                                 "--band", "5:1500", "--n", "50", "--low", "60", "--high", "90",
+                                 "-o", "coarse.csv"])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(cli, ["fit-plant", "coarse.csv", "-o", "coarse.json"])
+    assert r.exit_code == 0, r.output
+    first = r.stderr.splitlines()[0]
+    assert re.fullmatch(
+        r"note: resonance at 20\d\.\d Hz \(zeta 0\.0\d+\) is under-resolved: [01] measured "
+        r"points? in its half-power band .* \(at least 3 needed\); .*",
+        first,
+    ), first
+    doc = json.loads((workdir / "coarse.json").read_text())
+    assert any("under-resolved" in w for w in doc["warnings"])
 
 
 # --------------------------------------------------------------------------- accepted poor fits
