@@ -100,8 +100,6 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
 
     check_range_order(opts["vmin"], opts["vmax"], "--vmin", "--vmax")
     check_positive(opts["wb"], "--wb")
-    check_positive(opts["ts"], "--ts")
-    check_positive(opts["period"], "--period")
     from piezoid.api import design_controller_all, label_plants
 
     several = len(plant_paths) > 1

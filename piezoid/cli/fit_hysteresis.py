@@ -166,7 +166,6 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         check_positive(opts[key], name)
     for key, name in (("delays", "--delays"), ("hidden", "--hidden"), ("epochs", "--epochs")):
         check_positive(opts[key], name)
-    check_positive(opts["smooth"], "--smooth", allow_zero=True)
     inputs = [log_path, *opts["validate_paths"]]
     if not all_channels:
         check_outputs(
