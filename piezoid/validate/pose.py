@@ -123,14 +123,22 @@ def pose_report_document(
     checks, passed = acceptance(criteria, bm, POSE_METRICS, f"'{best}' on the pose trajectory")
     loops = [m for v in vals for runs in v.runs.values() for m in runs.values()]
     bounded = bool(loops) and all(m.get("bounded") for m in loops)
-    for v in vals:
-        passed, checks = loop_verdict(
-            passed,
-            checks,
-            v.runs,
-            v.reference_rms,
-            n_controllers=sum(c["method"] != "fhan" for cs in controllers for c in cs),
-        )
+    # one verdict over every actuator's runs (one FAIL line per condition, not per actuator)
+    runs = {
+        f"{n} {ref}": cfgs for n, v in zip(names, vals, strict=True) for ref, cfgs in v.runs.items()
+    }
+    sizes = {
+        f"{n} {ref}": rms
+        for n, v in zip(names, vals, strict=True)
+        for ref, rms in v.reference_rms.items()
+    }
+    passed, checks = loop_verdict(
+        passed,
+        checks,
+        runs,
+        sizes,
+        n_controllers=sum(c["method"] != "fhan" for cs in controllers for c in cs),
+    )
     items = {
         "actuators": ", ".join(names),
         "controllers": ", ".join(sorted({c["method"] for cs in controllers for c in cs})),
