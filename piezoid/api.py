@@ -479,6 +479,7 @@ def fit_plant(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -505,6 +506,12 @@ def fit_plant(
         As the ``fit-plant`` options.
     delay : {"none", "auto"} or float
         Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
+    allow_fast_poles : bool
+        Keep poles above ten times the highest fitted frequency (``--allow-fast-poles``;
+        ``accept_poor_fit`` keeps them too); without it such a fit raises
+        :class:`~piezoid.errors.FitError`. A fit with fewer
+        independent frequency points than parameters always raises
+        :class:`~piezoid.plant.support.TooFewPointsError`.
     bootstrap : int
         Replicates of the FRF residual bootstrap (0: none; ``--bootstrap``), stored in
         the artifact's ``uncertainty``.
@@ -537,6 +544,7 @@ def fit_plant(
         tol=tol,
         allow_unstable=allow_unstable,
         delay=delay,
+        allow_fast_poles=allow_fast_poles,
         bootstrap=bootstrap,
         level=level,
         seed=seed,
@@ -577,6 +585,7 @@ def fit_plant_all(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -627,6 +636,7 @@ def fit_plant_all(
         "allow_unstable": allow_unstable,
         "delay": parse_delay(delay),
         "delay_text": str(delay),
+        "allow_fast_poles": allow_fast_poles,
         "bootstrap": bootstrap,
         "level": level,
         "seed": seed,
@@ -699,6 +709,9 @@ def _fit_one_plant(
         "tol": o["tol"],
         "allow_unstable": o["allow_unstable"],
         "delay": o["delay"],
+        # fast poles are judged below, after the poor-fit check (a fit that explains
+        # nothing says so first); the bootstrap refits keep theirs like the fit
+        "allow_fast_poles": True,
     }
     pf = _fit(frf, o["nb"], o["na"], full=full, **fit_opts)
     poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
@@ -706,6 +719,12 @@ def _fit_one_plant(
         raise PoorFitError(
             f"{label}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
         )
+    if not (o["allow_fast_poles"] or o["accept_poor_fit"]):
+        from piezoid.plant.support import fast_pole_problem
+
+        fast = fast_pole_problem(pf.fit.den, float(frf.freq_hz.max()))
+        if fast:
+            raise FitError(fast)
     uncertainty = None
     if o["bootstrap"]:
         from piezoid.plant.bootstrap import bootstrap_plant

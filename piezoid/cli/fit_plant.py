@@ -23,6 +23,7 @@ from piezoid.cli.options import (
     output_option,
     parse_range,
     read_log_from_options,
+    seed_option,
 )
 from piezoid.cli.progress import progress_option
 
@@ -70,6 +71,12 @@ from piezoid.cli.progress import progress_option
     help="Settling time dropped at the start of each stepped-sine segment [periods].",
 )
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
+@click.option(
+    "--allow-fast-poles",
+    is_flag=True,
+    help="Keep a model with poles above 10 x the highest measured frequency (the data do "
+    "not determine them; refused without this flag or --accept-poor-fit).",
+)
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
 @click.option("--plot", type=click.Path(dir_okay=False), help="Write a Bode plot (PNG).")
 @click.option(
@@ -88,7 +95,7 @@ from piezoid.cli.progress import progress_option
     "neighbouring bins for broadband H1), intervals in the artifact's uncertainty.",
 )
 @level_option
-@click.option("--seed", type=int, default=0, show_default=True, help="Bootstrap seed.")
+@seed_option("Bootstrap seed.")
 @log_options
 @jobs_option
 @output_option()
@@ -162,6 +169,7 @@ def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
         max_iter=opts["max_iter"],
         tol=opts["tol"],
         allow_unstable=opts["allow_unstable"],
+        allow_fast_poles=opts["allow_fast_poles"],
         delay=opts["delay"],
         bootstrap=opts["bootstrap"],
         level=opts["level"],
