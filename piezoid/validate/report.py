@@ -257,7 +257,10 @@ def run_validation(
         skip = score_start(rname, r.size, ts)
         if rname.startswith("step"):
             skip = step_start(r)  # the move, not the settling from rest onto r[0]
-        ref_rms[rname] = float(np.std(r[skip:]))
+        # the reference's own size, which a loop must track better than: its RMS about its
+        # mean over the scored window; a step is scored from its move, where the reference
+        # already sits (nearly) at its final value, so its size is taken with its start
+        ref_rms[rname] = float(np.std(r if rname.startswith("step") else r[skip:]))
         base = None
         if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range,

@@ -212,6 +212,8 @@ def test_pose_validation_simulates_each_plants_dead_time(work, tmp_path):
         assert r.exit_code == 0, r.output
         rep = load_artifact(tmp_path / f"r{tau}.json", "report")
         rmse[tau] = rep["pose"]["pavpf + feedforward"]["dz_rmse_um"]
-    # 300 us of dead time (1.5 samples at 5 kHz) in a PAVPF loop worsens tracking visibly
-    # (measured 0.083 -> 0.116 um dz RMSE); without it the two runs are identical
-    assert rmse[300e-6] > 1.2 * rmse[0.0], rmse
+    # the runs are deterministic (same seed): a dropped dead time gives the same RMSE to
+    # every digit. Since the validation starts each run settled at the reference's start
+    # (piezoid.validate.approach) 300 us move this pose's dz RMSE by a few % (0.0631 ->
+    # 0.0602 um); before, most of the 0.083 -> 0.116 um was the start-up jump ringing
+    assert rmse[300e-6] != pytest.approx(rmse[0.0], rel=1e-3), rmse
