@@ -9,6 +9,7 @@ from typing import Any
 import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.progress import progress_option
 from piezoid.registry import EXCITATIONS as SIGNALS
 
 
@@ -210,6 +211,7 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
 @click.option("--describe", is_flag=True, help="Print the stage description (JSON) and exit.")
 @output_option(required=False)
 @json_option
+@progress_option
 @click.pass_context
 def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     """Run an excitation or a drive file through a virtual stage and write the log as CSV.
@@ -220,7 +222,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     it. A drive made by `piezoid excitation` gives the same log, sample for sample, as
     the same --signal options here.
     """
-    from piezoid import api
+    from piezoid import api, progress
     from piezoid.stage import load_stage
 
     stage = load_stage(str(opts["stage"]))
@@ -242,6 +244,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     spec = None
     if opts["drive"] is None:
         spec = signal_spec(opts, stage.v_min, stage.v_max)
+    progress.stage(f"simulating stage {stage.name}")
     made = api.simulate(
         stage,
         signal=spec,
@@ -251,6 +254,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
         seed=int(opts["seed"]),
         command=f"piezoid simulate {_recipe(ctx)}",
     )
+    progress.stage(f"writing {out}")
     made.save(str(out))
     for w in made.warnings:
         note(ctx, f"warning: {w}")
@@ -272,7 +276,7 @@ def _given(ctx: click.Context, name: str) -> bool:
 
 def _recipe(ctx: click.Context) -> str:
     """The options that shaped the data, in a fixed order (no output path)."""
-    skip = {"output", "overwrite", "as_json", "describe"}
+    skip = {"output", "overwrite", "as_json", "describe", "progress"}
     parts = []
     for p in ctx.command.params:
         if p.name in skip or not isinstance(p, click.Option):
