@@ -118,13 +118,15 @@ def hysteresis_tables(hysteresis_docs: list[dict[str, Any]]) -> list[dict[str, A
         unit = "µm" if unit == "um" else unit
         what = "voltage → displacement" if d["direction"] == "forward" else "displacement → voltage"
         tr = d["metrics"]["train"]
+        # an analytic inverse (HysteresisFit.inverse()) was not evaluated on data: its
+        # train metrics are empty, shown as "–" rather than failing the report
         rows = [
             [
-                d["provenance"].get("file", ""),
+                d.get("provenance", {}).get("file", ""),
                 "train",
-                tr["rmse"],
-                tr["max_error"],
-                tr["rmse_pct"],
+                tr.get("rmse"),
+                tr.get("max_error"),
+                tr.get("rmse_pct"),
             ]
         ]
         for v in d["metrics"]["validation"]:
