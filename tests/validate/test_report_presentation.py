@@ -122,3 +122,15 @@ def test_figures_have_captions_and_the_page_has_a_print_stylesheet():
     assert "<figcaption><b>Hysteresis, figure 1.</b> What a shows.</figcaption>" in text
     assert "@media print" in text and "<script" not in text
     assert "<p class='headline'>Best on x: y.</p>" in text
+
+
+def test_an_analytic_inverse_without_train_metrics_shows_dashes():
+    doc = {
+        "model": "pi",
+        "direction": "inverse",
+        "provenance": {},
+        "metrics": {"train": {}, "validation": []},
+    }
+    (table,) = hysteresis_tables([doc])
+    assert table["rows"] == [["", "train", None, None, None]]
+    assert table["headers"][2] == "RMSE [V]"
