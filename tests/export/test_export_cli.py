@@ -52,10 +52,11 @@ def files(tmp_path_factory):
 
 
 def _readme_main() -> str:
-    text = (REPO / "README.md").read_text(encoding="utf-8")
+    # the C export's page (moved from the README into docs/ with issue 27)
+    text = (REPO / "docs" / "export-c.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```c\n(.*?)```", text, flags=re.S)
     mains = [b for b in blocks if "int main(" in b]
-    assert len(mains) == 1, "the README has one C main()"
+    assert len(mains) == 1, "docs/export-c.md has one C main()"
     return mains[0]
 
 
