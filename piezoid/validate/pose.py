@@ -16,6 +16,7 @@ from piezoid.checks import unbounded_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
 from piezoid.validate.report import POSE_METRICS, Validation, acceptance, run_validation
+from piezoid.validate.report_tables import headline_sentence
 
 __all__ = ["default_pose", "pose_errors", "run_pose_validation"]
 
@@ -177,12 +178,20 @@ def pose_report_document(
         "theta_y_max_mrad",
     ]
     pose_rows = [[name] + [pose_metrics[name][k] for k in pose_cols] for name in configs]
+    # only bounded configurations have pose metrics; the piston RMSE ranks them
+    sentence, _ = headline_sentence(
+        {k: {"bounded": True, "rmse": m["dz_rmse_um"]} for k, m in pose_metrics.items()},
+        "the pose trajectory (piston dz)",
+        bool(passed),
+        len(criteria),
+    )
     return {
         "summary": {
             "items": items,
             "pass": bool(passed),
             "criteria": checks,
             "headline_reference": "pose",
+            "headline": sentence,
         },
         "sections": {
             "hysteresis": {

@@ -135,6 +135,21 @@ def test_pipeline_on_ttp(tmp_path):
     assert rep["pose"][best]["dz_rmse_um"] < rep["pose"]["feedforward only"]["dz_rmse_um"]
     html = (tmp_path / "report.html").read_text()
     assert "per pose coordinate" in html and "bode_PEA3.png" in html
+    assert rep["summary"]["headline"].startswith(
+        f"Best on the pose trajectory (piston dz): {best}, RMSE"
+    )
+
+
+@pytest.mark.slow
+def test_pose_report_renders_in_a_browser_at_1280_px(tmp_path):
+    """The three-actuator report in headless Chromium: no overflow, images, no lost values."""
+    from browser import check_page, require_browser
+
+    require_browser()
+    r = run("pipeline", TTP, "-o", tmp_path)
+    assert r.exit_code == 0, r.output
+    check = check_page(tmp_path / "report.html", width=1280)
+    assert check.problems() == [], check.problems()
 
 
 def test_failing_channel_does_not_hide_the_others(tmp_path):
