@@ -311,7 +311,7 @@ def _fit_directions(
     say: Report,
 ) -> list[HysteresisFit]:
     """One channel's fits, one per direction: fit, check, score, bootstrap, artifact."""
-    from piezoid.checks import hysteresis_fit_problems
+    from piezoid.checks import hysteresis_fit_problems, hysteresis_fit_warnings
     from piezoid.errors import PoorFitError
     from piezoid.hysteresis.fitting import evaluate, fit_log
     from piezoid.registry import hysteresis_spec
@@ -332,6 +332,9 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
+        fit_warnings = hysteresis_fit_warnings(fit.train) + list(fit.info.get("warnings", []))
+        for w in fit_warnings:
+            say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
         if held_out:
             progress_stage(f"scoring {o['model']} {direction} on {len(held_out)} held-out logs")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
@@ -364,7 +367,7 @@ def _fit_directions(
             validation,
             o["train_range"],
             uncertainty=uncertainty,
-            warnings=poor,
+            warnings=poor + fit_warnings,
         )
         out.append(
             HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held_out, fit=fit)

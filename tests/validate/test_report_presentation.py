@@ -132,5 +132,5 @@ def test_an_analytic_inverse_without_train_metrics_shows_dashes():
         "metrics": {"train": {}, "validation": []},
     }
     (table,) = hysteresis_tables([doc])
-    assert table["rows"] == [["", "train", None, None, None]]
+    assert table["rows"] == [["", "train (not evaluated)", None, None, None]]
     assert table["headers"][2] == "RMSE [V]"
