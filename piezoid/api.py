@@ -769,6 +769,11 @@ def design_controller(
     max_velocity: float | None = None,
     bootstrap_plant: bool = False,
     report: Report | None = None,
+    min_gain_margin_db: float = 6.0,
+    min_phase_margin_deg: float = 45.0,
+    frf: Any = None,
+    frf_carries: str = "both",
+    allow_low_margins: bool = False,
 ) -> Design:
     """Design a controller on a plant (``piezoid design-controller``).
 
@@ -802,6 +807,16 @@ def design_controller(
         ``bootstrap=N``); the spread goes to the artifact's ``uncertainty``.
     report : callable, optional
         Called with each design warning as it arises (also kept in the artifact).
+    min_gain_margin_db, min_phase_margin_deg : float
+        Acceptance margins [dB, deg] of the sampled loop with the plant's dead time and
+        of the loop on the measured points (``--min-gm``, ``--min-pm``).
+    frf : path or FRF, optional
+        Measured response to check on instead of the plant's own (``--frf``).
+    frf_carries : {"both", "hold", "delay", "none"}
+        What the measured response already carries of the sampled loop (the ZOH, the
+        plant's dead time); the rest is added (``--frf-carries``).
+    allow_low_margins : bool
+        Keep a design short of the margins (``--allow-low-margins``).
 
     Returns
     -------
@@ -823,6 +838,11 @@ def design_controller(
         max_velocity=max_velocity,
         bootstrap_plant=bootstrap_plant,
         report=report,
+        min_gain_margin_db=min_gain_margin_db,
+        min_phase_margin_deg=min_phase_margin_deg,
+        frf=frf,
+        frf_carries=frf_carries,
+        allow_low_margins=allow_low_margins,
     )
     return done[""][method]  # type: ignore[return-value]
 
@@ -866,6 +886,11 @@ def design_controller_all(
     report: Report | None = None,
     outputs: Callable[[str, str], str] | None = None,
     on_channel_error: ChannelError | None = None,
+    min_gain_margin_db: float = 6.0,
+    min_phase_margin_deg: float = 45.0,
+    frf: Any = None,
+    frf_carries: str = "both",
+    allow_low_margins: bool = False,
 ) -> dict[str, dict[str, Design | str]]:
     """Design several methods on several plants (``piezoid design-controller``).
 
@@ -911,6 +936,13 @@ def design_controller_all(
     }
     extra = {"sensor_hz": sensor_hz, "max_accel": max_accel, "max_velocity": max_velocity}
     say = report or (lambda _message: None)
+    from piezoid.design.sampled import MarginCriteria
+
+    checks = {
+        "criteria": MarginCriteria(float(min_gain_margin_db), float(min_phase_margin_deg)),
+        "frf": _frf_points(frf),
+        "frf_carries": frf_carries,
+    }
 
     def work(label: str) -> dict[str, Design | str]:
         pl = typed[label]
@@ -924,7 +956,7 @@ def design_controller_all(
         for m in methods:
             try:
                 out[m] = _design_one(
-                    pl, m, step, design_options, extra, discretisation, bootstrap_plant, say
+                    pl, m, step, design_options, extra, discretisation, bootstrap_plant, say, checks
                 )
             except (FitError, ParameterError) as exc:
                 if len(methods) == 1:
@@ -938,6 +970,17 @@ def design_controller_all(
                     f"{m}: the design is unstable on the full identified plant; "
                     "pass --allow-unstable to keep it"
                 )
+                if len(methods) == 1:
+                    raise FitError(msg)
+                say(f"warning: {msg}")
+                out[m] = msg
+                continue
+            margins = body.get("margins")
+            if margins and not margins["pass"] and not (allow_low_margins or allow_unstable):
+                msg = f"{m}: short of the margins: {'; '.join(margins['shortfalls'])}"
+                if margins.get("feasible"):
+                    msg += f"; {margins['feasible']}: lower --wb"
+                msg += " (--min-gm / --min-pm set the margins; --allow-low-margins keeps it)"
                 if len(methods) == 1:
                     raise FitError(msg)
                 say(f"warning: {msg}")
@@ -962,13 +1005,23 @@ def _design_one(
     discretisation: str,
     bootstrap_plant: bool,
     say: Report,
+    checks: dict[str, Any] | None = None,
 ) -> Design:
     """One method on one plant: gains, discretised blocks, checks, artifact."""
     from piezoid.design.api import controller_artifact, controller_body, design_method
 
     doc = pl.doc
-    design = design_method(doc, method, float(step), **design_options, **extra)
-    body = controller_body(design, doc, float(step), discretisation)
+    checks = checks or {}
+    design = design_method(
+        doc,
+        method,
+        float(step),
+        **design_options,
+        **extra,
+        discretisation=discretisation,
+        **checks,
+    )
+    body = controller_body(design, doc, float(step), discretisation, **checks)
     if bootstrap_plant:
         from piezoid.design.bootstrap import bootstrap_designs
 
@@ -978,6 +1031,17 @@ def _design_one(
     for w in body["warnings"]:
         say(f"warning: {method}: {w}")
     return Design(controller_artifact(body, doc, pl.name, step))
+
+
+def _frf_points(frf: Any) -> Any:
+    """(freq_hz, h) of an FRF file path or an FRF, or None."""
+    if frf is None:
+        return None
+    if isinstance(frf, (str, Path)):
+        from piezoid.plant.frfio import read_frf
+
+        frf = read_frf(frf)
+    return frf.freq_hz, frf.h
 
 
 def _hysteresis_doc(model: Any) -> tuple[dict[str, Any], str]:

@@ -40,7 +40,7 @@ __all__ = [
 #: Newest schema version of each kind that this piezoid reads and writes.
 SCHEMA: dict[str, int] = {
     "hysteresis-model": 1,
-    "plant-model": 1,
+    "plant-model": 2,
     "controller": 1,
     "report": 1,
 }

@@ -382,6 +382,8 @@ def _check_plant(doc: Mapping[str, Any], source: str) -> None:
     if not isinstance(reduced, Mapping):
         raise ArtifactError(f"{source}: reduced must be an object")
     n, d = np.asarray(num), np.asarray(den)
+    # schema 1 plants were reduced on the most lightly damped pair, schema 2 on the dominant
+    rule = "lightest" if doc.get("schema", 1) < 2 else "dominant"
     # the stored reductions are derived from tf: recompute them and compare (rtol 1e-6
     # leaves room for a hand-rounded value but not for a different model)
     for name, f in (
@@ -395,7 +397,7 @@ def _check_plant(doc: Mapping[str, Any], source: str) -> None:
         if "error" in stored:
             continue
         try:
-            fresh = f(n, d)
+            fresh = f(n, d, rule) if name != "first_order" else f(n, d)
         except (FitError, ValueError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
             raise ArtifactError(
                 f"{source}: reduced.{name} is stored, but tf has no {name.replace('_', '-')} "

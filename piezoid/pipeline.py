@@ -199,6 +199,12 @@ def _identify_and_design(
         if body["stable_on_full_plant"] is False:
             warnings.append(f"{label}{m}: unstable on the full plant; left out")
             continue
+        margins = body.get("margins")
+        if margins and not margins["pass"]:
+            warnings.append(
+                f"{label}{m}: short of the margins ({'; '.join(margins['shortfalls'])}); left out"
+            )
+            continue
         cdoc = controller_artifact(body, pdoc, files[f"plant{key}"].name, ts)
         save_artifact(files[f"controller{key}_{m}"], cdoc)
         cdocs.append(cdoc)

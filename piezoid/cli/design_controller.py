@@ -68,6 +68,42 @@ METHODS = tuple(DESIGN_METHODS)
     "--allow-unstable", is_flag=True, help="Write a design that is unstable on the full plant."
 )
 @click.option(
+    "--min-gm",
+    type=float,
+    default=6.0,
+    show_default=True,
+    help="Gain margin [dB] a design must keep on the sampled loop with the plant's delay and "
+    "on the measured points.",
+)
+@click.option(
+    "--min-pm",
+    type=float,
+    default=45.0,
+    show_default=True,
+    help="Phase margin [deg] a design must keep (same loops as --min-gm).",
+)
+@click.option(
+    "--frf",
+    "frf_path",
+    type=click.Path(dir_okay=False),
+    help="Measured FRF (CSV as fit-plant reads) to check the designs on, instead of the "
+    "plant's own.",
+)
+@click.option(
+    "--frf-carries",
+    type=click.Choice(["both", "hold", "delay", "none"]),
+    default="both",
+    show_default=True,
+    help="What the measured FRF already carries of the sampled loop: both (measured through "
+    "the loop's own DAQ), only the ZOH hold, only the plant's dead time, or none; the rest is "
+    "added.",
+)
+@click.option(
+    "--allow-low-margins",
+    is_flag=True,
+    help="Write a design short of --min-gm / --min-pm (the shortfall is in its margins).",
+)
+@click.option(
     "--bootstrap-plant",
     is_flag=True,
     help="Also design on each bootstrap replicate of the plant (fit-plant --bootstrap N) and "
@@ -94,6 +130,13 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     check_positive(opts["wb"], "--wb")
     check_positive(opts["ts"], "--ts")
     check_positive(opts["period"], "--period")
+    import math
+
+    for name in ("min_gm", "min_pm"):
+        if not math.isfinite(opts[name]):
+            raise click.BadParameter(
+                "must be a finite number", param_hint=f"--{name.replace('_', '-')}"
+            )
     from piezoid.api import design_controller_all, label_plants
 
     several = len(plant_paths) > 1
@@ -106,7 +149,7 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
     check_outputs(
         *[p for label in plants for p in outputs_for(label).values()],
         overwrite=opts["overwrite"],
-        inputs=[*plant_paths, opts["hysteresis"]],
+        inputs=[*plant_paths, opts["hysteresis"], opts["frf_path"]],
     )
     done = design_controller_all(
         plants,
@@ -123,6 +166,11 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
         max_accel=opts["max_accel"],
         max_velocity=opts["max_velocity"],
         bootstrap_plant=opts["bootstrap_plant"],
+        min_gain_margin_db=opts["min_gm"],
+        min_phase_margin_deg=opts["min_pm"],
+        frf=opts["frf_path"],
+        frf_carries=opts["frf_carries"],
+        allow_low_margins=opts["allow_low_margins"],
         report=lambda message: note(ctx, message),
         outputs=lambda label, m: outputs_for(label)[m],
         on_channel_error=channel_error,
@@ -169,7 +217,8 @@ def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **op
 def _row(body: dict[str, Any], path: str) -> dict[str, Any]:
     from piezoid.design.prediction import Prediction
 
-    full = Prediction.of(body).full
+    pred = Prediction.of(body)
+    full = pred.full
     return {
         "method": body["method"],
         "output": path,
@@ -178,6 +227,10 @@ def _row(body: dict[str, Any], path: str) -> dict[str, Any]:
         "gain_margin_db": full.get("gain_margin_db"),
         "phase_margin_deg": full.get("phase_margin_deg"),
         "stable_on_full_plant": body["stable_on_full_plant"],
+        "sampled": full.get("sampled"),
+        "measured": pred.measured or None,
+        "margins": body.get("margins"),
+        "notes": body.get("notes", []),
         "simulation": body["simulation"],
         "uncertainty": body.get("uncertainty"),
     }
@@ -206,6 +259,7 @@ def _table(rows: list[dict[str, Any]], ts: float) -> None:
             f"{_fmt(r['gain_margin_db'], '8.3g')} "
             f"{_fmt(r['phase_margin_deg'], '9.3g')} {stable:>7}  {gains}"
         )
+        _margin_lines(r)
         unc = r.get("uncertainty")
         if unc:
             click.echo(
@@ -214,3 +268,35 @@ def _table(rows: list[dict[str, Any]], ts: float) -> None:
             )
             for name, iv in unc["params"].items():
                 click.echo(f"      {name:<22} [{iv['low']:.4g}, {iv['high']:.4g}]")
+
+
+def _margin_lines(r: dict[str, Any]) -> None:
+    """The sampled-loop and measured-point margins of a design, beside each other."""
+    rows = [("sampled model", r.get("sampled")), ("measured FRF", r.get("measured"))]
+    rows = [(k, v) for k, v in rows if v]
+    if not rows:
+        return
+    for label, f in rows:
+        extra = ""
+        if label == "measured FRF":
+            extra = (
+                f"; {f['n_points']} points {f['band_hz'][0]:.4g}-{f['band_hz'][1]:.4g} Hz, "
+                f"FRF carries {f['frf_carries']}"
+            )
+        click.echo(
+            f"    {label:<14} GM {_fmt(f['gain_margin_db'], '6.3g')} dB  "
+            f"PM {_fmt(f['phase_margin_deg'], '6.3g')} deg  "
+            f"Ms {_fmt(f['sensitivity_peak_db'], '5.3g')} dB  "
+            f"{'stable' if f['stable'] else 'UNSTABLE'} ({f['encirclements']} encirclements){extra}"
+        )
+        for n in f.get("notes", []) if label == "measured FRF" else []:
+            click.echo(f"      {n}")
+    m = r.get("margins")
+    if m:
+        verdict = "meets" if m["pass"] else "SHORT of"
+        crit = m["criteria"]
+        click.echo(
+            f"    {verdict} GM >= {crit['min_gain_margin_db']:g} dB, "
+            f"PM >= {crit['min_phase_margin_deg']:g} deg"
+            + ("" if m["pass"] else f": {'; '.join(m['shortfalls'])}")
+        )

@@ -262,6 +262,7 @@ def _print(doc: dict[str, Any], out: str | None, frf: Any) -> None:
         f"  fit: relative error {d['rel_error']:.4g}, magnitude {d['mag_db_rms']:.3g} dB rms, "
         f"phase {d['phase_deg_rms']:.3g} deg rms; {d['iterations']} iterations ({d['stop_reason']})"
     )
+    _print_fit_errors(d)
     r3, r2, r1 = (doc["reduced"][k] for k in ("third_order", "second_order", "first_order"))
     if "error" not in r3:
         click.echo(
@@ -288,3 +289,34 @@ def _print(doc: dict[str, Any], out: str | None, frf: Any) -> None:
             lo, hi = (v if isinstance(v, list) else [v] for v in (iv["low"], iv["high"]))
             cells = " ".join(f"[{a:.4g}, {b:.4g}]" for a, b in zip(lo, hi, strict=True))
             click.echo(f"    {name}: {cells}")
+
+
+def _print_fit_errors(d: dict[str, Any]) -> None:
+    """Pointwise errors, per band, and the DC gain against the lowest measured points."""
+    pw = d.get("pointwise")
+    if not pw or not pw.get("n"):
+        return
+    click.echo(
+        f"  pointwise: relative error {pw['rel_error_rms']:.3g} rms, max {pw['rel_error_max']:.3g} "
+        f"at {pw['rel_error_max_hz']:.4g} Hz"
+    )
+    click.echo(f"    {'band':<28} {'points':>6} {'rel rms':>8} {'rel max':>8} {'at [Hz]':>9} "
+               f"{'dB rms':>7} {'deg rms':>8}")  # fmt: skip
+    for b in d.get("bands", []):
+        click.echo(
+            f"    {b['band']:<28} {b['n']:6d} {b['rel_error_rms']:8.3g} {b['rel_error_max']:8.3g} "
+            f"{b['rel_error_max_hz']:9.4g} {b['mag_db_rms']:7.3g} {b['phase_deg_rms']:8.3g}"
+        )
+    dc = d.get("dc")
+    if dc and dc.get("dc_gain") is not None:
+        lows = ", ".join(f"{f:.3g}" for f in dc["lowest_hz"])
+        click.echo(
+            f"  DC gain {dc['dc_gain']:.4g}; measured |h| {dc['measured_mag']:.4g} at the lowest "
+            f"points ({lows} Hz), the model {dc['model_mag']:.4g} there (x{dc['ratio']:.3g})"
+        )
+    for name, r in d.get("reductions", {}).items():
+        click.echo(
+            f"  {name.replace('_', '-')} reduction vs measured |h|: {r['max_db']:.3g} dB max at "
+            f"{r['at_hz']:.4g} Hz, {r['rms_db']:.3g} dB rms ({r['band_hz'][0]:.4g}-"
+            f"{r['band_hz'][1]:.4g} Hz)"
+        )

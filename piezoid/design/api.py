@@ -11,8 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design.common import Design, analyse
+from piezoid.design.common import LOOPS, Design, analyse
 from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.loopcheck import LoopCheck
+from piezoid.design.sampled import MarginCriteria
 from piezoid.errors import FitError, ParameterError
 from piezoid.registry import DESIGN_METHODS, design_method_spec
 
@@ -21,6 +23,7 @@ __all__ = [
     "controller_artifact",
     "controller_body",
     "design_method",
+    "loop_check",
     "plant_document",
     "simulate_design",
 ]
@@ -72,6 +75,10 @@ def design_method(
     sensor_hz: float | None = None,
     max_accel: float | None = None,
     max_velocity: float | None = None,
+    discretisation: str = "tustin",
+    criteria: MarginCriteria | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
 ) -> Design:
     """Design one method on a plant.
 
@@ -97,6 +104,15 @@ def design_method(
         Sensor low-pass cut-off [Hz] in the feedback path (pid, rc).
     max_accel, max_velocity : float, optional
         fhan's limits [µm/s², µm/s].
+    discretisation : {"tustin", "zoh"}
+        How the blocks will be discretised (the searches check the sampled loop).
+    criteria : MarginCriteria, optional
+        Margins the ωb searches and the PID tuning must meet (default GM >= 6 dB,
+        PM >= 45°).
+    frf : (freq_hz, h), optional
+        Measured points to check on; default the plant's own (:func:`loop_check`).
+    frf_carries : str
+        What the measured points carry of the sampled loop (hold, delay, both, none).
 
     Plants with an integrator (walking stages) go to
     :func:`piezoid.design.velocity_ff.design_type1_method`.
@@ -133,8 +149,40 @@ def design_method(
         "hysteresis": hysteresis,
         "multirate_n": multirate_n,
         "max_accel": max_accel,
+        "check": loop_check(
+            doc, float(ts), method=discretisation, criteria=criteria, frf=frf, carries=frf_carries
+        ),
     }
     return spec.get("designer")(doc, float(ts), opts)
+
+
+def loop_check(
+    doc: dict[str, Any],
+    ts: float,
+    *,
+    method: str = "tustin",
+    criteria: MarginCriteria | None = None,
+    frf: Any = None,
+    carries: str = "both",
+) -> LoopCheck:
+    """The acceptance test of designs on a plant (:class:`piezoid.design.loopcheck.LoopCheck`).
+
+    ``frf`` (freq_hz [Hz], h) replaces the plant's own measured points (its
+    ``measured_frf``, else its fitted ``frf``).
+    """
+    from piezoid.design.measured import frf_of_plant
+    from piezoid.plant.identify import plant_delay
+
+    points = frf_of_plant(doc) if frf is None else frf
+    return LoopCheck(
+        _full(doc),
+        plant_delay(doc),
+        ts,
+        method=method,
+        criteria=criteria,
+        frf=points,
+        carries=carries,
+    )
 
 
 def _full(doc: dict[str, Any]) -> tuple[list[float], list[float]]:
@@ -154,19 +202,22 @@ def _pavpf(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
         _full(doc),
         omega_b=o["omega_b"],
         omega_m=_omega_m(doc),
+        check=o["check"],
     )
 
 
 def _pvpf(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
     from piezoid.design.pvpf import design_pvpf
 
-    return design_pvpf(_reduced(doc, "second_order", "pvpf"), omega_b=o["omega_b"])
+    return design_pvpf(
+        _reduced(doc, "second_order", "pvpf"), omega_b=o["omega_b"], check=o["check"]
+    )
 
 
 def _pid(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
     from piezoid.design.pid import design_pid
 
-    return design_pid(_full(doc), ts, v_range=o["v_range"], omega_m=_omega_m(doc))
+    return design_pid(_full(doc), ts, v_range=o["v_range"], omega_m=_omega_m(doc), check=o["check"])
 
 
 def _rc(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
@@ -265,8 +316,23 @@ def simulate_design(
     return out
 
 
-def controller_body(design: Design, doc: Any, ts: float, discretisation: str) -> dict[str, Any]:
-    """Fields of a ``controller`` artifact, with the analysis and the full-plant checks."""
+def controller_body(
+    design: Design,
+    doc: Any,
+    ts: float,
+    discretisation: str,
+    *,
+    criteria: MarginCriteria | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
+) -> dict[str, Any]:
+    """Fields of a ``controller`` artifact, with the analysis and the full-plant checks.
+
+    A linear loop is also checked by :func:`loop_check` (``criteria``, ``frf``,
+    ``frf_carries`` as there): the sampled loop on the model goes to
+    ``predicted.full.sampled``, the loop on the measured points to ``predicted.measured``,
+    and the verdict to ``margins``.
+    """
     doc = plant_document(doc)
     full = ([float(v) for v in doc["tf"]["num"]], [float(v) for v in doc["tf"]["den"]])
     from piezoid.plant.identify import plant_delay
@@ -286,6 +352,31 @@ def controller_body(design: Design, doc: Any, ts: float, discretisation: str) ->
         stable_full = bool(design.extra["rc_stable"] and stable_full)
     if design.method in ("smc", "backstepping"):
         stable_full = sim.get("bounded")
+    predicted = {"model": ana.get("predicted_model"), "full": ana.get("predicted_full")}
+    notes = design.notes + ana.get("notes", [])
+    warnings = list(ana.get("warnings", []))
+    margins = None
+    if pf and design.loop in LOOPS:
+        check = loop_check(
+            doc, ts, method=discretisation, criteria=criteria, frf=frf, carries=frf_carries
+        )
+        v = check.verdict(design)
+        predicted["full"] = {**pf, "sampled": v.model.as_dict()}
+        if v.measured is not None:
+            predicted["measured"] = v.measured.as_dict()
+            notes += list(v.measured.notes)
+        margins = {
+            "criteria": check.criteria.as_dict(),
+            "on": check.where(),
+            "model": not v.model.shortfalls(check.criteria),
+            "measured": None
+            if v.measured is None
+            else not v.measured.figures.shortfalls(check.criteria),
+            "pass": v.ok,
+            "shortfalls": v.reasons,
+        }
+        if "margin_range" in design.extra:
+            margins["feasible"] = design.extra["margin_range"]
     return {
         "method": design.method,
         "gains": design.gains,
@@ -293,11 +384,12 @@ def controller_body(design: Design, doc: Any, ts: float, discretisation: str) ->
         "discrete": ana["discrete"],
         "loop": design.loop,
         "design_model": {"num": design.model[0], "den": design.model[1]},
-        "predicted": {"model": ana.get("predicted_model"), "full": ana.get("predicted_full")},
+        "predicted": predicted,
         "simulation": sim,
         "stable_on_full_plant": stable_full,
-        "notes": design.notes + ana.get("notes", []),
-        "warnings": ana.get("warnings", []),
+        "margins": margins,
+        "notes": notes,
+        "warnings": warnings,
         "extra": design.extra,
     }
 

@@ -34,6 +34,21 @@ class DiscretePlant:
         dc = float(num[-1]) / den0 if den0 != 0 else float("inf")
         return cls(ad, bd[:, 0], cd[0], float(dd[0, 0]), dc)
 
+    @classmethod
+    def from_tf_delayed(
+        cls, num: list[float], den: list[float], ts: float, delay_s: float
+    ) -> DiscretePlant:
+        """The exact ZOH sampling of ``num/den · e^(-sτ)`` (:class:`piezoid.plant.delay.DelayedPlant`),
+        the delay line as extra states; without a delay, :meth:`from_tf`."""
+        if not delay_s:
+            return cls.from_tf(num, den, ts)
+        from piezoid.plant.delay import DelayedPlant
+
+        a, b, c, d = DelayedPlant(num, den, ts, delay_s).as_state_space()
+        den0 = float(den[-1])
+        dc = float(num[-1]) / den0 if den0 != 0 else float("inf")
+        return cls(a, b[:, 0], c[0], float(d[0, 0]), dc)
+
     def steady_state(self, u0: float) -> np.ndarray:
         """The state at rest under a constant input."""
         n = self.a.shape[0]

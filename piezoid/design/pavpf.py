@@ -14,6 +14,8 @@ denominator is matched term by term to the 6th-order Butterworth polynomial
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from piezoid.design.butterworth import pattern_polynomial
@@ -126,6 +128,7 @@ def design_pavpf(
     *,
     omega_b: float | None = None,
     omega_m: float | None = None,
+    check: Any = None,
 ) -> Design:
     """PAVPF + integral design on the third-order reduction.
 
@@ -139,10 +142,26 @@ def design_pavpf(
         Butterworth radius [rad/s]; default :func:`default_omega_b`.
     omega_m : float, optional
         First resonance [rad/s] bounding the default search (default from b1).
+    check : LoopCheck, optional
+        The acceptance test (:class:`piezoid.design.loopcheck.LoopCheck`: the full plant
+        with its delay, sampled, and the measured points). With it the default ωb is the
+        largest up to ωm that it accepts, and a given ωb it refuses carries the range
+        that it accepts in ``extra["margin_range"]``; without it, the continuous
+        delay-free check of :func:`default_omega_b`.
     """
     notes = []
-    if omega_b is None:
-        wm = float(np.sqrt(reduced["b1"])) if omega_m is None else omega_m
+    wm = float(np.sqrt(reduced["b1"])) if omega_m is None else omega_m
+    extra: dict[str, Any] = {}
+    if omega_b is None and check is not None:
+        from piezoid.design.loopcheck import largest_radius
+
+        omega_b, _ = largest_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, wm)
+        notes.append(
+            f"omega_b = {omega_b:.6g} rad/s: the largest value up to the resonance "
+            f"({wm:.6g} rad/s) that is feasible, stable on the full plant and keeps "
+            f"{check.criteria_text()} on {check.where()}"
+        )
+    elif omega_b is None:
         omega_b, why = default_omega_b(reduced, full_plant, wm)
         notes.append(why)
     try:
@@ -156,4 +175,9 @@ def design_pavpf(
             else f"; no feasible omega_b from {omega_b * 1e-3:.3g} to {omega_b * 1e3:.3g} rad/s"
         )
         raise FitError(f"{exc}{hint}") from None
-    return Design(d.method, d.gains, d.blocks, d.loop, d.model, notes)
+    if check is not None and not notes and not check.verdict(d).ok:
+        from piezoid.design.loopcheck import radius_summary, scan_radius
+
+        scan = scan_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, max(wm, omega_b))
+        extra["margin_range"] = radius_summary(scan, check)
+    return Design(d.method, d.gains, d.blocks, d.loop, d.model, notes, extra)

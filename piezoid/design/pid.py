@@ -10,6 +10,8 @@ margin >= 45° (penalties), by Nelder-Mead in log-gains.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from piezoid.design.common import Design
@@ -87,6 +89,7 @@ def design_pid(
     step_fraction: float = 0.2,
     horizon_s: float = 0.1,
     max_eval: int = 150,
+    check: Any = None,
 ) -> Design:
     """Tune the PID on the full plant (see the module docstring).
 
@@ -104,12 +107,19 @@ def design_pid(
         Reference step for the IAE, as a fraction of the full stroke, from 40 % of it.
     horizon_s : float
         Simulated time after the step [s].
+    check : LoopCheck, optional
+        The acceptance test (:class:`piezoid.design.loopcheck.LoopCheck`): with it, the
+        margins are those of the sampled loop with the plant's dead time (and of the loop
+        on the measured points when the plant carries them), the step is simulated with
+        the delay, and gains it refuses are scaled down until it accepts them; without
+        it, the continuous delay-free margins.
     """
     import control
     from scipy.optimize import minimize
 
     num, den = full_plant
-    plant = DiscretePlant.from_tf(num, den, ts)
+    delay_s = 0.0 if check is None else check.delay_s
+    plant = DiscretePlant.from_tf_delayed(num, den, ts, delay_s)
     if not np.isfinite(plant.dc) or plant.dc <= 0:
         raise FitError("PID tuning needs a plant with a finite positive DC gain")
     wm = omega_m if omega_m is not None else float(np.abs(np.roots(den)).min())
@@ -130,7 +140,14 @@ def design_pid(
             "tau_f": tau_f,
         }
 
+    def as_design(g: dict[str, float]) -> Design:
+        return Design(
+            "pid", g, {"C": pid_block(g["kp"], g["ki"], g["kd"], tau_f)}, "unity", (num, den)
+        )
+
     def margins_ok(g: dict[str, float]) -> float:
+        if check is not None:
+            return check.penalty(as_design(g))
         c = control.tf(*pid_block(g["kp"], g["ki"], g["kd"], tau_f))
         loop = g_tf * c
         cl = loop.feedback(1)
@@ -163,15 +180,35 @@ def design_pid(
         method="Nelder-Mead",
         options={"maxfev": max_eval, "xatol": 1e-3, "fatol": 1e-6},
     )
-    g = gains(res.x)
+    p = np.asarray(res.x, dtype=float)
+    g = gains(p)
+    scaled = 0
+    if check is not None:
+        # the penalties steer the search; the acceptance test decides: scale the gains
+        # down (kb follows) until the loop on the plant with its delay, and on the data,
+        # meets the margins
+        while margins_ok(g) > 0 and scaled < 40:
+            p = p + np.log(0.9)
+            g = gains(p)
+            scaled += 1
     if margins_ok(g) >= 1e3:
         raise FitError("PID tuning found no stable gains on the full plant")
     g["iae_step"] = _step_iae(plant, g, ts, v_range, y0, y1, n)
     blocks = {"C": pid_block(g["kp"], g["ki"], g["kd"], tau_f)}
+    if check is None:
+        promise = (
+            f"gain margin >= {MIN_GAIN_MARGIN_DB:g} dB, phase margin >= "
+            f"{MIN_PHASE_MARGIN_DEG:g} deg (penalties, continuous loop without delay)"
+        )
+    else:
+        v = check.verdict(as_design(g))
+        promise = f"{check.criteria_text()} on {check.where()} (penalties"
+        promise += f", then gains x 0.9^{scaled} to meet them)" if scaled else ")"
+        if not v.ok:
+            promise += f"; NOT met: {'; '.join(v.reasons)}"
     notes = [
         f"tuned by Nelder-Mead ({res.nfev} simulations): IAE of a {step_fraction:.0%}-stroke step "
-        f"over {horizon_s:g} s, gain margin >= {MIN_GAIN_MARGIN_DB:g} dB, phase margin >= "
-        f"{MIN_PHASE_MARGIN_DEG:g} deg (penalties); derivative filter tau_f = {tau_f:.3g} s; "
+        f"over {horizon_s:g} s, {promise}; derivative filter tau_f = {tau_f:.3g} s; "
         f"back-calculation kb = 1/sqrt(Td Ti)"
     ]
     return Design(

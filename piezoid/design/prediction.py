@@ -20,16 +20,26 @@ class Prediction:
     full : dict
         Figures predicted on the full identified plant, e.g. ``bandwidth_hz`` [Hz],
         ``gain_margin_db`` [dB], ``phase_margin_deg`` [deg]; empty when not computed.
+        Its ``sampled`` entry: the sampled loop with the plant's dead time.
+    measured : dict
+        The loop on the plant's measured points (:mod:`piezoid.design.measured`):
+        ``gain_margin_db``, ``phase_margin_deg``, ``sensitivity_peak_db``,
+        ``encirclements``, ``stable``, ``notes``; empty when the plant carries none.
     """
 
     model: dict[str, Any] = field(default_factory=dict)
     full: dict[str, Any] = field(default_factory=dict)
+    measured: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, controller: dict[str, Any]) -> Prediction:
         """The prediction of a controller artifact (or body); empty sections when absent."""
         section = controller.get("predicted") or {}
-        return cls(model=dict(section.get("model") or {}), full=dict(section.get("full") or {}))
+        return cls(
+            model=dict(section.get("model") or {}),
+            full=dict(section.get("full") or {}),
+            measured=dict(section.get("measured") or {}),
+        )
 
     @property
     def bandwidth_hz(self) -> float | None:

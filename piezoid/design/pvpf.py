@@ -14,6 +14,8 @@ matched to ``(s + ωb)(s² + 2 cos36° ωb s + ωb²)(s² + 2 cos72° ωb s + ω
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from piezoid.design.butterworth import pattern_polynomial
@@ -52,18 +54,53 @@ def pvpf_gains(
     }
 
 
-def design_pvpf(reduced: dict[str, float], *, omega_b: float | None = None) -> Design:
-    """PVPF + integral design; ωb defaults to the model's ωm (as Zhu et al. 2024 Table 5 does)."""
-    notes = []
-    if omega_b is None:
-        omega_b = float(reduced["omega_m"])
-        notes.append(
-            f"omega_b = omega_m = {omega_b:.6g} rad/s (Zhu et al. 2024's choice for Table 5)"
-        )
+def _design(reduced: dict[str, float], omega_b: float) -> Design:
     g = pvpf_gains(reduced["delta"], reduced["two_xi_omega"], reduced["omega_m2"], omega_b)
     blocks = {
         "Cdv": ([g["gamma2"], g["gamma1"]], [1.0, g["two_xi_omega_v"], g["omega_v2"]]),
         "Ctv": ([g["kv"]], [1.0, 0.0]),
     }
     model = ([reduced["delta"]], [1.0, reduced["two_xi_omega"], reduced["omega_m2"]])
-    return Design("pvpf", g, blocks, "damping", model, notes)
+    return Design("pvpf", g, blocks, "damping", model)
+
+
+def design_pvpf(
+    reduced: dict[str, float], *, omega_b: float | None = None, check: Any = None
+) -> Design:
+    """PVPF + integral design on the second-order model.
+
+    Parameters
+    ----------
+    reduced : dict
+        ``delta``, ``two_xi_omega``, ``omega_m2``, ``omega_m`` of the second-order reduction.
+    omega_b : float, optional
+        Butterworth radius [rad/s]. Default: with ``check``, the largest ωb up to ωm that
+        the check accepts; without it, ωm (Zhu et al. 2024's choice for Table 5).
+    check : LoopCheck, optional
+        The acceptance test (:class:`piezoid.design.loopcheck.LoopCheck`); a given ωb it
+        refuses carries the range it accepts in ``extra["margin_range"]``.
+    """
+    notes = []
+    extra: dict[str, Any] = {}
+    wm = float(reduced["omega_m"])
+    if omega_b is None and check is not None:
+        from piezoid.design.loopcheck import largest_radius
+
+        omega_b, _ = largest_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, wm)
+        notes.append(
+            f"omega_b = {omega_b:.6g} rad/s: the largest value up to omega_m ({wm:.6g} rad/s, "
+            f"Zhu et al. 2024's choice for Table 5) that is feasible, stable on the full plant "
+            f"and keeps {check.criteria_text()} on {check.where()}"
+        )
+    elif omega_b is None:
+        omega_b = wm
+        notes.append(
+            f"omega_b = omega_m = {omega_b:.6g} rad/s (Zhu et al. 2024's choice for Table 5)"
+        )
+    d = _design(reduced, omega_b)
+    if check is not None and not notes and not check.verdict(d).ok:
+        from piezoid.design.loopcheck import radius_summary, scan_radius
+
+        scan = scan_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, max(wm, omega_b))
+        extra["margin_range"] = radius_summary(scan, check)
+    return Design(d.method, d.gains, d.blocks, d.loop, d.model, notes, extra)

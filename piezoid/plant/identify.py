@@ -114,6 +114,8 @@ class PlantFit:
         ``third_order``, ``second_order``, ``first_order`` (each a dict, or
         ``{"error": "..."}`` when the reduction does not apply).
     warnings : tuple of str
+    full : FRF or None
+        The whole measured response when ``frf`` is a band of it.
     """
 
     frf: FRF
@@ -121,6 +123,7 @@ class PlantFit:
     weights: np.ndarray
     reduced: dict[str, dict[str, Any]]
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    full: FRF | None = None
 
 
 def fit_plant(
@@ -222,7 +225,35 @@ def fit_plant(
             reduced[name] = f(fit.num, fit.den)
         except FitError as exc:
             reduced[name] = {"error": str(exc)}
-    return PlantFit(frf, fit, w, reduced, tuple(warnings))
+    whole = full if full is not None and full.freq_hz.size != frf.freq_hz.size else None
+    warnings += fit_figures(frf, whole, fit, reduced, delay_auto=delay == "auto")["warnings"]
+    return PlantFit(frf, fit, w, reduced, tuple(warnings), whole)
+
+
+def fit_figures(
+    frf: FRF, full: FRF | None, fit: TFFit, reduced: dict[str, Any], *, delay_auto: bool
+) -> dict[str, Any]:
+    """Pointwise, per-band, DC and reduction figures of a fit (:mod:`piezoid.plant.fiterrors`).
+
+    Returns ``fitted`` (pointwise errors over the fitted points), ``bands``, ``dc``,
+    ``reductions`` and the ``warnings`` they give.
+    """
+    from piezoid.plant import fiterrors as fe
+
+    meas = full if full is not None else frf
+    model = freqresp(fit.num, fit.den, frf.omega) * np.exp(-1j * frf.omega * fit.delay_s)
+    fitted = fe.pointwise_errors(frf.freq_hz, frf.h, model)
+    span = (float(frf.freq_hz.min()), float(frf.freq_hz.max()))
+    bands = fe.band_errors(meas.freq_hz, meas.h, fit.num, fit.den, fit.delay_s, span)
+    dc = fe.dc_check(meas.freq_hz, meas.h, fit.num, fit.den, fit.delay_s)
+    departures = fe.reduction_departures(reduced, meas.freq_hz, meas.h)
+    return {
+        "fitted": fitted,
+        "bands": bands,
+        "dc": dc,
+        "reductions": departures,
+        "warnings": fe.fit_error_warnings(fitted, departures, delay_auto=delay_auto),
+    }
 
 
 def check_delay(delay: float | str | None, frf: FRF) -> None:
@@ -275,6 +306,15 @@ def plant_body(pf: PlantFit) -> dict[str, Any]:
     }
     if pf.frf.coherence is not None:
         frf["coherence"] = pf.frf.coherence
+    figs = fit_figures(pf.frf, pf.full, pf.fit, pf.reduced, delay_auto=False)
+    extra: dict[str, Any] = {}
+    if pf.full is not None:
+        extra["measured_frf"] = {
+            "freq_hz": pf.full.freq_hz,
+            "re": pf.full.h.real,
+            "im": pf.full.h.imag,
+            "method": pf.full.method,
+        }
     return {
         "tf": {
             "num": num,
@@ -304,8 +344,13 @@ def plant_body(pf: PlantFit) -> dict[str, Any]:
             "phase_deg_error_per_point": ph_err,
             "mag_db_rms": float(np.sqrt(np.mean(mag_err**2))),
             "phase_deg_rms": float(np.sqrt(np.mean(ph_err**2))),
+            "pointwise": figs["fitted"],
+            "bands": figs["bands"],
+            "dc": figs["dc"],
+            "reductions": figs["reductions"],
         },
         "warnings": list(pf.warnings),
+        **extra,
     }
 
 

@@ -4,10 +4,18 @@ Reductions follow Zhu et al. 2024 (Eq. 15-16, Tables 2 and 4) and the
 dominant-pole argument of the PI + ISMC paper:
 
 * third order without zeros ``Γ / (s³ + b2 s² + b1 s + b0)``: the identified
-  denominator (for na > 3: the lightly damped pair and the slowest real pole) with the
+  denominator (for na > 3: the dominant pole pair and the slowest real pole) with the
   DC gain kept, ``Γ = DC · b0``;
-* second order ``δ / (s² + 2ξm ωm s + ωm²)`` from the lightly damped pole pair,
+* second order ``δ / (s² + 2ξm ωm s + ωm²)`` from the dominant pole pair,
   ``δ = DC · ωm²``;
+
+The dominant pair is the resonance that matters to the response: the pole pair with
+the largest H∞ contribution ``|r| / |Re p|`` (r the residue of the pole: the peak of its
+modal term), skipping pairs that a zero nearly cancels (a zero within
+:data:`NEAR_CANCEL` · |p| of the pole): such a pair is a small wiggle in the measured
+response, but a second-order model built on it is a full resonance of peak
+``DC / (2ξ)``. Plant artifacts of schema 1 were reduced on the most lightly damped pair
+(``rule="lightest"``); they are read and checked with that rule.
 * first order ``K / (T s + 1)`` from the dominant (slowest real) pole, ``K = DC``.
 """
 
@@ -20,8 +28,11 @@ import numpy as np
 from piezoid.errors import FitError
 
 __all__ = [
+    "NEAR_CANCEL",
+    "RULES",
     "PoleInfo",
     "dc_gain",
+    "dominant_pair",
     "first_order",
     "gain_limit",
     "pole_table",
@@ -31,6 +42,10 @@ __all__ = [
 
 #: A root with |imag| below this fraction of its modulus counts as real.
 _REAL_TOL = 1e-9
+#: A zero closer than this fraction of |p| to a pole p nearly cancels it.
+NEAR_CANCEL = 0.1
+#: Reduction rules: the dominant pair (schema 2) or the most lightly damped (schema 1).
+RULES = ("dominant", "lightest")
 
 
 @dataclass(frozen=True)
@@ -91,16 +106,67 @@ def _lightly_damped(poles: np.ndarray) -> complex:
     return min(pairs, key=lambda p: -p.real / abs(p))
 
 
-def second_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
-    """``δ / (s² + 2ξm ωm s + ωm²)`` from the lightly damped pole pair (Zhu et al. 2024 Table 4).
+def dominant_pair(num: np.ndarray, den: np.ndarray) -> tuple[complex, list[dict[str, float]]]:
+    """The dominant pole pair (upper member) and the pairs skipped as near-cancelled.
+
+    Returns
+    -------
+    (complex, list of dict)
+        The pole [rad/s], and per skipped pair ``freq_hz`` of the pole and
+        ``zero_freq_hz`` of the zero that nearly cancels it.
+
+    Raises
+    ------
+    FitError
+        No complex pole pair.
+    """
+    poles = np.roots(den)
+    pairs = _complex_pairs(poles)
+    if not pairs:
+        raise FitError("the plant has no complex pole pair: no resonance to reduce to")
+    num = np.trim_zeros(np.asarray(num, dtype=float), "f")
+    zeros = np.roots(num) if num.size > 1 else np.array([])
+    dden = np.polyder(np.asarray(den, dtype=float))
+    kept, skipped = [], []
+    for p in pairs:
+        contribution = abs(np.polyval(num, p) / np.polyval(dden, p)) / max(abs(p.real), 1e-300)
+        near = [z for z in zeros if abs(z - p) < NEAR_CANCEL * abs(p)]
+        if near:
+            z = min(near, key=lambda q: abs(q - p))
+            skipped.append({"freq_hz": abs(p) / (2 * np.pi), "zero_freq_hz": abs(z) / (2 * np.pi)})
+        else:
+            kept.append((contribution, p))
+    if not kept:  # every pair nearly cancelled: the strongest of them after all
+        kept = [
+            (abs(np.polyval(num, p) / np.polyval(dden, p)) / max(abs(p.real), 1e-300), p)
+            for p in pairs
+        ]
+        skipped = []
+    return max(kept, key=lambda item: item[0])[1], skipped
+
+
+def _pair(num: np.ndarray, den: np.ndarray, rule: str) -> tuple[complex, dict[str, object]]:
+    if rule == "lightest":
+        return _lightly_damped(np.roots(den)), {}
+    if rule != "dominant":
+        raise ValueError(f"reduction rule must be one of {RULES}, got {rule!r}")
+    p, skipped = dominant_pair(num, den)
+    return p, {"skipped_near_cancelled": skipped}
+
+
+def second_order(num: np.ndarray, den: np.ndarray, rule: str = "dominant") -> dict[str, float]:
+    """``δ / (s² + 2ξm ωm s + ωm²)`` from the dominant pole pair (Zhu et al. 2024 Table 4).
+
+    ``rule="lightest"``: from the most lightly damped pair (plant artifacts of schema 1).
 
     Returns
     -------
     dict
         ``delta``, ``two_xi_omega`` (2ξmωm [rad/s]), ``omega_m2`` (ωm² [rad²/s²]),
-        ``omega_m`` [rad/s], ``xi_m``, ``freq_hz``, ``num``, ``den``.
+        ``omega_m`` [rad/s], ``xi_m``, ``freq_hz``, ``num``, ``den``; with the dominant
+        rule also ``skipped_near_cancelled`` (see :func:`dominant_pair`).
     """
-    p = _lightly_damped(np.roots(den))
+    p, info = _pair(num, den, rule)
     wm2 = float(abs(p) ** 2)
     two_xw = float(-2 * p.real)
     dc = dc_gain(num, den)
@@ -119,22 +185,25 @@ def second_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
         "freq_hz": wm / (2 * np.pi),
         "num": [delta],
         "den": [1.0, two_xw, wm2],
+        **info,
     }
 
 
-def third_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
+def third_order(num: np.ndarray, den: np.ndarray, rule: str = "dominant") -> dict[str, float]:
     """``Γ / (s³ + b2 s² + b1 s + b0)`` keeping the DC gain (Zhu et al. 2024 Eq. 15, Table 2).
 
     For a third-order plant the denominator is kept as identified; for higher orders
-    it is rebuilt from the lightly damped pair and the slowest real pole.
+    it is rebuilt from the dominant pair (``rule``, as :func:`second_order`) and the
+    slowest real pole.
     """
     den = np.asarray(den, dtype=np.float64)
     den = den / den[0]
+    info: dict[str, object] = {}
     if den.size - 1 == 3:
         b = den[1:]
     else:
         poles = np.roots(den)
-        pair = _lightly_damped(poles)
+        pair, info = _pair(num, den, rule)
         reals = [r for r in _real_poles(poles) if r < 0]
         if not reals:
             raise FitError("third-order reduction needs a stable real pole")
@@ -151,6 +220,7 @@ def third_order(num: np.ndarray, den: np.ndarray) -> dict[str, float]:
         "b0": float(b[2]),
         "num": [gamma],
         "den": [1.0, float(b[0]), float(b[1]), float(b[2])],
+        **info,
     }
 
 
