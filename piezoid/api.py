@@ -956,7 +956,16 @@ def design_controller_all(
         for m in methods:
             try:
                 out[m] = _design_one(
-                    pl, m, step, design_options, extra, discretisation, bootstrap_plant, say, checks
+                    pl,
+                    m,
+                    step,
+                    design_options,
+                    extra,
+                    discretisation,
+                    bootstrap_plant,
+                    say,
+                    checks,
+                    allow_low_margins or allow_unstable,
                 )
             except (FitError, ParameterError) as exc:
                 if len(methods) == 1:
@@ -1006,6 +1015,7 @@ def _design_one(
     bootstrap_plant: bool,
     say: Report,
     checks: dict[str, Any] | None = None,
+    allow_low: bool = False,
 ) -> Design:
     """One method on one plant: gains, discretised blocks, checks, artifact."""
     from piezoid.design.api import controller_artifact, controller_body, design_method
@@ -1019,6 +1029,7 @@ def _design_one(
         **design_options,
         **extra,
         discretisation=discretisation,
+        allow_low_margins=allow_low,
         **checks,
     )
     body = controller_body(design, doc, float(step), discretisation, **checks)
@@ -1258,6 +1269,8 @@ def validate(
     ptp: str | Sequence[float] | None = None,
     settle_band: float = 0.025,
     gains: str | dict[str, float] | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
 ) -> Validation:
     """Simulate the closed loops and build the report (``piezoid validate``).
 
@@ -1295,6 +1308,9 @@ def validate(
         Settling band [µm] of those moves.
     gains : str or dict, optional
         Extra gains simulated on a type-1 plant (``kp=...,ki=...``, see ``--gains``).
+    frf : path or FRF, optional
+        Measured response to check the designs' margins on instead of the plant's own
+        (``--frf``); ``frf_carries`` says what it carries of the sampled loop.
 
     Several plants, a pose or a type-1 plant need artifact paths (the reports name
     the files).
@@ -1356,6 +1372,8 @@ def validate(
                 seed=seed,
                 criteria=crit,
                 feedback_ts=feedback_ts,
+                frf=_frf_points(frf),
+                frf_carries=frf_carries,
             )
             return Validation(doc, html=html)
     from piezoid.validate.run import report_from_documents
@@ -1384,6 +1402,8 @@ def validate(
         seed=seed,
         criteria=crit,
         feedback_ts=feedback_ts,
+        frf=_frf_points(frf),
+        frf_carries=frf_carries,
     )
     return Validation(doc, html=html)
 

@@ -55,6 +55,8 @@ def sparse_frf(seed: int = 3) -> tuple[np.ndarray, np.ndarray]:
 
 def write_frf_csv(path: Path, freq_hz: np.ndarray, h: np.ndarray) -> Path:
     """``freq_hz,re,im`` CSV as fit-plant reads it."""
-    rows = "\n".join(f"{f:.10g},{v.real:.10g},{v.imag:.10g}" for f, v in zip(freq_hz, h))
+    rows = "\n".join(
+        f"{f:.10g},{v.real:.10g},{v.imag:.10g}" for f, v in zip(freq_hz, h, strict=True)
+    )
     path.write_text("freq_hz,re,im\n" + rows + "\n", encoding="utf-8")
     return path

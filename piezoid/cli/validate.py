@@ -81,6 +81,21 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
     "kp=0.046,ki=0.005,kf=4.95e-5,a=4e6.",
 )
 @click.option(
+    "--frf",
+    "frf_path",
+    type=click.Path(dir_okay=False),
+    help="Measured FRF (CSV as fit-plant reads) to check the controllers' margins on, instead "
+    "of the plant's own.",
+)
+@click.option(
+    "--frf-carries",
+    type=click.Choice(["both", "hold", "delay", "none"]),
+    default="both",
+    show_default=True,
+    help="What the measured FRF already carries of the sampled loop (the ZOH hold, the plant's "
+    "dead time); the rest is added.",
+)
+@click.option(
     "--max-rmse", type=float, help="Acceptance: headline RMSE [um] at most this (exit 3 if not)."
 )
 @click.option("--max-error", type=float, help="Acceptance: headline max error [um] at most this.")
@@ -121,6 +136,7 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
             *opts["hysteresis_paths"],
             opts["pose_path"],
             opts["reference_path"],
+            opts["frf_path"],
             stage_file,
         ],
     )
@@ -147,6 +163,8 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         ptp=opts["ptp"],
         settle_band=opts["settle_band"],
         gains=opts["gains"],
+        frf=opts["frf_path"],
+        frf_carries=opts["frf_carries"],
     )
     report.save(opts["output"])
     s = report.summary
@@ -158,6 +176,7 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
             click.echo(f"  {k}: {v:.4g}" if isinstance(v, float) else f"  {k}: {v}")
         for c in s["criteria"]:
             click.echo(f"  {c}")
+        _margin_lines(report.doc.get("margins") or [])
     if not s["pass"]:
         from piezoid.errors import AcceptanceError
 
@@ -165,3 +184,30 @@ def validate_cmd(ctx: click.Context, **opts: Any) -> None:
         raise AcceptanceError(
             "acceptance criteria failed: " + "; ".join(c for c in s["criteria"] if "FAIL" in c)
         )
+
+
+def _margin_lines(rows: list[dict[str, Any]]) -> None:
+    """Each design's margins on the sampled model and on the measured FRF."""
+    if not rows:
+        return
+
+    def fmt(v: Any, unit: str) -> str:
+        return "-" if v is None else f"{v:.3g} {unit}"
+
+    click.echo("  margins (sampled loop with the plant's delay: model | measured FRF):")
+    for r in rows:
+        m, d = r["model"], r["measured"] or {}
+        meas = (
+            f"GM {fmt(d.get('gain_margin_db'), 'dB')}, PM {fmt(d.get('phase_margin_deg'), 'deg')}, "
+            f"Ms {fmt(d.get('sensitivity_peak_db'), 'dB')}, "
+            f"{'stable' if d.get('stable') else 'UNSTABLE'}"
+            if d
+            else "no measured FRF"
+        )
+        click.echo(
+            f"    {r['method']:<11} GM {fmt(m['gain_margin_db'], 'dB')}, "
+            f"PM {fmt(m['phase_margin_deg'], 'deg')}, Ms {fmt(m['sensitivity_peak_db'], 'dB')} | "
+            f"{meas}: {'meets' if r['pass'] else 'SHORT of'} the margins"
+        )
+        for n in d.get("notes", []):
+            click.echo(f"      {n}")

@@ -79,6 +79,7 @@ def design_method(
     criteria: MarginCriteria | None = None,
     frf: Any = None,
     frf_carries: str = "both",
+    allow_low_margins: bool = False,
 ) -> Design:
     """Design one method on a plant.
 
@@ -113,6 +114,8 @@ def design_method(
         Measured points to check on; default the plant's own (:func:`loop_check`).
     frf_carries : str
         What the measured points carry of the sampled loop (hold, delay, both, none).
+    allow_low_margins : bool
+        A search finding nothing that meets the margins keeps its best stable design.
 
     Plants with an integrator (walking stages) go to
     :func:`piezoid.design.velocity_ff.design_type1_method`.
@@ -150,7 +153,13 @@ def design_method(
         "multirate_n": multirate_n,
         "max_accel": max_accel,
         "check": loop_check(
-            doc, float(ts), method=discretisation, criteria=criteria, frf=frf, carries=frf_carries
+            doc,
+            float(ts),
+            method=discretisation,
+            criteria=criteria,
+            frf=frf,
+            carries=frf_carries,
+            allow_short=allow_low_margins,
         ),
     }
     return spec.get("designer")(doc, float(ts), opts)
@@ -164,6 +173,7 @@ def loop_check(
     criteria: MarginCriteria | None = None,
     frf: Any = None,
     carries: str = "both",
+    allow_short: bool = False,
 ) -> LoopCheck:
     """The acceptance test of designs on a plant (:class:`piezoid.design.loopcheck.LoopCheck`).
 
@@ -182,6 +192,7 @@ def loop_check(
         criteria=criteria,
         frf=points,
         carries=carries,
+        allow_short=allow_short,
     )
 
 

@@ -38,8 +38,10 @@ class DiscretePlant:
     def from_tf_delayed(
         cls, num: list[float], den: list[float], ts: float, delay_s: float
     ) -> DiscretePlant:
-        """The exact ZOH sampling of ``num/den · e^(-sτ)`` (:class:`piezoid.plant.delay.DelayedPlant`),
-        the delay line as extra states; without a delay, :meth:`from_tf`."""
+        """The exact ZOH sampling of ``num/den · e^(-sτ)``, the delay line as extra states.
+
+        See :class:`piezoid.plant.delay.DelayedPlant`; without a delay, :meth:`from_tf`.
+        """
         if not delay_s:
             return cls.from_tf(num, den, ts)
         from piezoid.plant.delay import DelayedPlant

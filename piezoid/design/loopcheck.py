@@ -86,6 +86,9 @@ class LoopCheck:
         Measured points to check on.
     carries : str
         What those points carry of the sampled loop (:data:`piezoid.design.measured.CARRIES`).
+    allow_short : bool
+        A search that finds nothing meeting the margins returns its best stable design
+        instead of raising (``--allow-low-margins``, ``--allow-unstable``).
     """
 
     def __init__(
@@ -98,9 +101,11 @@ class LoopCheck:
         criteria: MarginCriteria | None = None,
         frf: tuple[np.ndarray, np.ndarray] | None = None,
         carries: str = "both",
+        allow_short: bool = False,
     ) -> None:
         from piezoid.design.common import with_pade
 
+        self.allow_short = bool(allow_short)
         self.plant = plant
         self.delay_s = float(delay_s)
         self.ts = float(ts)
@@ -194,6 +199,8 @@ def largest_radius(
     ------
     FitError
         None is accepted: the message says what the scan found (:func:`radius_summary`).
+        With ``check.allow_short``, the largest ωb whose loops are stable is returned
+        instead (its verdict says what it lacks), and only a scan without one raises.
     """
     from piezoid.errors import FitError
 
@@ -205,9 +212,15 @@ def largest_radius(
         v = check.verdict(d)
         if v.ok and sampled_exact_stable(check, d):
             return float(wb), v
+    scan = scan_radius(build, check, lo, hi, steps)
+    if check.allow_short:
+        for wb, v in scan:
+            if v is not None and v.continuous_stable and v.model.stable:
+                if sampled_exact_stable(check, build(wb)):
+                    return wb, v
     raise FitError(
-        f"{radius_summary(scan_radius(build, check, lo, hi, steps), check)}: pass a smaller "
-        "--min-gm / --min-pm, or --wb with --allow-low-margins"
+        f"{radius_summary(scan, check)}: pass a smaller --min-gm / --min-pm, or --wb with "
+        "--allow-low-margins"
     )
 
 

@@ -86,7 +86,7 @@ class MeasuredCheck:
 def frf_of_plant(doc: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
     """(freq_hz, h) measured: the whole measured range when stored, else the fitted FRF."""
     src = doc.get("measured_frf") or doc.get("frf")
-    if not isinstance(src, dict) or not src.get("freq_hz"):
+    if not isinstance(src, dict) or len(src.get("freq_hz", [])) < 2:
         return None
     f = np.asarray(src["freq_hz"], dtype=float)
     h = np.asarray(src["re"], dtype=float) + 1j * np.asarray(src["im"], dtype=float)
@@ -234,7 +234,7 @@ def _interpolation_notes(
             ends = [180.0 - abs((ph[i] + 180.0) % 360.0 - 180.0) for i in (a, b)]
         else:
             ends = [-float(mag_db[i]) for i in (a, b)]
-        lo, hi = min(ends + [value]), max(ends + [value])
+        lo, hi = min(*ends, value), max(*ends, value)
         bounds[key] = [float(lo), float(hi)]
         notes.append(
             f"{what} {value:.3g} {unit} at {f_hz:.4g} Hz is interpolated: the loop's phase "

@@ -155,11 +155,15 @@ def design_pavpf(
     if omega_b is None and check is not None:
         from piezoid.design.loopcheck import largest_radius
 
-        omega_b, _ = largest_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, wm)
+        omega_b, v = largest_radius(lambda wb: _design(reduced, wb), check, 0.05 * wm, wm)
         notes.append(
             f"omega_b = {omega_b:.6g} rad/s: the largest value up to the resonance "
             f"({wm:.6g} rad/s) that is feasible, stable on the full plant and keeps "
             f"{check.criteria_text()} on {check.where()}"
+            if v.ok
+            else f"omega_b = {omega_b:.6g} rad/s: the largest value up to {wm:.6g} rad/s that is "
+            f"feasible and stable on the full plant; short of {check.criteria_text()} on "
+            f"{check.where()} ({'; '.join(v.reasons)}), kept as asked"
         )
     elif omega_b is None:
         omega_b, why = default_omega_b(reduced, full_plant, wm)

@@ -21,10 +21,14 @@ def run_report(
     seed: int,
     criteria: dict[str, float],
     feedback_ts: float | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
 ) -> tuple[dict[str, Any], str]:
     """Run a validation from artifact files; returns the report artifact and its HTML.
 
-    ``feedback_ts`` [s]: the slower feedback period of the multirate comparison.
+    ``feedback_ts`` [s]: the slower feedback period of the multirate comparison;
+    ``frf`` ((freq_hz, h)) and ``frf_carries``: the measured points to check the designs
+    on (:func:`design_margins`).
     """
     from piezoid.artifacts import load_artifact
 
@@ -43,7 +47,56 @@ def run_report(
         seed=seed,
         criteria=criteria,
         feedback_ts=feedback_ts,
+        frf=frf,
+        frf_carries=frf_carries,
     )
+
+
+def design_margins(
+    plant_doc: dict[str, Any],
+    controllers: list[dict[str, Any]],
+    ts: float,
+    *,
+    frf: Any = None,
+    frf_carries: str = "both",
+) -> list[dict[str, Any]]:
+    """Each linear design's margins on the sampled model loop and on the measured points.
+
+    The controllers' own blocks and discretisation are checked against ``plant_doc``
+    (its delay, its measured FRF or ``frf`` = (freq_hz, h)) with the default criteria
+    (GM >= 6 dB, PM >= 45 deg) unless the controller recorded others.
+    """
+    from piezoid.design.api import loop_check
+    from piezoid.design.common import LOOPS, Design
+    from piezoid.design.sampled import MarginCriteria
+
+    rows = []
+    for c in controllers:
+        if c.get("loop") not in LOOPS or not c.get("continuous"):
+            continue
+        crit = (c.get("margins") or {}).get("criteria") or {}
+        check = loop_check(
+            plant_doc,
+            ts,
+            method=c["discrete"].get("method", "tustin"),
+            criteria=MarginCriteria(**crit) if crit else None,
+            frf=frf,
+            carries=frf_carries,
+        )
+        blocks = {k: (v["num"], v["den"]) for k, v in c["continuous"].items()}
+        d = Design(c["method"], c["gains"], blocks, c["loop"], ([1.0], [1.0]))
+        v = check.verdict(d)
+        rows.append(
+            {
+                "method": c["method"],
+                "model": v.model.as_dict(),
+                "measured": None if v.measured is None else v.measured.as_dict(),
+                "criteria": check.criteria.as_dict(),
+                "pass": v.ok,
+                "shortfalls": v.reasons,
+            }
+        )
+    return rows
 
 
 def report_from_documents(
@@ -58,6 +111,8 @@ def report_from_documents(
     seed: int,
     criteria: dict[str, float],
     feedback_ts: float | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
 ) -> tuple[dict[str, Any], str]:
     """:func:`run_report` on loaded artifacts; ``names`` gives the file names to record
     (``plant``: str, ``controllers`` and ``hysteresis``: lists). ``feedback_ts`` [s]: the
@@ -146,6 +201,10 @@ def report_from_documents(
         criteria=criteria,
         inputs={"plant": names["plant"]},
     )
+    margins = design_margins(plant_doc, controllers, ts, frf=frf, frf_carries=frf_carries)
+    if margins:
+        body["margins"] = margins
+        body["sections"]["controllers"]["tables"].append(_margin_table(margins))
     images = report_images(val, plant_doc, controllers, forward, ts)
     prov = {
         "plant": names["plant"],
@@ -158,6 +217,41 @@ def report_from_documents(
     }
     doc = make_artifact("report", body, provenance=prov)
     return doc, render_html(doc, images)
+
+
+def _margin_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    def cell(f: dict[str, Any] | None, key: str) -> Any:
+        return None if f is None else f.get(key)
+
+    return {
+        "title": "margins: sampled loop on the model (with the plant's delay) and on the "
+        "measured FRF",
+        "headers": [
+            "method",
+            "GM model [dB]",
+            "PM model [deg]",
+            "Ms model [dB]",
+            "GM measured [dB]",
+            "PM measured [deg]",
+            "Ms measured [dB]",
+            "stable (measured)",
+            "meets the margins",
+        ],
+        "rows": [
+            [
+                r["method"],
+                r["model"]["gain_margin_db"],
+                r["model"]["phase_margin_deg"],
+                r["model"]["sensitivity_peak_db"],
+                cell(r["measured"], "gain_margin_db"),
+                cell(r["measured"], "phase_margin_deg"),
+                cell(r["measured"], "sensitivity_peak_db"),
+                cell(r["measured"], "stable"),
+                r["pass"],
+            ]
+            for r in rows
+        ],
+    }
 
 
 def _channel_of(doc: dict[str, Any]) -> str | None:
