@@ -97,4 +97,4 @@ def test_atomic_write_missing_directory(tmp_path):
 def test_loaded_document_is_plain_json(tmp_path):
     save_artifact(tmp_path / "p.json", make_artifact("plant-model", PLANT))
     raw = json.loads((tmp_path / "p.json").read_text())
-    assert raw["piezoid"] == "plant-model" and raw["schema"] == 1 and "version" in raw
+    assert raw["piezoid"] == "plant-model" and raw["schema"] == 2 and "version" in raw

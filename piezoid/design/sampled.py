@@ -38,7 +38,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class MarginCriteria:
-    """Acceptance limits: GM >= ``min_gain_margin_db`` [dB], PM >= ``min_phase_margin_deg`` [deg]."""
+    """Acceptance limits: GM >= ``min_gain_margin_db`` [dB], PM >= ``min_phase_margin_deg`` [°]."""
 
     min_gain_margin_db: float = 6.0
     min_phase_margin_deg: float = 45.0

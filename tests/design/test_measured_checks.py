@@ -172,8 +172,9 @@ def test_delay_moves_the_sampled_plant_phase() -> None:
     assert lag[0] == pytest.approx(w[0] * 3e-4, rel=1e-9, abs=1e-12)
 
 
-def test_cli_design_and_validate_show_both(tmp_path, issue_plant) -> None:
-    """design-controller --frf prints the model's and the measured figures; the artifact has both."""
+def test_cli_design_shows_both(tmp_path, issue_plant) -> None:
+    """design-controller --frf prints the model's and the measured figures, stores both, and
+    refuses a --wb short of the margins naming the option."""
     from click.testing import CliRunner
 
     from piezoid.artifacts import make_artifact, save_artifact
