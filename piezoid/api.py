@@ -987,8 +987,9 @@ def design_controller_all(
             margins = body.get("margins")
             if margins and not margins["pass"] and not (allow_low_margins or allow_unstable):
                 msg = f"{m}: short of the margins: {'; '.join(margins['shortfalls'])}"
-                if margins.get("feasible"):
-                    msg += f"; {margins['feasible']}: lower --wb"
+                feasible = margins.get("feasible")
+                if feasible:
+                    msg += f"; {feasible}" + ("" if feasible.startswith("no ") else ": change --wb")
                 msg += " (--min-gm / --min-pm set the margins; --allow-low-margins keeps it)"
                 if len(methods) == 1:
                     raise FitError(msg)

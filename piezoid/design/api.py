@@ -280,9 +280,14 @@ def _fhan(doc: dict[str, Any], ts: float, o: dict[str, Any]) -> Design:
 
 
 def simulate_design(
-    controller: dict[str, Any], full: tuple[list[float], list[float]], ts: float
+    controller: dict[str, Any],
+    full: tuple[list[float], list[float]],
+    ts: float,
+    delay_s: float = 0.0,
 ) -> dict[str, Any]:
     """Closed-loop check on the full plant: a 20 %-stroke step and a 5 Hz sine.
+
+    The plant's dead time ``delay_s`` [s] is simulated exactly (ZOH sampling).
 
     ``controller`` is the controller document (gains, blocks, discretisation). The loop
     starts at rest at the amplifier minimum, settles at 40 % of the stroke and steps to
@@ -298,7 +303,7 @@ def simulate_design(
         from piezoid.design.velocity_ff import simulate_type1_design
 
         return simulate_type1_design(controller, full, ts)
-    plant = DiscretePlant.from_tf(*full, ts)
+    plant = DiscretePlant.from_tf_delayed(*full, ts, delay_s)
     v_range = tuple(controller["extra"].get("v_range", (0.0, 150.0)))
     stroke = plant.dc * (v_range[1] - v_range[0])
     n = int(0.6 / ts)
@@ -356,7 +361,7 @@ def controller_body(
         "discrete": ana["discrete"],
         "extra": design.extra,
     }
-    sim = simulate_design(law_doc, full, ts)
+    sim = simulate_design(law_doc, full, ts, plant_delay(doc))
     pf = ana.get("predicted_full", {})
     stable_full = None if not pf else bool(pf["stable"] and pf["stable_sampled"])
     if design.method == "rc":

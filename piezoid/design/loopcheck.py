@@ -239,11 +239,22 @@ def radius_summary(scan: list[tuple[float, Verdict | None]], check: LoopCheck) -
     text = f"no omega_b from {min(w for w, _ in scan):.4g} to {max(w for w, _ in scan):.4g} "
     text += f"rad/s {what}"
     if scored:
-        wb, v = max(scored, key=lambda item: min(item[1].model.gain_margin_db, 1e3))
-        text += (
-            f" (best: GM {v.model.gain_margin_db:.3g} dB, PM {v.model.phase_margin_deg:.3g} deg "
-            f"on the model at omega_b = {wb:.4g} rad/s)"
-        )
+
+        def worst_gm(v: Verdict) -> float:
+            gms = [v.model.gain_margin_db]
+            if v.measured is not None:
+                gms.append(v.measured.figures.gain_margin_db)
+            return min(min(gms), 1e3)
+
+        wb, v = max(scored, key=lambda item: worst_gm(item[1]))
+        where = f"GM {v.model.gain_margin_db:.3g} dB, PM {v.model.phase_margin_deg:.3g} deg on the model"
+        if v.measured is not None:
+            m = v.measured.figures
+            where += (
+                f", GM {m.gain_margin_db:.3g} dB, PM {m.phase_margin_deg:.3g} deg on the data"
+                + ("" if m.stable else " (unstable)")
+            )
+        text += f" (best: {where} at omega_b = {wb:.4g} rad/s)"
     if stable:
-        text += f"; the sampled loop is stable for omega_b up to {max(stable):.4g} rad/s"
+        text += f"; the sampled loop on the model is stable for omega_b up to {max(stable):.4g} rad/s"
     return text
