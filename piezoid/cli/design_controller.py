@@ -283,9 +283,13 @@ def _margin_lines(r: dict[str, Any]) -> None:
                 f"; {f['n_points']} points {f['band_hz'][0]:.4g}-{f['band_hz'][1]:.4g} Hz, "
                 f"FRF carries {f['frf_carries']}"
             )
+
+        def inf(v: Any) -> str:  # no crossover: an unbounded margin
+            return "inf".rjust(6) if v is None else format(v, "6.3g")
+
         click.echo(
-            f"    {label:<14} GM {_fmt(f['gain_margin_db'], '6.3g')} dB  "
-            f"PM {_fmt(f['phase_margin_deg'], '6.3g')} deg  "
+            f"    {label:<14} GM {inf(f['gain_margin_db'])} dB  "
+            f"PM {inf(f['phase_margin_deg'])} deg  "
             f"Ms {_fmt(f['sensitivity_peak_db'], '5.3g')} dB  "
             f"{'stable' if f['stable'] else 'UNSTABLE'} ({f['encirclements']} encirclements){extra}"
         )

@@ -192,7 +192,8 @@ def _margin_lines(rows: list[dict[str, Any]]) -> None:
         return
 
     def fmt(v: Any, unit: str) -> str:
-        return "-" if v is None else f"{v:.3g} {unit}"
+        # no crossover: the margin is unbounded
+        return f"inf {unit}" if v is None else f"{v:.3g} {unit}"
 
     click.echo("  margins (sampled loop with the plant's delay: model | measured FRF):")
     for r in rows:

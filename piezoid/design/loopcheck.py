@@ -256,5 +256,7 @@ def radius_summary(scan: list[tuple[float, Verdict | None]], check: LoopCheck) -
             )
         text += f" (best: {where} at omega_b = {wb:.4g} rad/s)"
     if stable:
-        text += f"; the sampled loop on the model is stable for omega_b up to {max(stable):.4g} rad/s"
+        text += (
+            f"; the sampled loop on the model is stable for omega_b up to {max(stable):.4g} rad/s"
+        )
     return text

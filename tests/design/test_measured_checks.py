@@ -210,3 +210,35 @@ def test_fixture_delay_is_fitted() -> None:
     full = FRF(f, h)
     pf = fit_plant(full.band(None, 2000.0), 2, 3, delay="auto", full=full)
     assert pf.fit.delay_s == pytest.approx(DELAY_S, rel=0.1)
+
+
+def test_validate_tabulates_model_and_measured_margins(issue_plant: dict) -> None:
+    """validate's margin rows: both loops per linear design; --frf replaces the plant's points."""
+    from piezoid.validate.run import _margin_table, design_margins
+
+    d = design_method(issue_plant, "pid", TS)
+    body = controller_body(d, issue_plant, TS, "tustin")
+    ctl = json.loads(json.dumps({**body, "loop": d.loop}, default=float))
+    rows = design_margins(issue_plant, [ctl], TS)
+    assert rows[0]["model"]["gain_margin_db"] == pytest.approx(
+        body["predicted"]["full"]["sampled"]["gain_margin_db"], abs=1e-9
+    )
+    assert rows[0]["measured"]["n_points"] == 302 and rows[0]["pass"] is True
+    table = _margin_table(rows)
+    assert table["headers"][4] == "GM measured [dB]" and table["rows"][0][0] == "pid"
+    # the same design judged on a response with 150 µs more delay than the plant's
+    f, h = nanopositioner_frf(delay_s=DELAY_S + 150e-6)
+    worse = design_margins(issue_plant, [ctl], TS, frf=(f, h))
+    assert worse[0]["measured"]["phase_margin_deg"] < rows[0]["measured"]["phase_margin_deg"]
+
+
+def test_validate_prints_both_margins(capsys) -> None:
+    """The validate command's lines: model | measured, with the interpolation note."""
+    from piezoid.cli.validate import _margin_lines
+
+    fig = {"gain_margin_db": 6.5, "phase_margin_deg": 45.9, "sensitivity_peak_db": 8.9}
+    meas = {**fig, "gain_margin_db": None, "stable": True, "notes": ["phase margin 45 deg at "
+            "208.7 Hz is interpolated"]}  # fmt: skip
+    _margin_lines([{"method": "pid", "model": fig, "measured": meas, "pass": True}])
+    out = capsys.readouterr().out
+    assert "pid" in out and "GM 6.5 dB" in out and "| GM inf dB" in out and "interpolated" in out

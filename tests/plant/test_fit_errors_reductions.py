@@ -101,7 +101,7 @@ def test_pointwise_errors_and_where() -> None:
 
 
 def test_delay_free_fit_of_delayed_data_warns_on_phase() -> None:
-    """A fit without --delay on data with a dead time: phase rms above 20 deg warns with the hint."""
+    """No --delay on data with a dead time: phase rms above 20 deg warns with the hint."""
     f, h = nanopositioner_frf(noise=0.0)
     band = FRF(f, h).band(None, 6000.0)
     pf = fit_plant(band, 1, 2)
@@ -143,7 +143,7 @@ def test_schema_1_plant_still_reads_and_checks_with_its_rule(tmp_path, fit45) ->
     assert loaded["reduced"]["second_order"]["freq_hz"] == pytest.approx(F_PAIR_POLE_HZ, rel=0.01)
     doc["schema"] = 2
     p.write_text(json.dumps(doc))
-    with pytest.raises(ArtifactError, match="disagrees with tf|missing field"):
+    with pytest.raises(ArtifactError, match=r"disagrees with tf|missing field"):
         load_artifact(p, "plant-model")
     save_artifact(tmp_path / "new.json", make_artifact("plant-model", body))
     assert load_artifact(tmp_path / "new.json")["schema"] == 2
