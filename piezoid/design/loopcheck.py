@@ -247,7 +247,8 @@ def radius_summary(scan: list[tuple[float, Verdict | None]], check: LoopCheck) -
             return min(min(gms), 1e3)
 
         wb, v = max(scored, key=lambda item: worst_gm(item[1]))
-        where = f"GM {v.model.gain_margin_db:.3g} dB, PM {v.model.phase_margin_deg:.3g} deg on the model"
+        mf = v.model
+        where = f"GM {mf.gain_margin_db:.3g} dB, PM {mf.phase_margin_deg:.3g} deg on the model"
         if v.measured is not None:
             m = v.measured.figures
             where += (
