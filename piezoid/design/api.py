@@ -120,6 +120,8 @@ def design_method(
     Plants with an integrator (walking stages) go to
     :func:`piezoid.design.velocity_ff.design_type1_method`.
     """
+    from piezoid.plant.identify import plant_delay
+
     spec = design_method_spec(method)
     doc = plant_document(doc)
     full = _full(doc)
@@ -137,6 +139,7 @@ def design_method(
             sensor_hz=sensor_hz,
             max_accel=max_accel,
             max_velocity=max_velocity,
+            delay_s=plant_delay(doc),
         )
     if sensor_hz is not None:
         raise ParameterError(

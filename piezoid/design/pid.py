@@ -251,12 +251,17 @@ def sampled_margins(
 
 
 def _plant_and_filter_z(
-    num: list[float], den: list[float], ts: float, sensor_hz: float | None
+    num: list[float], den: list[float], ts: float, sensor_hz: float | None, delay_s: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """ZOH(G) · Tustin(H) as (num, den) in z (H = 1 without a sensor filter)."""
+    """ZOH(G e^(-sτ)) · Tustin(H) as (num, den) in z (H = 1 without a sensor filter)."""
     import control
 
-    g = control.sample_system(control.tf(num, den), ts, method="zoh")
+    if delay_s:
+        from piezoid.plant.delay import sampled_delayed_tf
+
+        g = sampled_delayed_tf(num, den, ts, delay_s)
+    else:
+        g = control.sample_system(control.tf(num, den), ts, method="zoh")
     if sensor_hz is not None:
         from piezoid.design.type1 import sensor_lowpass
 
@@ -302,6 +307,7 @@ def design_pid_type1(
     *,
     v_range: tuple[float, float],
     sensor_hz: float | None = None,
+    delay_s: float = 0.0,
 ) -> Design:
     """PI feedback plus velocity feedforward for an integrating (walking) stage.
 
@@ -323,6 +329,8 @@ def design_pid_type1(
         Drive range [V]; must include 0 (a walking drive moves both ways).
     sensor_hz : float, optional
         Cut-off of the first-order sensor low-pass [Hz].
+    delay_s : float
+        The plant's dead time [s], part of the sampled loop the margins are read on.
 
     Returns
     -------
@@ -344,7 +352,7 @@ def design_pid_type1(
     check_drive_around_zero(v_range)
     kv = velocity_constant(num, den)
 
-    gh = _plant_and_filter_z(num, den, ts, sensor_hz)
+    gh = _plant_and_filter_z(num, den, ts, sensor_hz, delay_s)
 
     def figures(kp: float) -> dict[str, float | bool]:
         return _figures_z(gh, kp, kp * kp * kv / TYPE1_INTEGRAL_CORNER, ts)

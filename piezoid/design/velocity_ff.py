@@ -60,8 +60,12 @@ def design_type1_method(
     sensor_hz: float | None = None,
     max_accel: float | None = None,
     max_velocity: float | None = None,
+    delay_s: float = 0.0,
 ) -> Design:
-    """Design ``pid``, ``rc`` or ``fhan`` on a type-1 plant; refuse the others with the reason."""
+    """Design ``pid``, ``rc`` or ``fhan`` on a type-1 plant; refuse the others with the reason.
+
+    ``delay_s`` [s]: the plant's dead time, in the PI's sampled-loop margins.
+    """
     from piezoid.design.type1 import check_type1, with_exact_integrator
 
     if method in NEEDS_DC_GAIN:
@@ -80,7 +84,7 @@ def design_type1_method(
         )
     from piezoid.design.pid import design_pid_type1
 
-    pid = design_pid_type1(full, ts, v_range=v_range, sensor_hz=sensor_hz)
+    pid = design_pid_type1(full, ts, v_range=v_range, sensor_hz=sensor_hz, delay_s=delay_s)
     if method == "pid":
         return pid
     if method != "rc":

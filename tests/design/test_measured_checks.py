@@ -242,3 +242,20 @@ def test_validate_prints_both_margins(capsys) -> None:
     _margin_lines([{"method": "pid", "model": fig, "measured": meas, "pass": True}])
     out = capsys.readouterr().out
     assert "pid" in out and "GM 6.5 dB" in out and "| GM inf dB" in out and "interpolated" in out
+
+
+def test_type1_pi_gain_search_uses_the_delay() -> None:
+    """The walking stage's PI bisection reads its margins on the sampled loop with the delay:
+    a dead time of two samples lowers the largest kp that keeps them."""
+    from walking_cases import EQ11, SENSOR_HZ, V_RANGE
+    from walking_cases import TS as WTS
+
+    from piezoid.design.pid import _figures_z, _plant_and_filter_z, design_pid_type1
+
+    plain = design_pid_type1(EQ11, WTS, v_range=V_RANGE, sensor_hz=SENSOR_HZ)
+    late = design_pid_type1(EQ11, WTS, v_range=V_RANGE, sensor_hz=SENSOR_HZ, delay_s=2 * WTS)
+    assert late.gains["kp"] < 0.95 * plain.gains["kp"]
+    # the plain gains, run with the delay, fall short of the margins the search promised
+    gh = _plant_and_filter_z(*EQ11, WTS, SENSOR_HZ, 2 * WTS)
+    f = _figures_z(gh, plain.gains["kp"], plain.gains["ki"], WTS)
+    assert f["gain_margin_db"] < 10.0 or f["phase_margin_deg"] < 50.0
