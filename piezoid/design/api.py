@@ -373,7 +373,10 @@ def controller_body(
         stable_full = sim.get("bounded")
     predicted = {"model": ana.get("predicted_model"), "full": ana.get("predicted_full")}
     notes = design.notes + ana.get("notes", [])
-    warnings = list(ana.get("warnings", []))
+    warnings = list(ana.get("warnings", [])) + _reduction_warnings(design.method, doc)
+    if stable_full is False:
+        # a note may only claim what the artifact says
+        notes = [n for n in notes if "stable on the full plant" not in n]
     margins = None
     if pf and design.loop in LOOPS:
         check = loop_check(
@@ -411,6 +414,31 @@ def controller_body(
         "warnings": warnings,
         "extra": design.extra,
     }
+
+
+#: The reduction each method is designed on.
+_REDUCTION_OF = {
+    "pavpf": "third_order",
+    "pvpf": "second_order",
+    "smc": "second_order",
+    "backstepping": "second_order",
+    "fhan": "second_order",
+}
+
+
+def _reduction_warnings(method: str, doc: dict[str, Any]) -> list[str]:
+    """A warning when the method's reduction departs from the measured magnitude."""
+    from piezoid.plant.fiterrors import REDUCTION_DEPARTURE_DB
+
+    name = _REDUCTION_OF.get(method)
+    dep = (doc.get("diagnostics") or {}).get("reductions", {}).get(name) if name else None
+    if not dep or dep["max_db"] <= REDUCTION_DEPARTURE_DB:
+        return []
+    return [
+        f"designed on the {name.replace('_', '-')} reduction, which departs from the measured "
+        f"magnitude by {dep['max_db']:.3g} dB at {dep['at_hz']:.4g} Hz (limit "
+        f"{REDUCTION_DEPARTURE_DB:g} dB): judge it by its figures on the full plant and the data"
+    ]
 
 
 def controller_artifact(
