@@ -662,7 +662,7 @@ def fit_plant_all(
         result = _fit_one_plant(frf, full, method, prov, options, label)
         if outputs is not None:
             _save_plant(result, outputs(ch), method, prov, str(ch or ""))
-        for w in result.fit.warnings:
+        for w in (*result.fit.warnings, *result.fit.notes):
             say(f"note: {w}")
         return result
 

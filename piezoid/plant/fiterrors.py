@@ -22,6 +22,7 @@ __all__ = [
     "fit_error_warnings",
     "pointwise_errors",
     "reduction_departures",
+    "reduction_warnings",
 ]
 
 #: A fit whose phase error over the fitted band exceeds this RMS [deg] is warned about.
@@ -175,13 +176,8 @@ def reduction_departures(
     return out
 
 
-def fit_error_warnings(
-    fitted: dict[str, Any],
-    departures: dict[str, dict[str, Any]],
-    *,
-    delay_auto: bool,
-) -> list[str]:
-    """Warnings of the figures above: phase error over the fitted band, departing reductions."""
+def fit_error_warnings(fitted: dict[str, Any], *, delay_auto: bool) -> list[str]:
+    """The fit's warning: phase error over the fitted band above :data:`PHASE_RMS_WARN_DEG`."""
     out = []
     ph = fitted.get("phase_deg_rms")
     if ph is not None and ph > PHASE_RMS_WARN_DEG:
@@ -194,10 +190,20 @@ def fit_error_warnings(
             f"phase error {ph:.3g} deg rms over the fitted band exceeds "
             f"{PHASE_RMS_WARN_DEG:g} deg{hint}"
         )
+    return out
+
+
+def reduction_warnings(departures: dict[str, dict[str, Any]]) -> dict[str, str]:
+    """Reduction -> warning, for those departing by more than :data:`REDUCTION_DEPARTURE_DB`.
+
+    Not a fault of the fit (a good fit of a plant with more than one mode has reductions
+    that leave something out): a warning about the designs built on them.
+    """
+    out = {}
     users = {"third_order": "pavpf", "second_order": "pvpf, smc, backstepping, fhan"}
     for name, d in departures.items():
         if d["max_db"] > REDUCTION_DEPARTURE_DB:
-            out.append(
+            out[name] = (
                 f"the {name.replace('_', '-')} reduction departs from the measured magnitude "
                 f"by {d['max_db']:.3g} dB at {d['at_hz']:.4g} Hz in the design band "
                 f"({d['band_hz'][0]:.4g}-{d['band_hz'][1]:.4g} Hz; limit "

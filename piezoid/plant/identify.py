@@ -116,6 +116,9 @@ class PlantFit:
     warnings : tuple of str
     full : FRF or None
         The whole measured response when ``frf`` is a band of it.
+    notes : tuple of str
+        Reductions that depart from the measured response (about the designs built on
+        them, not the fit; also in the artifact's ``diagnostics.reductions``).
     """
 
     frf: FRF
@@ -124,6 +127,7 @@ class PlantFit:
     reduced: dict[str, dict[str, Any]]
     warnings: tuple[str, ...] = field(default_factory=tuple)
     full: FRF | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
 
 
 def fit_plant(
@@ -226,8 +230,10 @@ def fit_plant(
         except FitError as exc:
             reduced[name] = {"error": str(exc)}
     whole = full if full is not None and full.freq_hz.size != frf.freq_hz.size else None
-    warnings += fit_figures(frf, whole, fit, reduced, delay_auto=delay == "auto")["warnings"]
-    return PlantFit(frf, fit, w, reduced, tuple(warnings), whole)
+    figs = fit_figures(frf, whole, fit, reduced, delay_auto=delay == "auto")
+    warnings += figs["warnings"]
+    notes = tuple(d["warning"] for d in figs["reductions"].values() if "warning" in d)
+    return PlantFit(frf, fit, w, reduced, tuple(warnings), whole, notes)
 
 
 def fit_figures(
@@ -236,7 +242,7 @@ def fit_figures(
     """Pointwise, per-band, DC and reduction figures of a fit (:mod:`piezoid.plant.fiterrors`).
 
     Returns ``fitted`` (pointwise errors over the fitted points), ``bands``, ``dc``,
-    ``reductions`` and the ``warnings`` they give.
+    ``reductions`` (each with its ``warning`` when it departs) and the fit's ``warnings``.
     """
     from piezoid.plant import fiterrors as fe
 
@@ -247,12 +253,14 @@ def fit_figures(
     bands = fe.band_errors(meas.freq_hz, meas.h, fit.num, fit.den, fit.delay_s, span)
     dc = fe.dc_check(meas.freq_hz, meas.h, fit.num, fit.den, fit.delay_s)
     departures = fe.reduction_departures(reduced, meas.freq_hz, meas.h)
+    for name, text in fe.reduction_warnings(departures).items():
+        departures[name]["warning"] = text
     return {
         "fitted": fitted,
         "bands": bands,
         "dc": dc,
         "reductions": departures,
-        "warnings": fe.fit_error_warnings(fitted, departures, delay_auto=delay_auto),
+        "warnings": fe.fit_error_warnings(fitted, delay_auto=delay_auto),
     }
 
 

@@ -82,7 +82,9 @@ def test_reduction_departure_is_stored_and_warned(fit45) -> None:
     )
     g = g / (1 + s / (2 * np.pi * 300.0))
     notch = fit_plant(FRF(f, g).band(None, 1000.0), 2, 3, full=FRF(f, g))
-    assert any("reduction departs from the measured magnitude" in w for w in notch.warnings)
+    assert any("reduction departs from the measured magnitude" in w for w in notch.notes)
+    # about the designs, not the fit: kept out of the fit's warnings
+    assert not any("reduction departs" in w for w in notch.warnings)
     assert full.freq_hz.size == 302
 
 
