@@ -993,7 +993,11 @@ def design_controller_all(
                 msg = f"{m}: short of the margins: {'; '.join(margins['shortfalls'])}"
                 feasible = margins.get("feasible")
                 if feasible:
-                    msg += f"; {feasible}" + ("" if feasible.startswith("no ") else ": change --wb")
+                    msg += f"; {feasible}" + (
+                        ": no other --wb meets them either"
+                        if feasible.startswith("no ")
+                        else ": change --wb"
+                    )
                 msg += " (--min-gm / --min-pm set the margins; --allow-low-margins keeps it)"
                 if len(methods) == 1:
                     raise FitError(msg)
