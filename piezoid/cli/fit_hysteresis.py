@@ -24,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.cli.progress import progress_option
 from piezoid.registry import HYSTERESIS_MODELS
 
 
@@ -98,7 +99,12 @@ CREEP_HELP = (
     show_default=True,
     help="forward: V -> um; inverse: um -> V (the compensator).",
 )
-@click.option("--smooth", type=float, help="Gaussian smoothing of the displacement [samples].")
+@click.option(
+    "--smooth",
+    type=float,
+    help="Gaussian smoothing of the displacement [samples] (default: 2 for the inverse rdpi, "
+    "whose input is differentiated; 0 otherwise).",
+)
 @click.option("--train-range", help="Fit on T0:T1 [s] of the log only.")
 @click.option(
     "--initial",
@@ -145,6 +151,7 @@ CREEP_HELP = (
 @jobs_option
 @output_option()
 @json_option
+@progress_option
 @click.pass_context
 def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     """Fit a hysteresis model to LOG and write a hysteresis-model artifact.
@@ -206,7 +213,7 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         seed=opts["seed"],
         score_all=opts["score_all"],
         accept_poor_fit=opts["accept_poor_fit"],
-        progress=_progress(),
+        progress=_progress(opts["epochs"]),
         report=lambda message: note(ctx, message),
         outputs=outputs_for,
         jobs=opts["jobs"],
@@ -269,15 +276,12 @@ def _json_entry(fit: Any, output: str, channel: str | None) -> dict[str, Any]:
     }
 
 
-def _progress() -> Any:
-    """Epoch, MSE and mu on stderr, only when stderr is a terminal."""
-    import sys
-
-    if not sys.stderr.isatty():
-        return None
+def _progress(epochs: int) -> Any:
+    """TDNN epochs as a counted stage of the command's progress (shown per --progress)."""
+    from piezoid import progress
 
     def show(epoch: int, mse: float, mu: float) -> None:
-        click.echo(f"\r  epoch {epoch:5d}  mse {mse:.4e}  mu {mu:.1e}", err=True, nl=False)
+        progress.advance("TDNN training epochs (stops early on validation)", epoch, epochs)
 
     return show
 
@@ -313,7 +317,13 @@ def _table(result: Any, output: str) -> None:
         )
         click.echo("  d " + " ".join(f"{d:.4g}" for d in p["d"]))
     creep = _creep_params(fit.params)
-    if creep is not None:
+    if creep is not None and not any(creep["weights"]):
+        taus = ", ".join(f"{t:.3g}" for t in creep["time_constants_s"])
+        click.echo(
+            f"  creep: none found: all {len(creep['weights'])} lags (tau {taus} s) fitted "
+            "with weight 0"
+        )
+    elif creep is not None:
         taus = ", ".join(f"{t:.3g}" for t in creep["time_constants_s"])
         click.echo(
             f"  creep: {len(creep['weights'])} lags (tau {taus} s), dominant tau "

@@ -205,6 +205,9 @@ def report_from_documents(
     if margins:
         body["margins"] = margins
         body["sections"]["controllers"]["tables"].append(_margin_table(margins))
+    from piezoid import progress
+
+    progress.stage("report: figures and HTML")
     images = report_images(val, plant_doc, controllers, forward, ts)
     prov = {
         "plant": names["plant"],
