@@ -1000,7 +1000,6 @@ def design_controller_all(
                     raise FitError(msg)
                 say(f"warning: {msg}")
                 out[m] = msg
-<<<<<<< HEAD
                 continue
             margins = body.get("margins")
             if margins and not margins["pass"] and not (allow_low_margins or allow_unstable):
@@ -1017,9 +1016,7 @@ def design_controller_all(
                     raise FitError(msg)
                 say(f"warning: {msg}")
                 out[m] = msg
-=======
         progress_advance(f"{label}: designs" if label else "designs", len(methods), len(methods))
->>>>>>> main
         if not any(isinstance(d, Design) for d in out.values()):
             raise FitError("no design succeeded")
         if outputs is not None:
