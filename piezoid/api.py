@@ -684,7 +684,7 @@ def fit_plant_all(
         result = _fit_one_plant(frf, full, method, prov, options, label)
         if outputs is not None:
             _save_plant(result, outputs(ch), method, prov, str(ch or ""))
-        for w in result.fit.warnings:
+        for w in (*result.fit.warnings, *result.fit.notes):
             say(f"note: {w}")
         return result
 
@@ -804,6 +804,11 @@ def design_controller(
     max_velocity: float | None = None,
     bootstrap_plant: bool = False,
     report: Report | None = None,
+    min_gain_margin_db: float = 6.0,
+    min_phase_margin_deg: float = 45.0,
+    frf: Any = None,
+    frf_carries: str = "both",
+    allow_low_margins: bool = False,
 ) -> Design:
     """Design a controller on a plant (``piezoid design-controller``).
 
@@ -837,6 +842,16 @@ def design_controller(
         ``bootstrap=N``); the spread goes to the artifact's ``uncertainty``.
     report : callable, optional
         Called with each design warning as it arises (also kept in the artifact).
+    min_gain_margin_db, min_phase_margin_deg : float
+        Acceptance margins [dB, deg] of the sampled loop with the plant's dead time and
+        of the loop on the measured points (``--min-gm``, ``--min-pm``).
+    frf : path or FRF, optional
+        Measured response to check on instead of the plant's own (``--frf``).
+    frf_carries : {"both", "hold", "delay", "none"}
+        What the measured response already carries of the sampled loop (the ZOH, the
+        plant's dead time); the rest is added (``--frf-carries``).
+    allow_low_margins : bool
+        Keep a design short of the margins (``--allow-low-margins``).
 
     Returns
     -------
@@ -858,6 +873,11 @@ def design_controller(
         max_velocity=max_velocity,
         bootstrap_plant=bootstrap_plant,
         report=report,
+        min_gain_margin_db=min_gain_margin_db,
+        min_phase_margin_deg=min_phase_margin_deg,
+        frf=frf,
+        frf_carries=frf_carries,
+        allow_low_margins=allow_low_margins,
     )
     return done[""][method]  # type: ignore[return-value]
 
@@ -901,6 +921,11 @@ def design_controller_all(
     report: Report | None = None,
     outputs: Callable[[str, str], str] | None = None,
     on_channel_error: ChannelError | None = None,
+    min_gain_margin_db: float = 6.0,
+    min_phase_margin_deg: float = 45.0,
+    frf: Any = None,
+    frf_carries: str = "both",
+    allow_low_margins: bool = False,
 ) -> dict[str, dict[str, Design | str]]:
     """Design several methods on several plants (``piezoid design-controller``).
 
@@ -946,6 +971,13 @@ def design_controller_all(
     }
     extra = {"sensor_hz": sensor_hz, "max_accel": max_accel, "max_velocity": max_velocity}
     say = report or (lambda _message: None)
+    from piezoid.design.sampled import MarginCriteria
+
+    checks = {
+        "criteria": MarginCriteria(float(min_gain_margin_db), float(min_phase_margin_deg)),
+        "frf": _frf_points(frf),
+        "frf_carries": frf_carries,
+    }
 
     def work(label: str) -> dict[str, Design | str]:
         pl = typed[label]
@@ -962,7 +994,16 @@ def design_controller_all(
             )
             try:
                 out[m] = _design_one(
-                    pl, m, step, design_options, extra, discretisation, bootstrap_plant, say
+                    pl,
+                    m,
+                    step,
+                    design_options,
+                    extra,
+                    discretisation,
+                    bootstrap_plant,
+                    say,
+                    checks,
+                    allow_low_margins or allow_unstable,
                 )
             except (FitError, ParameterError) as exc:
                 if len(methods) == 1:
@@ -976,6 +1017,22 @@ def design_controller_all(
                     f"{m}: the design is unstable on the full identified plant; "
                     "pass --allow-unstable to keep it"
                 )
+                if len(methods) == 1:
+                    raise FitError(msg)
+                say(f"warning: {msg}")
+                out[m] = msg
+                continue
+            margins = body.get("margins")
+            if margins and not margins["pass"] and not (allow_low_margins or allow_unstable):
+                msg = f"{m}: short of the margins: {'; '.join(margins['shortfalls'])}"
+                feasible = margins.get("feasible")
+                if feasible:
+                    msg += f"; {feasible}" + (
+                        ": no other --wb meets them either"
+                        if feasible.startswith("no ")
+                        else ": change --wb"
+                    )
+                msg += " (--min-gm / --min-pm set the margins; --allow-low-margins keeps it)"
                 if len(methods) == 1:
                     raise FitError(msg)
                 say(f"warning: {msg}")
@@ -1001,13 +1058,25 @@ def _design_one(
     discretisation: str,
     bootstrap_plant: bool,
     say: Report,
+    checks: dict[str, Any] | None = None,
+    allow_low: bool = False,
 ) -> Design:
     """One method on one plant: gains, discretised blocks, checks, artifact."""
     from piezoid.design.api import controller_artifact, controller_body, design_method
 
     doc = pl.doc
-    design = design_method(doc, method, float(step), **design_options, **extra)
-    body = controller_body(design, doc, float(step), discretisation)
+    checks = checks or {}
+    design = design_method(
+        doc,
+        method,
+        float(step),
+        **design_options,
+        **extra,
+        discretisation=discretisation,
+        allow_low_margins=allow_low,
+        **checks,
+    )
+    body = controller_body(design, doc, float(step), discretisation, **checks)
     if bootstrap_plant:
         from piezoid.design.bootstrap import bootstrap_designs
 
@@ -1017,6 +1086,17 @@ def _design_one(
     for w in body["warnings"]:
         say(f"warning: {method}: {w}")
     return Design(controller_artifact(body, doc, pl.name, step))
+
+
+def _frf_points(frf: Any) -> Any:
+    """(freq_hz, h) of an FRF file path or an FRF, or None."""
+    if frf is None:
+        return None
+    if isinstance(frf, (str, Path)):
+        from piezoid.plant.frfio import read_frf
+
+        frf = read_frf(frf)
+    return frf.freq_hz, frf.h
 
 
 def _hysteresis_doc(model: Any) -> tuple[dict[str, Any], str]:
@@ -1233,6 +1313,8 @@ def validate(
     ptp: str | Sequence[float] | None = None,
     settle_band: float = 0.025,
     gains: str | dict[str, float] | None = None,
+    frf: Any = None,
+    frf_carries: str = "both",
 ) -> Validation:
     """Simulate the closed loops and build the report (``piezoid validate``).
 
@@ -1270,6 +1352,9 @@ def validate(
         Settling band [µm] of those moves.
     gains : str or dict, optional
         Extra gains simulated on a type-1 plant (``kp=...,ki=...``, see ``--gains``).
+    frf : path or FRF, optional
+        Measured response to check the designs' margins on instead of the plant's own
+        (``--frf``); ``frf_carries`` says what it carries of the sampled loop.
 
     Several plants, a pose or a type-1 plant need artifact paths (the reports name
     the files).
@@ -1331,6 +1416,8 @@ def validate(
                 seed=seed,
                 criteria=crit,
                 feedback_ts=feedback_ts,
+                frf=_frf_points(frf),
+                frf_carries=frf_carries,
             )
             return Validation(doc, html=html)
     from piezoid.validate.run import report_from_documents
@@ -1359,6 +1446,8 @@ def validate(
         seed=seed,
         criteria=crit,
         feedback_ts=feedback_ts,
+        frf=_frf_points(frf),
+        frf_carries=frf_carries,
     )
     return Validation(doc, html=html)
 
