@@ -88,10 +88,12 @@ def _odd_json(d: Path) -> None:
     text = (d / "p.json").read_text()
     doc = json.loads(text)
     (d / "j_kind_list.json").write_text(json.dumps({**doc, "piezoid": ["plant-model"]}))
-    (d / "j_bigint.json").write_text(text.replace('"schema": 1', '"schema": 1' + "0" * 5000, 1))
+    schema = re.search(r'"schema": \d+', text).group(0)  # whatever the plant's version
+    assert schema in text
+    (d / "j_bigint.json").write_text(text.replace(schema, schema + "0" * 5000, 1))
     (d / "j_deep.json").write_text(text.rstrip()[:-1] + ', "x": ' + "[" * 100_000 + "]" * 100_000
                                    + "}")  # fmt: skip
-    (d / "j_dup.json").write_text(text.replace('"schema": 1', '"schema": 1, "schema": 2', 1))
+    (d / "j_dup.json").write_text(text.replace(schema, schema + ', "schema": 99', 1))
     rc = json.loads((d / "c_rc.json").read_text())
     _edit(d / "c_rc.json", d / "j_rc_n.json", lambda c: c["gains"].update(N=1e300))
     _edit(d / "c_rc.json", d / "j_rc_q.json", lambda c: c["gains"].update(q_order=10**9))
