@@ -658,3 +658,28 @@ class StageStepper:
             self.z[i] = a * self.z[i] + (1 - a) * xh
             w += k_i * self.z[i]
         self.x = self.ad @ self.x + self.bd * w
+
+    def pack(self) -> np.ndarray:
+        """Parameters and state in the layout of :mod:`piezoid.kernels` (plant 1 or 2)."""
+        st, n = self.stage, self.ad.shape[0]
+        mats = [*self.ad.ravel(), *self.bd, *self.cd]
+        if st.kind == "walking":
+            return np.array([2.0, n, st.v_min, st.v_max, self.act.reverse_gain, *mats, *self.x])
+        p = self.act.hysteresis
+        head = [1.0, n, len(self.lags), st.substeps, p.d_um_per_v, p.alpha, p.beta, p.gamma]
+        head += [p.asymmetry_per_v, p.width_slope_per_v, p.rate_gain, p.rate_ref_v_per_s]
+        head += [st.v_min, st.v_max, self.dt]
+        creep = [*self.act.creep.gains, *self.lags]
+        return np.array([*head, *mats, *creep, *self.x, self.u, self.h, *self.z], dtype=float)
+
+    def unpack(self, v: np.ndarray) -> None:
+        """Take the state back from a packed array the compiled loop has advanced."""
+        n = self.ad.shape[0]
+        if self.stage.kind == "walking":
+            self.x = np.array(v[5 + n * n + 2 * n :][:n])
+            return
+        m = len(self.lags)
+        px = 15 + n * n + 2 * n + 2 * m
+        self.x = np.array(v[px : px + n])
+        self.u, self.h = float(v[px + n]), float(v[px + n + 1])
+        self.z = [float(z) for z in v[px + n + 2 : px + n + 2 + m]]

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from piezoid.design.common import Design, analyse
-from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 from piezoid.errors import FitError, ParameterError
 from piezoid.registry import DESIGN_METHODS, design_method_spec
 
@@ -248,12 +248,7 @@ def simulate_design(
         law = controller_law(controller, ts, v_range)
         rdot = np.gradient(ref, ts)
         rddot = np.gradient(rdot, ts)
-        ys, _ = run_loop(
-            plant,
-            lambda k, y, r=ref, d1=rdot, d2=rddot, f=law: f(r[k], d1[k], d2[k], y, 0.0),
-            n,
-            u0=v_range[0],
-        )
+        ys, _ = run_law_loop(plant, law, ref, rdot, rddot, u0=v_range[0])
         bounded = bool(np.all(np.isfinite(ys)) and np.max(np.abs(ys)) < 10 * stroke)
         err = ref - ys
         if name == "step":

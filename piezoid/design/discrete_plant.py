@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DiscretePlant", "run_loop", "sine_test"]
+__all__ = ["DiscretePlant", "run_law_loop", "run_loop", "sine_test"]
 
 
 @dataclass
@@ -65,6 +65,51 @@ def run_loop(
         if not np.isfinite(y) or abs(y) > 1e12:
             ys[k:], us[k:] = np.inf, np.inf
             break
+    return ys, us
+
+
+def run_law_loop(
+    plant: DiscretePlant,
+    law: Callable[..., float],
+    r: np.ndarray,
+    rdot: np.ndarray,
+    rddot: np.ndarray,
+    *,
+    noise: np.ndarray | None = None,
+    u_ff: np.ndarray | None = None,
+    offset: float = 0.0,
+    u0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`run_loop` with ``u = offset + law(r, rdot, rddot, y + noise, u_ff)`` at sample k.
+
+    ``law`` is a per-sample law of :func:`piezoid.design.laws.controller_law`; it runs
+    compiled (:mod:`piezoid.kernels`) when it can, else in Python with the same numbers.
+    ``noise`` [µm] and ``u_ff`` [V] default to zeros; ``offset`` [V] is added after the
+    law's saturation. Returns (y, u), as :func:`run_loop`.
+    """
+    from piezoid._jit import enabled
+    from piezoid.design.laws import law_pack
+
+    n = r.size
+    nz = np.zeros(n) if noise is None else np.asarray(noise, dtype=np.float64)
+    ff = np.zeros(n) if u_ff is None else np.asarray(u_ff, dtype=np.float64)
+    lv = law_pack(law) if enabled() else None
+    if lv is None:
+        return run_loop(
+            plant,
+            lambda k, y: offset + law(r[k], rdot[k], rddot[k], y + nz[k], ff[k]),
+            n,
+            u0=u0,
+        )
+    from piezoid._jit import kernels
+
+    m = plant.a.shape[0]
+    pv = np.concatenate(
+        [[0.0, m, 0.0, 0.0], plant.a.ravel(), plant.b, np.zeros(m), plant.c, plant.steady_state(u0)]
+    )
+    ys, us = np.empty(n), np.empty(n)
+    refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (r, rdot, rddot)]
+    kernels().run_loop(pv, float(plant.d), lv, *refs, nz, ff, float(offset), ys, us)
     return ys, us
 
 

@@ -41,6 +41,7 @@ __all__ = [
     "SMC2Law",
     "SMCLaw",
     "controller_law",
+    "law_pack",
     "observer_matrices",
     "rc_filter_taps",
 ]
@@ -67,6 +68,10 @@ class _Filter:
             self.y[1:] = self.y[:-1]
             self.y[0] = out
         return out
+
+    def pack(self) -> list[float]:
+        """Coefficients and state in the layout of :mod:`piezoid.kernels` (filter)."""
+        return [self.b.size, self.y.size, *self.b, *self.a[1 : 1 + self.y.size], *self.e, *self.y]
 
 
 def rc_filter_taps(order: int) -> list[float]:
@@ -127,6 +132,11 @@ class _Repetitive:
             self._ahead()
         self.k = k + 1
         return self.kr * self.q_ahead
+
+    def pack(self) -> list[float]:
+        """Parameters and memory in the layout of :mod:`piezoid.kernels` (repetitive block)."""
+        head = [self.n, self.kr, self.alpha, self.p, self.m, self.size, self.k, self.q_ahead]
+        return [*head, *self.taps, *self.x, *self.q]
 
 
 #: Damping the observer gives the plant's lightly damped pole pairs (its error dynamics).
@@ -222,6 +232,27 @@ class DisturbanceObserver:
     def predict(self, p: float) -> None:
         self.xbar = self.a @ self.xhat + self.b * p
 
+    def pack(self) -> list[float]:
+        """Matrices and estimate in the layout of :mod:`piezoid.kernels` (observer)."""
+        n1 = self.a.shape[0]
+        xbar = np.zeros(n1) if self.xbar is None else self.xbar
+        return [
+            n1,
+            self.K,
+            float(self.xbar is not None),
+            *self.a.ravel(),
+            *self.b,
+            *self.c,
+            *self.gain,
+            *self.x_rest,
+            *xbar,
+            *self.xhat,
+        ]
+
+
+def _obs_pack(obs: DisturbanceObserver | None) -> list[float]:
+    return [0.0] if obs is None else [1.0, *obs.pack()]
+
 
 class SMCLaw:
     """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
@@ -284,6 +315,12 @@ class SMCLaw:
         if self.obs is not None:
             self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
+
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 3)."""
+        g = [self.lam, self.eta, self.tau, self.phi, self.ki, self.T, self.K, self.ts]
+        st = [self.lo, self.hi, self.ie, self.ui, self.psi, self.a]
+        return [3.0, *g, *st, float(use_ff), *_obs_pack(self.obs)]
 
 
 class SMC2Law:
@@ -359,6 +396,13 @@ class SMC2Law:
             self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
 
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 4)."""
+        g = [self.lam, self.eta, self.tau, self.phi, self.a1, self.a0, self.delta, self.ts]
+        prev = 0.0 if self.y_prev is None else self.y_prev
+        st = [self.lo, self.hi, self.a, self.alpha, prev, float(self.y_prev is not None)]
+        return [4.0, *g, *st, self.xd, self.ie, self.psi, float(use_ff), *_obs_pack(self.obs)]
+
 
 class BacksteppingLaw:
     """Discrete backstepping law, integral action, second-order model (del Rio et al. 2025).
@@ -419,6 +463,13 @@ class BacksteppingLaw:
             self.obs.predict(sat if u_ff is None else sat - u_ff + xr / self.obs.K)
         return sat
 
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 5)."""
+        g = [self.k1, self.k2, self.beta, self.ki, self.a1, self.a0, self.delta, self.ts]
+        prev = 0.0 if self.x_prev is None else self.x_prev
+        st = [self.lo, self.hi, self.alpha, prev, float(self.x_prev is not None), self.xd]
+        return [5.0, *g, *st, self.z, float(use_ff), *_obs_pack(self.obs)]
+
 
 def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
     """The disturbance observer of an SMC or backstepping document (None without ``omega_o``).
@@ -436,6 +487,21 @@ def law_observer(doc: dict[str, Any], ts: float) -> DisturbanceObserver | None:
     return DisturbanceObserver(
         ([float(v) for v in fp["num"]], [float(v) for v in fp["den"]]), ts, wo
     )
+
+
+def _packable(fn: Callable[..., float], law: Any, use_ff: bool) -> Callable[..., float]:
+    """``fn`` with ``fn.pack()``: the law's state for the compiled loop (see :func:`law_pack`)."""
+    fn.pack = lambda: np.array(law.pack(use_ff))  # type: ignore[attr-defined]
+    return fn
+
+
+def law_pack(law: Callable[..., float]) -> np.ndarray | None:
+    """The packed form (:mod:`piezoid.kernels`) of a law from :func:`controller_law`, now.
+
+    None for a law that brings no kernel (a plug-in's): the loop then runs in Python.
+    """
+    pack = getattr(law, "pack", None)
+    return None if pack is None else np.asarray(pack(), dtype=np.float64)
 
 
 def controller_law(
@@ -473,6 +539,7 @@ def controller_law(
         def law_pv(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
             return min(max(u_ff + ct(r - y) + cd(y), lo), hi)
 
+        law_pv.pack = lambda: np.array([1.0, lo, hi, *cd.pack(), *ct.pack()])  # type: ignore[attr-defined]
         return law_pv
     if method in ("pid", "multirate", "rc"):
         from piezoid.design.pid import PIDLaw
@@ -495,20 +562,32 @@ def controller_law(
             extra = rc(r - y) if rc is not None else 0.0
             return pid(r + extra, y, u_ff + kf * rdot + ka * rddot)
 
+        def pack_pid() -> np.ndarray:
+            head = [2.0, *pid.pack(), kf, ka, float(sensor is not None), float(rc is not None)]
+            blocks: list[float] = []
+            offs = []
+            for blk in (sensor, matched, rc):
+                offs.append(len(head) + 3 + len(blocks))
+                blocks += [] if blk is None else blk.pack()
+            return np.array([*head, *offs, *blocks])
+
+        law_pid.pack = pack_pid  # type: ignore[attr-defined]
         return law_pid
     if method == "smc" and doc["extra"].get("sliding_surface") == "second_order":
         smc2 = SMC2Law(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y)
+            return _packable(
+                lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y, u_ff), smc2, True
+            )
+        return _packable(lambda r, rdot, rddot, y, u_ff: smc2(r, rdot, rddot, y), smc2, False)
     if method == "smc":
         smc = SMCLaw(g, doc["extra"]["first_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y)
+            return _packable(lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y, u_ff), smc, True)
+        return _packable(lambda r, rdot, rddot, y, u_ff: smc(r, rdot, y), smc, False)
     if method == "backstepping":
         bs = BacksteppingLaw(g, doc["extra"]["second_order"], ts, v_range, law_observer(doc, ts))
         if with_feedforward:
-            return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff)
-        return lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y)
+            return _packable(lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y, u_ff), bs, True)
+        return _packable(lambda r, rdot, rddot, y, u_ff: bs(r, rdot, rddot, y), bs, False)
     raise ParameterError(f"a {method} controller is not a feedback law; it cannot close the loop")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from piezoid.design.common import Design
-from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 from piezoid.errors import FitError
 
 __all__ = ["PIDLaw", "design_pid", "pid_block"]
@@ -60,6 +60,24 @@ class PIDLaw:
         self.i += self.ts * (self.ki * e + self.kb * (u - v))
         return u
 
+    def pack(self) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (after the law's kind)."""
+        g = [self.kp, self.ki, self.kd, self.kb, self.tau, self.ts, self.lo, self.hi]
+        prev = 0.0 if self.e_prev is None else self.e_prev
+        return [*g, self.i, self.d, prev, float(self.e_prev is not None)]
+
+
+def _pid_step_run(plant: DiscretePlant, law: PIDLaw, y1: float, n: int, u0: float) -> np.ndarray:
+    """Outputs of the PID loop holding the reference at y1 (compiled when it can)."""
+
+    def call(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+        return law(r, y)
+
+    call.pack = lambda: np.array([2.0, *law.pack(), 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, 20.0])  # type: ignore[attr-defined]
+    ref = np.full(n, y1)
+    zero = np.zeros(n)
+    return run_law_loop(plant, call, ref, zero, zero, u0=u0)[0]
+
 
 def _step_iae(
     plant: DiscretePlant,
@@ -72,7 +90,7 @@ def _step_iae(
 ) -> float:
     u0 = y0 / plant.dc
     law = PIDLaw(g, ts, v_range, u0)
-    ys, _ = run_loop(plant, lambda k, y: law(y1, y), n, u0=u0)
+    ys = _pid_step_run(plant, law, y1, n, u0)
     if not np.all(np.isfinite(ys)):
         return np.inf
     return float(np.sum(np.abs(y1 - ys)) * ts)

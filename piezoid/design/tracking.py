@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 
 __all__ = ["GAIN_SCALES", "margin_ok", "tracking_cost", "tune_by_tracking"]
 
@@ -66,11 +66,8 @@ def _run(
     nz = NOISE_RMS_UM * np.random.default_rng(0).standard_normal(r.size)
     # a slow drift the feedforward does not know (creep), against the gain error's sign
     d = DRIFT * (v_range[1] - v_range[0]) * (1.0 if scale < 1 else -1.0)
-    ys, _ = run_loop(
-        scaled,
-        lambda k, y: d + law(r[k], rdot[k], rddot[k], y + nz[k], u_ff[k]),
-        r.size,
-        u0=u0 if from_rest else u0 + d,
+    ys, _ = run_law_loop(
+        scaled, law, r, rdot, rddot, noise=nz, u_ff=u_ff, offset=d, u0=u0 if from_rest else u0 + d
     )
     return ys
 

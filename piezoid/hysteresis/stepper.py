@@ -33,6 +33,11 @@ def _creep_step(bank, dt: float) -> Callable[[float], float]:
         prev[:] = [x]
         return float(c @ z[0])
 
+    def pack() -> list[float]:
+        zz = z[0] if z else np.zeros(a.size)
+        return [a.size, float(bool(z)), prev[0] if prev else 0.0, *a, *c, *zz]
+
+    step.pack = pack  # type: ignore[attr-defined]
     return step
 
 
@@ -48,6 +53,11 @@ def _pi_step(m, dt: float) -> Callable[[float], float]:
         out = float(state @ w + m.output_offset)
         return out if creep is None else out + creep(x)
 
+    def pack() -> list[float]:
+        head = [1.0, r.size, m.input_offset, m.output_offset, float(creep is not None)]
+        return [*head, *r, *w, *state, *([] if creep is None else creep.pack())]
+
+    step.pack = pack  # type: ignore[attr-defined]
     return step
 
 
@@ -107,6 +117,9 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
             v = np.array([h(x)])
             return float(model.output_min + _dz_apply(v, ws, d)[0])
 
+        knots = [float(np.sum(ws * np.maximum(dk - d, 0.0))) for dk in d]
+        head = [2.0, d.size, model.output_min, ws[0], float(np.sum(ws))]
+        step_mpi.pack = lambda: [*head, *d, *knots, *h.pack()]  # type: ignore[attr-defined]
         return step_mpi
     if isinstance(model, RDPIModel):
         state = np.array(model.initial_state, dtype=float)
@@ -126,6 +139,15 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
             out = float(model.c1 * x**3 + model.c2 * x + state @ model.d + model.c0)
             return out if creep is None else out + creep(x)
 
+        def pack_rdpi() -> list[float]:
+            m = model
+            mr = 0.0 if m.max_rate is None else m.max_rate
+            head = [3.0, r.size, m.c0, m.c1, m.c2, m.c3, m.c4, dt, float(m.max_rate is not None)]
+            head += [mr, float(bool(prev)), prev[0] if prev else 0.0, float(creep is not None)]
+            tail = [] if creep is None else creep.pack()
+            return [*head, *r, *m.d, *state, *tail]
+
+        step_rdpi.pack = pack_rdpi  # type: ignore[attr-defined]
         return step_rdpi
     if isinstance(model, TDNNModel):
         buf: list[float] = []
@@ -146,5 +168,14 @@ def stepper(model: object, dt: float) -> Callable[[float], float]:
             hdn = np.tanh(model.w1 @ z + model.b1)
             return float(_from_unit(np.array([hdn @ model.w2 + model.b2]), *model.y_range)[0])
 
+        def pack_tdnn() -> list[float]:
+            m = model
+            nd, nh = m.delays, m.w1.shape[0]
+            head = [4.0, nd, nh, thr.size, *m.x_range, *m.y_range, m.b2, float(bool(buf))]
+            bb = buf if buf else [0.0] * (nd + 1)
+            mem = mem_state[0] if mem_state else np.zeros(thr.size)
+            return [*head, *m.w1.ravel(), *m.b1, *m.w2, *thr, *bb, *mem]
+
+        step_tdnn.pack = pack_tdnn  # type: ignore[attr-defined]
         return step_tdnn
     raise ParameterError(f"no sample-by-sample form for {type(model).__name__}")

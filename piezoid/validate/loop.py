@@ -70,6 +70,41 @@ def _feedforward(
     return np.clip(feedforward.predict(np.interp(t_f, t, r), ts / nf), *v_range)
 
 
+def _packed_loop(dp, delayed, h_step, bench, law) -> tuple[np.ndarray, ...] | None:
+    """Plant, hysteresis and law packed for :func:`piezoid.kernels.simulate_loop`.
+
+    None when the compiled path is off (``PIEZOID_JIT=0``, no numba) or a part brings no
+    kernel (a plug-in law or model): the loop then runs in Python.
+    """
+    from piezoid._jit import enabled
+    from piezoid.design.laws import law_pack
+
+    if not enabled():
+        return None
+    lv = np.zeros(0) if law is None else law_pack(law)
+    if lv is None:
+        return None
+    if bench is not None:
+        return bench.pack(), np.zeros(1), lv
+    hv = np.zeros(1)
+    if h_step is not None:
+        pack = getattr(h_step, "pack", None)
+        if pack is None:
+            return None
+        hv = np.asarray(pack(), dtype=np.float64)
+    n = dp.a.shape[0]
+    if delayed is None:
+        mats, fifo, has = [dp.a, dp.b, np.zeros(n), dp.c], [], 0.0
+        d = 0
+    else:
+        mats, has = [delayed.a, delayed.b0, delayed.b1, dp.c], 1.0
+        d = delayed.samples
+        fifo = list(delayed._fifo)
+    head = [0.0, n, d, has]
+    pv = np.concatenate([head, *(np.ravel(m) for m in mats), np.zeros(n), fifo])
+    return pv, hv, lv
+
+
 def simulate_loop(
     reference: np.ndarray,
     ts: float,
@@ -165,6 +200,16 @@ def simulate_loop(
 
         bench = StageStepper(stage, 1.0 / ts_f, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
+    packed = _packed_loop(dp, delayed, h_step, bench, law)
+    if packed is not None:
+        from piezoid._jit import kernels
+
+        pv, hv, lv = packed
+        ok = kernels().simulate_loop(
+            r, rdot, rddot, noise, np.ascontiguousarray(u_ff), u_ff_fast, nf, lo, hi,
+            pv, hv, lv, stroke, y, u,
+        )  # fmt: skip
+        return LoopResult(np.arange(r.size) * ts, r, y, u, u_ff, bool(ok))
     bounded = True
     for k in range(r.size):
         # 1. measure (the dynamics are strictly proper: y does not depend on this sample's u)
