@@ -21,7 +21,34 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
 
-__all__ = ["single_threaded_blas"]
+__all__ = ["configure_threads", "single_threaded_blas"]
+
+#: The thread-count variables of the BLAS and OpenMP runtimes numpy and scipy may load.
+THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def configure_threads(env: dict[str, str] | None = None) -> None:
+    """Size the BLAS thread pools before numpy is loaded (the command line calls this).
+
+    piezoid's linear algebra is small (a few hundred unknowns at most), where BLAS threads
+    cost more in synchronisation than they save and, spinning while idle, take the other
+    cores from the user. So each of :data:`THREAD_VARS` that is not set already becomes 1.
+    ``PIEZOID_BLAS_THREADS=N`` sets them all to N instead; ``PIEZOID_BLAS_THREADS=keep``
+    leaves them alone. Acts only on variables read when the libraries load, so it must
+    run before the first numpy import.
+    """
+    env = os.environ if env is None else env
+    want = env.get("PIEZOID_BLAS_THREADS", "").strip()
+    if want == "keep":
+        return
+    if want:
+        if not want.isdigit() or int(want) < 1:
+            return  # not a count: leave the runtimes' defaults
+        for name in THREAD_VARS:
+            env[name] = want
+        return
+    for name in THREAD_VARS:
+        env.setdefault(name, "1")
 
 
 def _candidates() -> list[str]:

@@ -138,5 +138,8 @@ def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (BLAS threads sized first: see piezoid._blas)."""
+    from piezoid._blas import configure_threads
+
+    configure_threads()
     cli(prog_name="piezoid")

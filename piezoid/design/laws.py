@@ -154,8 +154,23 @@ def observer_matrices(
     plant's poles with the lightly damped pairs raised to :data:`OBSERVER_DAMPING` (same
     natural frequency) and the disturbance's at ``-omega_o`` [rad/s], mapped by
     ``z = exp(s ts)``. Returns ``A``, ``B``, ``C`` (extended), ``L`` and ``x_rest``: the
-    plant state at rest per µm of output (the observer starts there).
+    plant state at rest per µm of output (the observer starts there). The placement is
+    kept for the process by (plant, ts, omega_o); each call gets its own arrays.
     """
+    key = (tuple(map(float, full[0])), tuple(map(float, full[1])), float(ts), float(omega_o))
+    if key not in _OBSERVERS:
+        if len(_OBSERVERS) >= 64:
+            _OBSERVERS.clear()
+        _OBSERVERS[key] = _observer_matrices(full, ts, omega_o)
+    return {k: v.copy() for k, v in _OBSERVERS[key].items()}
+
+
+_OBSERVERS: dict[tuple, dict[str, np.ndarray]] = {}
+
+
+def _observer_matrices(
+    full: tuple[list[float], list[float]], ts: float, omega_o: float
+) -> dict[str, np.ndarray]:
     from scipy.signal import place_poles
 
     from piezoid.design.discrete_plant import DiscretePlant

@@ -96,6 +96,11 @@ def _step_iae(
     return float(np.sum(np.abs(y1 - ys)) * ts)
 
 
+#: Tunings of this process by their inputs: pid, multirate and rc need the same one.
+_TUNED: dict[tuple, Design] = {}
+_TUNED_MAX = 32
+
+
 def design_pid(
     full_plant: tuple[list[float], list[float]],
     ts: float,
@@ -107,6 +112,10 @@ def design_pid(
     max_eval: int = 150,
 ) -> Design:
     """Tune the PID on the full plant (see the module docstring).
+
+    A tuning is kept for the rest of the process by its inputs (plant, ts and options):
+    the ``pid``, ``multirate`` and ``rc`` designs of one plant share one, and each call
+    gets its own copy.
 
     Parameters
     ----------
@@ -123,6 +132,36 @@ def design_pid(
     horizon_s : float
         Simulated time after the step [s].
     """
+    import copy
+
+    key = (
+        tuple(float(v) for v in full_plant[0]),
+        tuple(float(v) for v in full_plant[1]),
+        float(ts),
+        tuple(float(v) for v in v_range),
+        None if omega_m is None else float(omega_m),
+        float(step_fraction),
+        float(horizon_s),
+        int(max_eval),
+    )
+    if key not in _TUNED:
+        if len(_TUNED) >= _TUNED_MAX:
+            _TUNED.clear()
+        _TUNED[key] = _tune_pid(
+            full_plant, ts, v_range, omega_m, step_fraction, horizon_s, max_eval
+        )
+    return copy.deepcopy(_TUNED[key])
+
+
+def _tune_pid(
+    full_plant: tuple[list[float], list[float]],
+    ts: float,
+    v_range: tuple[float, float],
+    omega_m: float | None,
+    step_fraction: float,
+    horizon_s: float,
+    max_eval: int,
+) -> Design:
     import control
     from scipy.optimize import minimize
 

@@ -19,6 +19,7 @@ does not buy tracking with noise amplification.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -72,8 +73,20 @@ def _run(
     return ys
 
 
+@lru_cache(maxsize=16)
+def _plants(num: tuple[float, ...], den: tuple[float, ...], ts: float) -> tuple[DiscretePlant, ...]:
+    """The plant and its resonance-shifted versions, discretised once per design."""
+    full = (list(num), list(den))
+    shifted = [DiscretePlant.from_tf(*shifted_resonance(full, f), ts) for f in RESONANCE_SCALES]
+    return (DiscretePlant.from_tf(*full, ts), *shifted)
+
+
+def _key(full) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    return tuple(float(v) for v in full[0]), tuple(float(v) for v in full[1])
+
+
 def _setup(full, ts, v_range, duration_s):
-    plant = DiscretePlant.from_tf(*full, ts)
+    plant = _plants(*_key(full), float(ts))[0]
     stroke = plant.dc * (v_range[1] - v_range[0])
     t = np.arange(round(duration_s / ts)) * ts
     r = stroke * (0.2 + 0.6 * (1 - np.abs(2 * ((5 * t) % 1) - 1)))
@@ -98,9 +111,8 @@ def tracking_cost(
     plant, stroke, t, r = _setup(full, ts, v_range, duration_s)
     keep = t >= 0.2
     worst = 0.0
-    cases = [(s, None) for s in GAIN_SCALES] + [
-        (1.0, DiscretePlant.from_tf(*shifted_resonance(full, f), ts)) for f in RESONANCE_SCALES
-    ]
+    shifted = _plants(*_key(full), float(ts))[1:]
+    cases = [(s, None) for s in GAIN_SCALES] + [(1.0, p) for p in shifted]
     for s, true in cases:
         ys = _run(doc, plant, ts, v_range, r, s, true=true)
         if not np.all(np.isfinite(ys)) or np.max(np.abs(ys)) > 10 * stroke:
