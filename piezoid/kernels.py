@@ -662,3 +662,26 @@ def hyst_run(hv, x, out):
     """A hysteresis stepper over a given input: ``out[k] = step(x[k])``."""
     for k in range(x.size):
         out[k] = hyst_step(hv, x[k])
+
+
+# ---------------------------------------------------------------- play operators
+
+
+@njit(cache=True)
+def play_clamp(lo1, hi1, r, y0, out):
+    """``out[k, i] = min(max(y_i, lo1[k] - r_i), hi1[k] + r_i)``, ``y_i`` the previous.
+
+    The classical play with ``lo1 = hi1 = x``; the rate-dependent play with
+    ``lo1 = x - c3 |x'|``, ``hi1 = x + c4 |x'|``. Only maxima and minima of the same
+    numbers as :func:`piezoid.hysteresis.operators.loop_clamp`: equal bit for bit.
+    """
+    m = r.size
+    y = y0.copy()
+    for k in range(lo1.size):
+        a = lo1[k]
+        b = hi1[k]
+        for i in range(m):
+            v = max(y[i], a - r[i])
+            v = min(v, b + r[i])
+            y[i] = v
+            out[k, i] = v

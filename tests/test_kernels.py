@@ -299,3 +299,27 @@ def test_cache_dir_falls_back_when_the_package_is_read_only(tmp_path):
     # nor the user cache: the temporary directory
     bad = {"XDG_CACHE_HOME": str(ro)}
     assert _jit.cache_dir_for(ro, bad).endswith("piezoid-numba")
+
+
+@pytest.mark.parametrize("noisy", [False, True])
+def test_compiled_play_equals_the_loop_bit_for_bit(monkeypatch, noisy):
+    from piezoid.hysteresis.operators import loop_clamp, play, rate_play
+
+    t = np.arange(20_000) * TS
+    x = 75 + 70 * np.sin(2 * np.pi * 3 * t)
+    if noisy:
+        x = x + 0.05 * np.random.default_rng(0).standard_normal(x.size)
+    r = np.linspace(0, 70, 10)
+    y0 = np.linspace(-5, 5, 10)
+    monkeypatch.setenv("PIEZOID_JIT", "1")
+    out, last = play(x, r, y0)
+    want = loop_clamp(x[:, None] - r, x[:, None] + r, y0)
+    np.testing.assert_array_equal(out, want)  # max and min only: no rounding at all
+    np.testing.assert_array_equal(last, want[-1])
+    rate = np.abs(np.diff(x, prepend=x[0])) / TS
+    got, _ = rate_play(x, r, 2e-4, 3e-4, TS, y0)
+    want = loop_clamp((x - 2e-4 * rate)[:, None] - r, (x + 3e-4 * rate)[:, None] + r, y0)
+    np.testing.assert_array_equal(got, want)
+    monkeypatch.setenv("PIEZOID_JIT", "0")  # the numpy kernels: the same numbers
+    np.testing.assert_array_equal(rate_play(x, r, 2e-4, 3e-4, TS, y0)[0], got)
+    np.testing.assert_array_equal(play(x, r, y0)[0], out)

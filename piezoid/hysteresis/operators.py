@@ -1,6 +1,8 @@
 """Hysteresis operator kernels: play (backlash), rate-dependent play, one-sided dead zone.
 
-Pure numpy, many thresholds at once, no Python loop over samples in the hot path.
+Pure numpy, many thresholds at once, no Python loop over samples in the hot path; where
+numba is available (:mod:`piezoid._jit`) the default is a compiled per-sample loop that
+takes the same maxima and minima.
 
 Every play-type operator is a sequence of clamps: ``y(k) = clamp(y(k-1), lo(k), hi(k))``
 with ``lo = x - r`` and ``hi = x + r`` for the classical play, and
@@ -347,6 +349,21 @@ def rate_kernel(
     return out
 
 
+def _compiled(lo1: np.ndarray, hi1: np.ndarray, r: np.ndarray, y0: np.ndarray):
+    """The clamps by the compiled loop (:func:`piezoid.kernels.play_clamp`), or None.
+
+    None when the compiled kernels are off or absent (:mod:`piezoid._jit`); the numpy
+    kernels below then run, with the same numbers (max and min only: bit for bit).
+    """
+    from piezoid import _jit
+
+    if not _jit.enabled():
+        return None
+    out = np.empty((lo1.size, r.size))
+    _jit.kernels().play_clamp(lo1, hi1, r, y0, out)
+    return out
+
+
 def play(
     x: np.ndarray,
     thresholds: np.ndarray,
@@ -365,7 +382,8 @@ def play(
     y0 : ndarray, shape (m,), or float, optional
         Initial states ``F_r[x](-1)`` (default 0).
     method : {"auto", "segments", "scan"}
-        Kernel; ``auto`` uses segments when the input has few reversals.
+        Kernel; ``auto`` runs the compiled loop (:mod:`piezoid.kernels`) where numba is
+        available, else segments when the input has few reversals and the scan otherwise.
 
     Returns
     -------
@@ -380,6 +398,9 @@ def play(
     state = _as_state(y0, r.size)
     if x.size == 0:
         return np.empty((0, r.size)), state
+    out = _compiled(x, x, r, state) if method == "auto" else None
+    if out is not None:
+        return out, out[-1].copy()
     d = None
     if method == "auto":
         # counting the runs is cheaper than locating them: a noisy input goes to the scan
@@ -443,7 +464,9 @@ def rate_play(
         rate = np.minimum(rate, max_rate)
     s1 = x - c3 * rate
     s2 = x + c4 * rate
-    out = _chunked(s1, s2, r, state, rate_kernel)
+    out = _compiled(s1, s2, r, state)
+    if out is None:
+        out = _chunked(s1, s2, r, state, rate_kernel)
     return out, out[-1].copy()
 
 
