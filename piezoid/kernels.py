@@ -685,3 +685,36 @@ def play_clamp(lo1, hi1, r, y0, out):
             v = min(v, b + r[i])
             y[i] = v
             out[k, i] = v
+
+
+@njit(cache=True)
+def _round_half_even(x):
+    """Python's ``round(x)`` of a float (ties to even), as a float."""
+    f = math.floor(x)
+    d = x - f
+    if d > 0.5 or (d == 0.5 and f % 2.0 != 0.0):
+        return f + 1.0
+    return f
+
+
+@njit(cache=True)
+def hybrid_loop(pv, lv, r, rdot, rddot, noise, quantum, limit, y, u):
+    """The loop of :func:`piezoid.design.velocity_ff.run_hybrid`; returns 1 when bounded."""
+    n = int(pv[1])
+    tmp = np.empty(max(n, 1))
+    hv = np.zeros(1)
+    for k in range(r.size):
+        yk = plant_output(pv)
+        ym = yk + noise[k]
+        if quantum != 0.0:
+            ym = _round_half_even(ym / quantum) * quantum
+        uk = law_step(lv, r[k], rdot[k], rddot[k], ym, 0.0)
+        y[k] = yk
+        u[k] = uk
+        plant_advance(pv, hv, uk, tmp)
+        if not math.isfinite(yk) or abs(yk) > limit:
+            for i in range(k, r.size):
+                y[i] = np.nan
+                u[i] = np.nan
+            return 0
+    return 1

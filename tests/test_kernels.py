@@ -323,3 +323,35 @@ def test_compiled_play_equals_the_loop_bit_for_bit(monkeypatch, noisy):
     monkeypatch.setenv("PIEZOID_JIT", "0")  # the numpy kernels: the same numbers
     np.testing.assert_array_equal(rate_play(x, r, 2e-4, 3e-4, TS, y0)[0], got)
     np.testing.assert_array_equal(play(x, r, y0)[0], out)
+
+
+@pytest.mark.parametrize("stage", [None, "walking"])
+@pytest.mark.parametrize("rc", [False, True])
+def test_walking_hybrid_loop_compiled_equals_python(monkeypatch, stage, rc):
+    from piezoid.design.velocity_ff import LinearStepper, hybrid_law, run_hybrid
+    from piezoid.stage import EQ11
+
+    ts = 1e-4
+    gains = {"kp": 2e-3, "ki": 0.5, "kd": 0.0, "kb": 50.0, "tau_f": ts, "kf": 1e-4, "ka": 1e-8}
+    h = {"H": {"b": [0.2, 0.2], "a": [1.0, -0.6]}}
+    doc = {"method": "pid", "gains": gains, "discrete": {"blocks": h}, "extra": {}}
+    if rc:
+        rc_g = {"N": 400, "m1": 5, "m2": 0, "alpha": 0.99, "kR": 0.5, "q_order": 1}
+        doc = {**doc, "method": "rc", "gains": rc_g, "extra": {"pid_gains": gains}}
+    t = np.arange(4000) * ts
+    r = 50 * (1 - np.cos(2 * np.pi * 2.5 * t))
+    rdot = 50 * 2 * np.pi * 2.5 * np.sin(2 * np.pi * 2.5 * t)
+    runs = []
+    for jit in ("0", "1"):
+        monkeypatch.setenv("PIEZOID_JIT", jit)
+        plant = (
+            LinearStepper(*EQ11, ts)
+            if stage is None
+            else StageStepper(builtin_stage(stage), 1 / ts)
+        )
+        law = hybrid_law(doc, ts)
+        runs.append(run_hybrid(law, plant, r, rdot, ts, noise_rms=0.006, quantum=0.001))
+    a, b = runs
+    assert a.bounded and b.bounded
+    np.testing.assert_allclose(b.y, a.y, rtol=0, atol=RTOL * np.max(np.abs(a.y)))
+    np.testing.assert_allclose(b.u, a.u, rtol=0, atol=RTOL * 20)

@@ -91,8 +91,8 @@ def run_law_loop(
     from piezoid.design.laws import law_pack
 
     n = r.size
-    nz = np.zeros(n) if noise is None else np.asarray(noise, dtype=np.float64)
-    ff = np.zeros(n) if u_ff is None else np.asarray(u_ff, dtype=np.float64)
+    nz = np.zeros(n) if noise is None else np.ascontiguousarray(noise, dtype=np.float64)
+    ff = np.zeros(n) if u_ff is None else np.ascontiguousarray(u_ff, dtype=np.float64)
     lv = law_pack(law) if enabled() else None
     if lv is None:
         return run_loop(

@@ -124,6 +124,12 @@ class LinearStepper:
         """Apply this sample's drive [V]."""
         self.x = self.a @ self.x + self.b * u
 
+    def pack(self) -> np.ndarray:
+        """Matrices and state in the layout of :mod:`piezoid.kernels` (linear plant)."""
+        n = self.a.shape[0]
+        head = [0.0, n, 0.0, 0.0]
+        return np.concatenate([head, self.a.ravel(), self.b, np.zeros(n), self.c, self.x])
+
 
 def hybrid_law(
     controller: dict[str, Any],
@@ -152,7 +158,10 @@ def hybrid_law(
             doc = {**doc, "gains": {**doc["gains"], "kf": 0.0, "ka": 0.0}}
     v_range = tuple(controller["extra"].get("v_range", (-10.0, 10.0)))
     law = controller_law(doc, ts, v_range)
-    return lambda r, rdot, rddot, y: law(r, rdot, rddot, y, 0.0)
+    fn = lambda r, rdot, rddot, y: law(r, rdot, rddot, y, 0.0)  # noqa: E731
+    if hasattr(law, "pack"):
+        fn.pack = law.pack  # type: ignore[attr-defined]
+    return fn
 
 
 @dataclass(frozen=True)
@@ -191,6 +200,20 @@ def run_hybrid(
     y = np.empty(n)
     u = np.empty(n)
     limit = 10.0 * max(float(np.max(np.abs(r))), 1.0)
+    from piezoid._jit import enabled
+    from piezoid.design.laws import law_pack
+
+    lv = law_pack(law) if enabled() else None
+    pack = getattr(plant, "pack", None)
+    if lv is not None and pack is not None:
+        from piezoid._jit import kernels
+
+        pv = pack()
+        refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (r, rdot, rddot)]
+        ok = kernels().hybrid_loop(pv, lv, *refs, noise, float(quantum), limit, y, u)
+        if hasattr(plant, "unpack"):
+            plant.unpack(pv)
+        return HybridRun(np.arange(n) * ts, r, y, u, bool(ok))
     bounded = True
     for k in range(n):
         yk = plant.output()

@@ -205,9 +205,11 @@ def simulate_loop(
         from piezoid._jit import kernels
 
         pv, hv, lv = packed
+        ff = np.ascontiguousarray(u_ff, dtype=np.float64)
+        ff_fast = np.ascontiguousarray(u_ff_fast, dtype=np.float64)
         ok = kernels().simulate_loop(
-            r, rdot, rddot, noise, np.ascontiguousarray(u_ff), u_ff_fast, nf, lo, hi,
-            pv, hv, lv, stroke, y, u,
+            r, rdot, rddot, noise, ff, ff_fast, int(nf), float(lo), float(hi),
+            pv, hv, lv, float(stroke), y, u,
         )  # fmt: skip
         return LoopResult(np.arange(r.size) * ts, r, y, u, u_ff, bool(ok))
     bounded = True
