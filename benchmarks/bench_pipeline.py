@@ -29,10 +29,15 @@ METHODS = ("pavpf", "pvpf", "pid", "smc", "backstepping", "rc", "fhan", "multira
 
 
 def _run(cmd: list[str], env: dict[str, str]) -> tuple[float, float, str]:
-    """Wall and CPU time [s] of one command, and its stdout."""
+    """Wall and CPU time [s] of one command, and its stdout.
+
+    Run from the temporary directory: ``python -m piezoid`` puts the working directory
+    first on sys.path, which would shadow a ``--baseline-src`` checkout.
+    """
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    r = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    cwd = env["PIEZOID_BENCH_CWD"]
+    r = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env, cwd=cwd)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -53,6 +58,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         cache = os.path.join(d, "numba-cache")
         fast_env = {**os.environ, "PIEZOID_JIT": "1", "NUMBA_CACHE_DIR": cache}
+        for env in (fast_env, base_env):
+            env["PIEZOID_BENCH_CWD"] = d
         out = os.path.join(d, "out")
         data = str(REPO / "datasets/stack-a")
         pipe = ["pipeline", data, "-o", out, "--overwrite"]

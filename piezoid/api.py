@@ -25,6 +25,8 @@ from piezoid.api_files import (
     simulate,
 )
 from piezoid.errors import FitError, ParameterError
+from piezoid.progress import advance as progress_advance
+from piezoid.progress import stage as progress_stage
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
@@ -309,7 +311,7 @@ def _fit_directions(
     say: Report,
 ) -> list[HysteresisFit]:
     """One channel's fits, one per direction: fit, check, score, bootstrap, artifact."""
-    from piezoid.checks import hysteresis_fit_problems
+    from piezoid.checks import hysteresis_fit_problems, hysteresis_fit_warnings
     from piezoid.errors import PoorFitError
     from piezoid.hysteresis.fitting import evaluate, fit_log
     from piezoid.registry import hysteresis_spec
@@ -319,6 +321,7 @@ def _fit_directions(
     shared: dict[str, Any] = {}
     out = []
     for direction in directions:
+        progress_stage(f"fitting {o['model']} {direction} on {train.source}")
         fit = fit_log(train, o["model"], direction, progress=progress, **o["fit"])
         poor = hysteresis_fit_problems(fit.train)
         if poor and not o["accept_poor_fit"]:
@@ -329,6 +332,11 @@ def _fit_directions(
         creep_warning = fit.info.get("creep", {}).get("warning")
         if creep_warning and direction == directions[0]:
             say(f"warning: {train.source}: {creep_warning}")
+        fit_warnings = hysteresis_fit_warnings(fit.train) + list(fit.info.get("warnings", []))
+        for w in fit_warnings:
+            say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
+        if held_out:
+            progress_stage(f"scoring {o['model']} {direction} on {len(held_out)} held-out logs")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:
@@ -359,7 +367,7 @@ def _fit_directions(
             validation,
             o["train_range"],
             uncertainty=uncertainty,
-            warnings=poor,
+            warnings=poor + fit_warnings,
         )
         out.append(
             HysteresisFit(doc, predictor=fit.predictor, train_log=train, held_out=held_out, fit=fit)
@@ -429,7 +437,8 @@ def compare_hysteresis(
         ]
         import scipy.signal  # noqa: F401  (the creep lags' filter: imported outside the timing)
     rows = []
-    for m, c in variants:
+    for k, (m, c) in enumerate(variants):
+        progress_advance(f"fitting {m}" + ("+creep" if c != "none" else ""), k, len(variants))
         t0 = time.perf_counter()
         fit = fit_log(lg, m, direction, tdnn={"epochs": epochs, "seed": seed}, creep=c)
         seconds = time.perf_counter() - t0
@@ -451,6 +460,7 @@ def compare_hysteresis(
                 row["creep_warning"] = info["warning"]
                 say(f"warning: {m}: {lg.source}: {info['warning']}")
         rows.append(row)
+    progress_advance("models fitted", len(variants), len(variants))
     return {"train_file": lg.source, "direction": direction, "models": rows}
 
 
@@ -925,7 +935,10 @@ def design_controller_all(
                 "pass --ts"
             )
         out: dict[str, Design | str] = {}
-        for m in methods:
+        for k, m in enumerate(methods):
+            progress_advance(
+                f"{label}: designing {m}" if label else f"designing {m}", k, len(methods)
+            )
             try:
                 out[m] = _design_one(
                     pl, m, step, design_options, extra, discretisation, bootstrap_plant, say
@@ -946,6 +959,7 @@ def design_controller_all(
                     raise FitError(msg)
                 say(f"warning: {msg}")
                 out[m] = msg
+        progress_advance(f"{label}: designs" if label else "designs", len(methods), len(methods))
         if not any(isinstance(d, Design) for d in out.values()):
             raise FitError("no design succeeded")
         if outputs is not None:

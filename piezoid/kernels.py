@@ -11,6 +11,8 @@ the steppers of :mod:`piezoid.hysteresis.stepper` and :class:`piezoid.stage.Stag
 Layouts (offsets from the component's start; ``[n]`` a block of n values):
 
 - filter ``a y = b e``: nb, na1, b[nb], a1[na1], e[nb], y[na1]
+- law wrapper (a separate array): has_step, step, has_u_prev, u_prev, v_min, v_max, bias,
+  has_target, target (slew-limited rails and the bumpless start, :mod:`piezoid.design.bumpless`)
 - law PV (1): kind, lo, hi, then the filters Cd and Ct
 - law PID (2): kind, kp, ki, kd, kb, tau, ts, lo, hi, i, d, e_prev, has_e_prev, kf, ka,
   has_sensor, has_rc, off_sensor, off_matched, off_rc (then the blocks)
@@ -154,6 +156,54 @@ def obs_correct(v, o, y):
 
 
 @njit(cache=True)
+def obs_start(v, o, y, p0):
+    """At rest at y under the model input p0: the disturbance estimate ``y / K - p0``."""
+    n1 = int(v[o])
+    pr = o + 3 + n1 * n1 + 3 * n1
+    pxb = pr + n1
+    for i in range(n1):
+        v[pxb + i] = v[pr + i] * y
+    v[pxb + n1 - 1] = y / v[o + 1] - p0
+    v[o + 2] = 1.0
+
+
+@njit(cache=True)
+def obs_shift(v, o, off):
+    """``xhat[-1] -= off`` (a bumpless start moves the disturbance estimate)."""
+    n1 = int(v[o])
+    pxh = o + 3 + n1 * n1 + 5 * n1
+    v[pxh + n1 - 1] -= off
+
+
+@njit(cache=True)
+def _biased(w, v):
+    """The bumpless start's bias: at the first sample it makes v the present drive."""
+    if w[7] != 0.0:
+        w[6] = w[8] - v
+        w[7] = 0.0
+    return v + w[6]
+
+
+@njit(cache=True)
+def _bumpless(v, w, o_obs, has_obs, u):
+    """The model-based laws' start: with an observer the difference goes into its estimate."""
+    if w[7] != 0.0 and has_obs:
+        off = w[8] - u
+        obs_shift(v, o_obs, off)
+        w[7] = 0.0
+        return u + off
+    return _biased(w, u)
+
+
+@njit(cache=True)
+def _start_observer(v, w, o_obs, has_obs, r, y, u_ff, use_ff):
+    if w[7] == 0.0 or not has_obs:
+        return
+    u0 = w[8]
+    obs_start(v, o_obs, y, u0 - u_ff + r / v[o_obs + 1] if use_ff else u0)
+
+
+@njit(cache=True)
 def obs_predict(v, o, p):
     n1 = int(v[o])
     pa = o + 3
@@ -171,38 +221,38 @@ def obs_predict(v, o, p):
 
 
 @njit(cache=True)
-def _pid_core(v, r, y, u_ff):
+def _pid_core(v, w, r, y, u_ff):
     kp, ki, kd, kb, tau, ts, lo, hi = v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8]
     e = r - y
     de = 0.0 if v[12] == 0.0 else e - v[11]
     v[11] = e
     v[12] = 1.0
     v[10] = (tau * v[10] + kd * de) / (tau + ts)
-    vv = u_ff + kp * e + v[9] + v[10]
+    vv = _biased(w, u_ff + kp * e + v[9] + v[10])
     u = _clip(vv, lo, hi)
     v[9] += ts * (ki * e + kb * (u - vv))
     return u
 
 
 @njit(cache=True)
-def _law_pid(v, r, rdot, rddot, y, u_ff):
+def _law_pid(v, w, r, rdot, rddot, y, u_ff):
     if v[15] != 0.0:
         y = filter_step(v, int(v[17]), y)
         r = filter_step(v, int(v[18]), r)
     extra = rc_step(v, int(v[19]), r - y) if v[16] != 0.0 else 0.0
-    return _pid_core(v, r + extra, y, u_ff + v[13] * rdot + v[14] * rddot)
+    return _pid_core(v, w, r + extra, y, u_ff + v[13] * rdot + v[14] * rddot)
 
 
 @njit(cache=True)
-def _law_pv(v, r, y, u_ff):
+def _law_pv(v, w, r, y, u_ff):
     o_cd = 3
     o_ct = o_cd + filter_size(v, o_cd)
     ct = filter_step(v, o_ct, r - y)
-    return _clip(u_ff + ct + filter_step(v, o_cd, y), v[1], v[2])
+    return _clip(_biased(w, u_ff + ct + filter_step(v, o_cd, y)), v[1], v[2])
 
 
 @njit(cache=True)
-def _law_smc(v, r, rdot, y, u_ff):
+def _law_smc(v, w, r, rdot, y, u_ff):
     lam, eta, phi, ki, tt, kk, ts, lo, hi, a = (
         v[1],
         v[2],
@@ -229,8 +279,9 @@ def _law_smc(v, r, rdot, y, u_ff):
     ui_prev = v[12]
     v[12] = ui_prev + ts * ki * e
     u_fb = tt * (rdot + lam * e + v[13]) / kk + v[12]
+    _start_observer(v, w, 17, has_obs, r, y, u_ff, use_ff)
     dh = obs_correct(v, 17, y) if has_obs else 0.0
-    u = (u_ff if use_ff else r / kk) - dh + u_fb
+    u = _bumpless(v, w, 17, has_obs, (u_ff if use_ff else r / kk) - dh + u_fb)
     sat = _clip(u, lo, hi)
     if sat != u:
         v[11] = ie_prev
@@ -241,7 +292,7 @@ def _law_smc(v, r, rdot, y, u_ff):
 
 
 @njit(cache=True)
-def _law_smc2(v, r, rdot, rddot, y, u_ff):
+def _law_smc2(v, w, r, rdot, rddot, y, u_ff):
     lam, eta, phi = v[1], v[2], v[4]
     a1, a0, delta, ts, lo, hi, a, alpha = v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12]
     use_ff = v[18] != 0.0
@@ -262,10 +313,12 @@ def _law_smc2(v, r, rdot, rddot, y, u_ff):
         s = edot + 2 * lam * e + lam2 * ie_prev
     sw = _sign(s) if s * s >= phi * phi else s / phi
     v[17] = a * v[17] + (1 - a) * eta * sw
-    w = (rddot + a1 * xd + a0 * y + 2 * lam * edot + lam2 * e + v[17]) / delta
-    u = w - r * a0 / delta + u_ff if use_ff else w
+    ww = (rddot + a1 * xd + a0 * y + 2 * lam * edot + lam2 * e + v[17]) / delta
+    u = ww - r * a0 / delta + u_ff if use_ff else ww
+    _start_observer(v, w, 20, has_obs, r, y, u_ff, use_ff)
     if has_obs:
         u -= obs_correct(v, 20, y)
+    u = _bumpless(v, w, 20, has_obs, u)
     sat = _clip(u, lo, hi)
     if sat != u:
         v[16] = ie_prev
@@ -275,7 +328,7 @@ def _law_smc2(v, r, rdot, rddot, y, u_ff):
 
 
 @njit(cache=True)
-def _law_bs(v, xr, xr_dot, xr_ddot, x, u_ff):
+def _law_bs(v, w, xr, xr_dot, xr_ddot, x, u_ff):
     k1, k2, beta, ki = v[1], v[2], v[3], v[4]
     a1, a0, delta, ts, lo, hi, alpha = v[5], v[6], v[7], v[8], v[9], v[10], v[11]
     use_ff = v[16] != 0.0
@@ -290,10 +343,12 @@ def _law_bs(v, xr, xr_dot, xr_ddot, x, u_ff):
     vv = xr_dot - k1 * e1 - ki * v[15]
     e2 = xd - vv
     v_dot = xr_ddot - k1 * (xd - xr_dot) - ki * e1
-    w = (a1 * xd + a0 * x + v_dot - k2 * e2 - beta * _sign(e2)) / delta
-    u = w - xr * a0 / delta + u_ff if use_ff else w
+    ww = (a1 * xd + a0 * x + v_dot - k2 * e2 - beta * _sign(e2)) / delta
+    u = ww - xr * a0 / delta + u_ff if use_ff else ww
+    _start_observer(v, w, 18, has_obs, xr, x, u_ff, use_ff)
     if has_obs:
         u -= obs_correct(v, 18, x)
+    u = _bumpless(v, w, 18, has_obs, u)
     sat = _clip(u, lo, hi)
     if sat != u:
         v[15] -= ts * e1
@@ -303,18 +358,37 @@ def _law_bs(v, xr, xr_dot, xr_ddot, x, u_ff):
 
 
 @njit(cache=True)
-def law_step(v, r, rdot, rddot, y, u_ff):
-    """One sample of the law in ``v``: the saturated drive [V]."""
+def _core_step(v, w, r, rdot, rddot, y, u_ff):
     kind = int(v[0])
     if kind == 1:
-        return _law_pv(v, r, y, u_ff)
+        return _law_pv(v, w, r, y, u_ff)
     if kind == 2:
-        return _law_pid(v, r, rdot, rddot, y, u_ff)
+        return _law_pid(v, w, r, rdot, rddot, y, u_ff)
     if kind == 3:
-        return _law_smc(v, r, rdot, y, u_ff)
+        return _law_smc(v, w, r, rdot, y, u_ff)
     if kind == 4:
-        return _law_smc2(v, r, rdot, rddot, y, u_ff)
-    return _law_bs(v, r, rdot, rddot, y, u_ff)
+        return _law_smc2(v, w, r, rdot, rddot, y, u_ff)
+    return _law_bs(v, w, r, rdot, rddot, y, u_ff)
+
+
+@njit(cache=True)
+def law_step(v, w, r, rdot, rddot, y, u_ff):
+    """One sample of the law ``v`` in its wrapper ``w``: the saturated drive [V].
+
+    Under a slew limit the rails are the amplifier range within ``step`` of the last
+    output (:func:`piezoid.design.bumpless.slew_rails`), written into the law's own.
+    """
+    if w[0] != 0.0 and w[2] != 0.0:
+        lo = max(w[4], min(w[3] - w[1], w[5]))
+        hi = min(w[5], max(w[3] + w[1], w[4]))
+        kind = int(v[0])
+        at = 1 if kind == 1 else (7 if kind == 2 else 9)
+        v[at] = lo
+        v[at + 1] = hi
+    u = _core_step(v, w, r, rdot, rddot, y, u_ff)
+    w[3] = u
+    w[2] = 1.0
+    return u
 
 
 # ---------------------------------------------------------------- hysteresis steppers
@@ -601,7 +675,7 @@ def stage_run(pv, u, y):
 
 
 @njit(cache=True)
-def simulate_loop(r, rdot, rddot, noise, u_ff, u_ff_fast, nf, lo, hi, pv, hv, lv, stroke, y, u):
+def simulate_loop(r, rdot, rddot, noise, u_ff, u_ff_fast, nf, lo, hi, pv, hv, lv, wv, stroke, y, u):
     """The loop of :func:`piezoid.validate.loop.simulate_loop`; returns 1 when bounded."""
     n = int(pv[1])
     tmp = np.empty(max(n, 1))
@@ -610,7 +684,7 @@ def simulate_loop(r, rdot, rddot, noise, u_ff, u_ff_fast, nf, lo, hi, pv, hv, lv
         yk = plant_output(pv)
         y[k] = yk
         if has_law:
-            uk = law_step(lv, r[k], rdot[k], rddot[k], yk + noise[k], u_ff[k])
+            uk = law_step(lv, wv, r[k], rdot[k], rddot[k], yk + noise[k], u_ff[k])
         else:
             uk = u_ff[k]
         u[k] = uk
@@ -627,7 +701,7 @@ def simulate_loop(r, rdot, rddot, noise, u_ff, u_ff_fast, nf, lo, hi, pv, hv, lv
 
 
 @njit(cache=True)
-def run_loop(pv, d_feed, lv, r, rdot, rddot, noise, u_ff, offset, ys, us):
+def run_loop(pv, d_feed, lv, wv, r, rdot, rddot, noise, u_ff, offset, ys, us):
     """The loop of :func:`piezoid.design.discrete_plant.run_loop` with a packed law.
 
     At sample k: ``u = offset + law(r, rdot, rddot, y + noise, u_ff)``, then the plant.
@@ -638,7 +712,7 @@ def run_loop(pv, d_feed, lv, r, rdot, rddot, noise, u_ff, offset, ys, us):
     nk = r.size
     for k in range(nk):
         yk = plant_output(pv)
-        uk = offset + law_step(lv, r[k], rdot[k], rddot[k], yk + noise[k], u_ff[k])
+        uk = offset + law_step(lv, wv, r[k], rdot[k], rddot[k], yk + noise[k], u_ff[k])
         yk += d_feed * uk
         ys[k] = yk
         us[k] = uk
@@ -651,10 +725,10 @@ def run_loop(pv, d_feed, lv, r, rdot, rddot, noise, u_ff, offset, ys, us):
 
 
 @njit(cache=True)
-def law_run(lv, r, rdot, rddot, y, u_ff, out):
+def law_run(lv, wv, r, rdot, rddot, y, u_ff, out):
     """The law alone over given signals: ``out[k] = law(r, rdot, rddot, y, u_ff)[k]``."""
     for k in range(r.size):
-        out[k] = law_step(lv, r[k], rdot[k], rddot[k], y[k], u_ff[k])
+        out[k] = law_step(lv, wv, r[k], rdot[k], rddot[k], y[k], u_ff[k])
 
 
 @njit(cache=True)
@@ -698,7 +772,7 @@ def _round_half_even(x):
 
 
 @njit(cache=True)
-def hybrid_loop(pv, lv, r, rdot, rddot, noise, quantum, limit, y, u):
+def hybrid_loop(pv, lv, wv, r, rdot, rddot, noise, quantum, limit, y, u):
     """The loop of :func:`piezoid.design.velocity_ff.run_hybrid`; returns 1 when bounded."""
     n = int(pv[1])
     tmp = np.empty(max(n, 1))
@@ -708,7 +782,7 @@ def hybrid_loop(pv, lv, r, rdot, rddot, noise, quantum, limit, y, u):
         ym = yk + noise[k]
         if quantum != 0.0:
             ym = _round_half_even(ym / quantum) * quantum
-        uk = law_step(lv, r[k], rdot[k], rddot[k], ym, 0.0)
+        uk = law_step(lv, wv, r[k], rdot[k], rddot[k], ym, 0.0)
         y[k] = yk
         u[k] = uk
         plant_advance(pv, hv, uk, tmp)

@@ -107,22 +107,37 @@ def _signals(n: int = 3000, seed: int = 3) -> tuple[np.ndarray, ...]:
 
 @pytest.mark.parametrize("name", list(DOCS))
 @pytest.mark.parametrize("with_ff", [False, True])
-def test_each_law_compiled_equals_python_on_given_signals(name, with_ff):
+@pytest.mark.parametrize("start", ["cold", "bumpless", "bumpless+slew"])
+def test_each_law_compiled_equals_python_on_given_signals(name, with_ff, start):
     # the law alone on prescribed signals (no feedback): every branch sees the same inputs;
-    # the range cuts the free drive's extremes, so it saturates at both ends now and then
+    # the range cuts the free drive's extremes, so it saturates at both ends now and then.
+    # "bumpless": started at the present drive (FeedbackLaw.start); "+slew": under a slew
+    # limit, whose rails the law saturates to
     r, rdot, rddot, y, u_ff = _signals()
     free = controller_law(DOCS[name], TS, (-1e9, 1e9), with_feedforward=with_ff)
     u_free = [free(*v) for v in zip(r, rdot, rddot, y, u_ff, strict=True)]
     lo, hi = (float(v) for v in np.quantile(u_free, [0.1, 0.9]))
+    slew = 0.5 * float(np.median(np.abs(np.diff(u_free)))) / TS if "slew" in start else None
     args = (DOCS[name], TS, (lo, hi))
-    py = controller_law(*args, with_feedforward=with_ff, period_samples=90)
-    jit = controller_law(*args, with_feedforward=with_ff, period_samples=90)
-    lv = law_pack(jit)
-    assert lv is not None
+    kw = {"with_feedforward": with_ff, "period_samples": 90, "max_slew_v_per_s": slew}
+    py = controller_law(*args, **kw)
+    jit = controller_law(*args, **kw)
+    if start != "cold":
+        for law in (py, jit):
+            law.start(float(y[0]), 0.5 * (lo + hi))
+    packed = law_pack(jit)
+    assert packed is not None
     want = np.array([py(*v) for v in zip(r, rdot, rddot, y, u_ff, strict=True)])
     got = np.empty_like(r)
-    _jit.kernels().law_run(lv, r, rdot, rddot, y, u_ff, got)
-    assert np.any(want == lo) and np.any(want == hi)  # both rails exercised
+    _jit.kernels().law_run(*packed, r, rdot, rddot, y, u_ff, got)
+    if start == "cold":
+        assert np.any(want == lo) and np.any(want == hi)  # both rails exercised
+    else:
+        assert want[0] == pytest.approx(0.5 * (lo + hi), rel=1e-12)  # the bumpless start
+    if slew is not None:  # the slew rails bind, and hold
+        steps = np.abs(np.diff(want))
+        assert np.max(steps) <= slew * TS * (1 + 1e-12)
+        assert np.any(steps >= slew * TS * (1 - 1e-9))
     np.testing.assert_allclose(got, want, rtol=0, atol=RTOL * np.max(np.abs(want)))
 
 
@@ -259,11 +274,20 @@ def test_unbounded_loop_is_cut_the_same_way(monkeypatch):
 
 
 def test_a_law_without_kernel_runs_in_python(monkeypatch):
-    # a plug-in law (no pack()) closes the loop through the Python path
-    law = controller_law(DOCS["pid"], TS, V_RANGE)
-    assert law_pack(law) is not None
-    del law.pack
-    assert law_pack(law) is None
+    # a plug-in law (a plain callable, or a FeedbackLaw around a core piezoid does not
+    # know) brings no kernel: law_pack is None and the loops run it in Python
+    from piezoid.design.laws import FeedbackLaw
+
+    assert law_pack(controller_law(DOCS["pid"], TS, V_RANGE)) is not None
+    assert law_pack(lambda r, rdot, rddot, y, u_ff: 0.0) is None
+
+    class Core:
+        lo, hi = V_RANGE
+
+        def start_at(self, y0, u0):
+            pass
+
+    assert law_pack(FeedbackLaw(Core(), lambda *a: 1.0, V_RANGE)) is None
 
 
 def test_python_path_when_numba_is_absent():

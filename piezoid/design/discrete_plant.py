@@ -93,8 +93,8 @@ def run_law_loop(
     n = r.size
     nz = np.zeros(n) if noise is None else np.ascontiguousarray(noise, dtype=np.float64)
     ff = np.zeros(n) if u_ff is None else np.ascontiguousarray(u_ff, dtype=np.float64)
-    lv = law_pack(law) if enabled() else None
-    if lv is None:
+    packed = law_pack(law) if enabled() else None
+    if packed is None:
         return run_loop(
             plant,
             lambda k, y: offset + law(r[k], rdot[k], rddot[k], y + nz[k], ff[k]),
@@ -109,7 +109,8 @@ def run_law_loop(
     )
     ys, us = np.empty(n), np.empty(n)
     refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (r, rdot, rddot)]
-    kernels().run_loop(pv, float(plant.d), lv, *refs, nz, ff, float(offset), ys, us)
+    lv, wv = packed
+    kernels().run_loop(pv, float(plant.d), lv, wv, *refs, nz, ff, float(offset), ys, us)
     return ys, us
 
 

@@ -203,14 +203,14 @@ def run_hybrid(
     from piezoid._jit import enabled
     from piezoid.design.laws import law_pack
 
-    lv = law_pack(law) if enabled() else None
+    packed = law_pack(law) if enabled() else None
     pack = getattr(plant, "pack", None)
-    if lv is not None and pack is not None:
+    if packed is not None and pack is not None:
         from piezoid._jit import kernels
 
         pv = pack()
         refs = [np.ascontiguousarray(v, dtype=np.float64) for v in (r, rdot, rddot)]
-        ok = kernels().hybrid_loop(pv, lv, *refs, noise, float(quantum), limit, y, u)
+        ok = kernels().hybrid_loop(pv, *packed, *refs, noise, float(quantum), limit, y, u)
         if hasattr(plant, "unpack"):
             plant.unpack(pv)
         return HybridRun(np.arange(n) * ts, r, y, u, bool(ok))

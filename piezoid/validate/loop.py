@@ -26,8 +26,9 @@ import numpy as np
 
 from piezoid.design.discrete_plant import DiscretePlant
 from piezoid.design.laws import controller_law
+from piezoid.errors import ParameterError
 
-__all__ = ["LoopResult", "simulate_loop"]
+__all__ = ["LoopResult", "loop_limits", "simulate_loop"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,35 @@ class LoopResult:
     u: np.ndarray
     u_ff: np.ndarray
     bounded: bool
+
+
+def loop_limits(
+    controller: dict[str, Any] | None,
+    v_range: tuple[float, float] | None = None,
+    max_slew_v_per_s: float | None = None,
+) -> tuple[tuple[float, float], float | None]:
+    """Amplifier range [V] and slew limit [V/s] of a loop: given, else the controller's.
+
+    A controller artifact records the range it was designed for (``extra.v_range``) and,
+    from an excitation plan, the bench's slew limit (``extra.max_slew_v_per_s``).
+
+    Raises
+    ------
+    ParameterError
+        A slew limit on a multirate loop (its fast feedforward steps are not slew-limited).
+    """
+    extra = (controller or {}).get("extra", {}) or {}
+    if v_range is None:
+        lo, hi = extra.get("v_range", (0.0, 150.0))
+        v_range = (float(lo), float(hi))
+    if max_slew_v_per_s is None and extra.get("max_slew_v_per_s") is not None:
+        max_slew_v_per_s = float(extra["max_slew_v_per_s"])
+    if max_slew_v_per_s is not None and (controller or {}).get("method") == "multirate":
+        raise ParameterError(
+            "a slew limit is not implemented for multirate controllers (the feedforward steps "
+            "between feedback samples are not slew-limited); design pid instead"
+        )
+    return v_range, max_slew_v_per_s
 
 
 def _fast_factor(controller: dict[str, Any] | None, feedforward: object | None) -> int:
@@ -81,11 +111,12 @@ def _packed_loop(dp, delayed, h_step, bench, law) -> tuple[np.ndarray, ...] | No
 
     if not enabled():
         return None
-    lv = np.zeros(0) if law is None else law_pack(law)
-    if lv is None:
+    packed = (np.zeros(0), np.zeros(9)) if law is None else law_pack(law)
+    if packed is None:
         return None
+    lv, wv = packed
     if bench is not None:
-        return bench.pack(), np.zeros(1), lv
+        return bench.pack(), np.zeros(1), lv, wv
     hv = np.zeros(1)
     if h_step is not None:
         pack = getattr(h_step, "pack", None)
@@ -102,7 +133,7 @@ def _packed_loop(dp, delayed, h_step, bench, law) -> tuple[np.ndarray, ...] | No
         fifo = list(delayed._fifo)
     head = [0.0, n, d, has]
     pv = np.concatenate([head, *(np.ravel(m) for m in mats), np.zeros(n), fifo])
-    return pv, hv, lv
+    return pv, hv, lv, wv
 
 
 def simulate_loop(
@@ -113,7 +144,8 @@ def simulate_loop(
     hysteresis: object | None = None,
     feedforward: object | None = None,
     controller: dict[str, Any] | None = None,
-    v_range: tuple[float, float] = (0.0, 150.0),
+    v_range: tuple[float, float] | None = None,
+    max_slew_v_per_s: float | None = None,
     noise_rms: float = 0.0,
     seed: int = 0,
     stage: object | None = None,
@@ -137,8 +169,12 @@ def simulate_loop(
         Inverse model (µm -> V) run on the reference.
     controller : dict, optional
         A ``controller`` artifact; without one the loop is open (feedforward only).
-    v_range : (float, float)
-        Amplifier range [V].
+    v_range : (float, float), optional
+        Amplifier range [V]; default the controller's (``extra.v_range``), else 0-150 V.
+    max_slew_v_per_s : float, optional
+        Largest |du/dt| of the drive [V/s]; default the controller's
+        (``extra.max_slew_v_per_s``), else none. The law saturates to the slew-limited
+        rails, as the exported controller does.
     noise_rms : float
         Sensor noise [µm].
     seed : int
@@ -155,6 +191,7 @@ def simulate_loop(
     """
     from piezoid.hysteresis.stepper import stepper
 
+    v_range, max_slew_v_per_s = loop_limits(controller, v_range, max_slew_v_per_s)
     r = np.asarray(reference, dtype=np.float64).ravel()
     num, den = [float(v) for v in plant[0]], [float(v) for v in plant[1]]
     if hysteresis is not None:
@@ -184,6 +221,7 @@ def simulate_loop(
             v_range,
             with_feedforward=feedforward is not None,
             period_samples=period_samples,
+            max_slew_v_per_s=max_slew_v_per_s,
         )
     )
     rdot = np.gradient(r, ts)
@@ -200,16 +238,20 @@ def simulate_loop(
 
         bench = StageStepper(stage, 1.0 / ts_f, channel=channel, u0=v_range[0])
     stroke = 10.0 * max(float(np.ptp(r)), float(np.max(np.abs(r))), 1.0)
+    if law is not None:
+        # switched on as the exported controller is: bumpless from the stage at rest at
+        # the amplifier minimum, its first output that drive
+        law.start(bench.output() if bench is not None else float(c @ x), lo)
     packed = _packed_loop(dp, delayed, h_step, bench, law)
     if packed is not None:
         from piezoid._jit import kernels
 
-        pv, hv, lv = packed
+        pv, hv, lv, wv = packed
         ff = np.ascontiguousarray(u_ff, dtype=np.float64)
         ff_fast = np.ascontiguousarray(u_ff_fast, dtype=np.float64)
         ok = kernels().simulate_loop(
             r, rdot, rddot, noise, ff, ff_fast, int(nf), float(lo), float(hi),
-            pv, hv, lv, float(stroke), y, u,
+            pv, hv, lv, wv, float(stroke), y, u,
         )  # fmt: skip
         return LoopResult(np.arange(r.size) * ts, r, y, u, u_ff, bool(ok))
     bounded = True
