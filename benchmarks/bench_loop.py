@@ -70,6 +70,23 @@ def _reference(n: int) -> np.ndarray:
     return 40 + 25 * (1 - np.abs(2 * ((5 * t) % 1) - 1))
 
 
+class _KernelClock:
+    """CPU time spent inside the compiled loop itself (piezoid.kernels.simulate_loop)."""
+
+    def __init__(self) -> None:
+        from piezoid import _jit
+
+        self.mod = _jit.kernels()
+        self.inner = self.mod.simulate_loop
+        self.best = np.inf
+
+    def __call__(self, *args):
+        t0 = CLOCK()
+        out = self.inner(*args)
+        self.best = min(self.best, CLOCK() - t0)
+        return out
+
+
 def _per_sample(jit: str, doc: dict, n: int) -> float:
     from piezoid.hysteresis.pi import PIModel
     from piezoid.stage import builtin_stage
@@ -113,13 +130,19 @@ def main() -> None:
         f"warm cache: first call {first_w:.2f} s, process {proc_w:.2f} s"
     )
     _per_sample("1", LAWS["pid"], 1000)  # this process: load the compiled loop once
+    clock = _KernelClock()
+    clock.mod.simulate_loop = clock
+    print("  simulate_loop per sample (in the kernel alone: the loop, without the set-up)")
     for name, doc in LAWS.items():
+        clock.best = np.inf
         fast = _per_sample("1", doc, 200_000)
+        inner = clock.best / 200_000
         slow = _per_sample("0", doc, 10_000)
         print(
-            f"  {name:<22} compiled {1e6 * fast:7.3f} us/sample   python {1e6 * slow:7.2f} "
-            f"us/sample   {slow / fast:6.0f}x (goal >= 100x)"
+            f"  {name:<22} compiled {1e6 * fast:6.3f} ({1e6 * inner:6.3f}) us   python "
+            f"{1e6 * slow:6.2f} us   {slow / fast:5.0f}x ({slow / inner:4.0f}x) (goal >= 100x)"
         )
+    clock.mod.simulate_loop = clock.inner
 
 
 if __name__ == "__main__":
