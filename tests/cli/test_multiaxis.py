@@ -135,6 +135,21 @@ def test_pipeline_on_ttp(tmp_path):
     assert rep["pose"][best]["dz_rmse_um"] < rep["pose"]["feedforward only"]["dz_rmse_um"]
     html = (tmp_path / "report.html").read_text()
     assert "per pose coordinate" in html and "bode_PEA3.png" in html
+    assert rep["summary"]["headline"].startswith(
+        f"Best on the pose trajectory (piston dz): {best}, RMSE"
+    )
+
+
+@pytest.mark.slow
+def test_pose_report_renders_in_a_browser_at_1280_px(tmp_path):
+    """The three-actuator report in headless Chromium: no overflow, images, no lost values."""
+    from browser import check_page, require_browser
+
+    require_browser()
+    r = run("pipeline", TTP, "-o", tmp_path)
+    assert r.exit_code == 0, r.output
+    check = check_page(tmp_path / "report.html", width=1280)
+    assert check.problems() == [], check.problems()
 
 
 def test_failing_channel_does_not_hide_the_others(tmp_path):
@@ -212,6 +227,8 @@ def test_pose_validation_simulates_each_plants_dead_time(work, tmp_path):
         assert r.exit_code == 0, r.output
         rep = load_artifact(tmp_path / f"r{tau}.json", "report")
         rmse[tau] = rep["pose"]["pavpf + feedforward"]["dz_rmse_um"]
-    # 300 us of dead time (1.5 samples at 5 kHz) in a PAVPF loop worsens tracking visibly
-    # (measured 0.083 -> 0.116 um dz RMSE); without it the two runs are identical
-    assert rmse[300e-6] > 1.2 * rmse[0.0], rmse
+    # the runs are deterministic (same seed): a dropped dead time gives the same RMSE to
+    # every digit. Since the validation starts each run settled at the reference's start
+    # (piezoid.validate.approach) 300 us move this pose's dz RMSE by a few % (0.0631 ->
+    # 0.0602 um); before, most of the 0.083 -> 0.116 um was the start-up jump ringing
+    assert rmse[300e-6] != pytest.approx(rmse[0.0], rel=1e-3), rmse
