@@ -42,7 +42,9 @@ __all__ = [
     "FeedbackLaw",
     "SMC2Law",
     "SMCLaw",
+    "bumpless_wrapper",
     "controller_law",
+    "law_pack",
     "observer_matrices",
     "rc_filter_taps",
 ]
@@ -79,6 +81,10 @@ class _Filter:
             self.y[1:] = self.y[:-1]
             self.y[0] = out
         return out
+
+    def pack(self) -> list[float]:
+        """Coefficients and state in the layout of :mod:`piezoid.kernels` (filter)."""
+        return [self.b.size, self.y.size, *self.b, *self.a[1 : 1 + self.y.size], *self.e, *self.y]
 
 
 def rc_filter_taps(order: int) -> list[float]:
@@ -140,6 +146,11 @@ class _Repetitive:
         self.k = k + 1
         return self.kr * self.q_ahead
 
+    def pack(self) -> list[float]:
+        """Parameters and memory in the layout of :mod:`piezoid.kernels` (repetitive block)."""
+        head = [self.n, self.kr, self.alpha, self.p, self.m, self.size, self.k, self.q_ahead]
+        return [*head, *self.taps, *self.x, *self.q]
+
 
 #: Damping the observer gives the plant's lightly damped pole pairs (its error dynamics).
 OBSERVER_DAMPING = 0.7
@@ -156,8 +167,23 @@ def observer_matrices(
     plant's poles with the lightly damped pairs raised to :data:`OBSERVER_DAMPING` (same
     natural frequency) and the disturbance's at ``-omega_o`` [rad/s], mapped by
     ``z = exp(s ts)``. Returns ``A``, ``B``, ``C`` (extended), ``L`` and ``x_rest``: the
-    plant state at rest per µm of output (the observer starts there).
+    plant state at rest per µm of output (the observer starts there). The placement is
+    kept for the process by (plant, ts, omega_o); each call gets its own arrays.
     """
+    key = (tuple(map(float, full[0])), tuple(map(float, full[1])), float(ts), float(omega_o))
+    if key not in _OBSERVERS:
+        if len(_OBSERVERS) >= 64:
+            _OBSERVERS.clear()
+        _OBSERVERS[key] = _observer_matrices(full, ts, omega_o)
+    return {k: v.copy() for k, v in _OBSERVERS[key].items()}
+
+
+_OBSERVERS: dict[tuple, dict[str, np.ndarray]] = {}
+
+
+def _observer_matrices(
+    full: tuple[list[float], list[float]], ts: float, omega_o: float
+) -> dict[str, np.ndarray]:
     from scipy.signal import place_poles
 
     from piezoid.design.discrete_plant import DiscretePlant
@@ -240,6 +266,27 @@ class DisturbanceObserver:
     def predict(self, p: float) -> None:
         self.xbar = self.a @ self.xhat + self.b * p
 
+    def pack(self) -> list[float]:
+        """Matrices and estimate in the layout of :mod:`piezoid.kernels` (observer)."""
+        n1 = self.a.shape[0]
+        xbar = np.zeros(n1) if self.xbar is None else self.xbar
+        return [
+            n1,
+            self.K,
+            float(self.xbar is not None),
+            *self.a.ravel(),
+            *self.b,
+            *self.c,
+            *self.gain,
+            *self.x_rest,
+            *xbar,
+            *self.xhat,
+        ]
+
+
+def _obs_pack(obs: DisturbanceObserver | None) -> list[float]:
+    return [0.0] if obs is None else [1.0, *obs.pack()]
+
 
 class SMCLaw(BumplessStart):
     """Discrete integral sliding-mode law (the PI + ISMC paper) on the model K / (T s + 1).
@@ -303,6 +350,12 @@ class SMCLaw(BumplessStart):
         if self.obs is not None:
             self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
+
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 3)."""
+        g = [self.lam, self.eta, self.tau, self.phi, self.ki, self.T, self.K, self.ts]
+        st = [self.lo, self.hi, self.ie, self.ui, self.psi, self.a]
+        return [3.0, *g, *st, float(use_ff), *_obs_pack(self.obs)]
 
 
 class SMC2Law(BumplessStart):
@@ -380,6 +433,13 @@ class SMC2Law(BumplessStart):
             self.obs.predict(sat if u_ff is None else sat - u_ff + r / self.obs.K)
         return sat
 
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 4)."""
+        g = [self.lam, self.eta, self.tau, self.phi, self.a1, self.a0, self.delta, self.ts]
+        prev = 0.0 if self.y_prev is None else self.y_prev
+        st = [self.lo, self.hi, self.a, self.alpha, prev, float(self.y_prev is not None)]
+        return [4.0, *g, *st, self.xd, self.ie, self.psi, float(use_ff), *_obs_pack(self.obs)]
+
 
 class BacksteppingLaw(BumplessStart):
     """Discrete backstepping law, integral action, second-order model (del Rio et al. 2025).
@@ -441,6 +501,13 @@ class BacksteppingLaw(BumplessStart):
         if self.obs is not None:
             self.obs.predict(sat if u_ff is None else sat - u_ff + xr / self.obs.K)
         return sat
+
+    def pack(self, use_ff: bool) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (law 5)."""
+        g = [self.k1, self.k2, self.beta, self.ki, self.a1, self.a0, self.delta, self.ts]
+        prev = 0.0 if self.x_prev is None else self.x_prev
+        st = [self.lo, self.hi, self.alpha, prev, float(self.x_prev is not None), self.xd]
+        return [5.0, *g, *st, self.z, float(use_ff), *_obs_pack(self.obs)]
 
 
 def _start_observer(law: Any, r: float, y: float, u_ff: float | None) -> None:
@@ -508,6 +575,10 @@ class _PVLaw(BumplessStart):
         v = self._biased(u_ff + self.ct(r - y) + self.cd(y))
         return min(max(v, self.lo), self.hi)
 
+    def pack(self) -> list[float]:
+        """Rails and filters in the layout of :mod:`piezoid.kernels` (law 1)."""
+        return [1.0, self.lo, self.hi, *self.cd.pack(), *self.ct.pack()]
+
 
 class _PIDFamily(BumplessStart):
     """PID, multirate and RC laws around one :class:`~piezoid.design.pid.PIDLaw`."""
@@ -562,6 +633,17 @@ class _PIDFamily(BumplessStart):
         extra = self.rc(r - y) if self.rc is not None else 0.0
         return float(self.pid(r + extra, y, u_ff + self.kf * rdot + self.ka * rddot))
 
+    def pack(self) -> list[float]:
+        """The PID, its blocks and offsets in the layout of :mod:`piezoid.kernels` (law 2)."""
+        has_h = self.sensor is not None and self.matched is not None
+        head = [2.0, *self.pid.pack(), self.kf, self.ka, float(has_h), float(self.rc is not None)]
+        blocks: list[float] = []
+        offs = []
+        for blk in (self.sensor if has_h else None, self.matched if has_h else None, self.rc):
+            offs.append(len(head) + 3 + len(blocks))
+            blocks += [] if blk is None else blk.pack()
+        return [*head, *offs, *blocks]
+
 
 class FeedbackLaw:
     """A controller's per-sample law ``law(r, rdot, rddot, y, u_ff) -> u`` [V].
@@ -597,6 +679,56 @@ class FeedbackLaw:
         self.u_prev = u
         return u
 
+    #: Whether a model-based core uses the feedforward in place of its static inverse
+    #: (set by :func:`controller_law`).
+    use_ff: bool = False
+
+    def pack(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The law (core) and its wrapper in the layout of :mod:`piezoid.kernels`, now.
+
+        The wrapper: has_step, step, has_u_prev, u_prev, v_min, v_max and the core's
+        bumpless start (bias, has_target, target). None for a core without a kernel.
+        """
+        core = self.core
+        if isinstance(core, (SMCLaw, SMC2Law, BacksteppingLaw)):
+            lv, src = core.pack(self.use_ff), core
+        elif isinstance(core, (_PVLaw, _PIDFamily)):
+            lv, src = core.pack(), (core.pid if isinstance(core, _PIDFamily) else core)
+        else:
+            return None
+        return np.asarray(lv, dtype=np.float64), bumpless_wrapper(
+            src, self.step, self.u_prev, self.v_range
+        )
+
+
+def bumpless_wrapper(
+    src: Any, step: float | None, u_prev: float | None, v_range: tuple[float, float]
+) -> np.ndarray:
+    """The wrapper array of :mod:`piezoid.kernels`: slew rails and the bumpless start of src."""
+    target = getattr(src, "target", None)
+    return np.array(
+        [
+            float(step is not None),
+            0.0 if step is None else float(step),
+            float(u_prev is not None),
+            0.0 if u_prev is None else float(u_prev),
+            float(v_range[0]),
+            float(v_range[1]),
+            float(getattr(src, "bias", 0.0)),
+            float(target is not None),
+            0.0 if target is None else float(target),
+        ]
+    )
+
+
+def law_pack(law: Callable[..., float]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The packed form (law, wrapper) (:mod:`piezoid.kernels`) of a law, as it is now.
+
+    None for a law that brings no kernel (a plug-in's): the loop then runs in Python.
+    """
+    pack = getattr(law, "pack", None)
+    return None if pack is None else pack()
+
 
 def controller_law(
     doc: dict[str, Any],
@@ -630,6 +762,19 @@ def controller_law(
     FeedbackLaw
         Call it once per sample; ``start(y0, u0)`` first for a bumpless start.
     """
+    law = _build_law(doc, ts, v_range, with_feedforward, period_samples, max_slew_v_per_s)
+    law.use_ff = bool(with_feedforward)
+    return law
+
+
+def _build_law(
+    doc: dict[str, Any],
+    ts: float,
+    v_range: tuple[float, float],
+    with_feedforward: bool,
+    period_samples: int | None,
+    max_slew_v_per_s: float | None,
+) -> FeedbackLaw:
     method = doc["method"]
     g = doc["gains"]
     step = None if max_slew_v_per_s is None else float(max_slew_v_per_s) * ts

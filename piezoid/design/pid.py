@@ -16,7 +16,7 @@ import numpy as np
 
 from piezoid.design.bumpless import BumplessStart
 from piezoid.design.common import Design
-from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 from piezoid.errors import FitError
 
 __all__ = ["PIDLaw", "design_pid", "pid_block"]
@@ -66,6 +66,30 @@ class PIDLaw(BumplessStart):
         self.i += self.ts * (self.ki * e + self.kb * (u - v))
         return u
 
+    def pack(self) -> list[float]:
+        """Gains and state in the layout of :mod:`piezoid.kernels` (after the law's kind)."""
+        g = [self.kp, self.ki, self.kd, self.kb, self.tau, self.ts, self.lo, self.hi]
+        prev = 0.0 if self.e_prev is None else self.e_prev
+        return [*g, self.i, self.d, prev, float(self.e_prev is not None)]
+
+
+def _pid_step_run(plant: DiscretePlant, law: PIDLaw, y1: float, n: int, u0: float) -> np.ndarray:
+    """Outputs of the PID loop holding the reference at y1 (compiled when it can)."""
+
+    def call(r: float, rdot: float, rddot: float, y: float, u_ff: float) -> float:
+        return law(r, y)
+
+    def pack() -> tuple[np.ndarray, np.ndarray]:
+        from piezoid.design.laws import bumpless_wrapper
+
+        lv = np.array([2.0, *law.pack(), 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, 20.0])
+        return lv, bumpless_wrapper(law, None, None, (law.lo, law.hi))
+
+    call.pack = pack  # type: ignore[attr-defined]
+    ref = np.full(n, y1)
+    zero = np.zeros(n)
+    return run_law_loop(plant, call, ref, zero, zero, u0=u0)[0]
+
 
 def _step_iae(
     plant: DiscretePlant,
@@ -78,10 +102,15 @@ def _step_iae(
 ) -> float:
     u0 = y0 / plant.dc
     law = PIDLaw(g, ts, v_range, u0)
-    ys, _ = run_loop(plant, lambda k, y: law(y1, y), n, u0=u0)
+    ys = _pid_step_run(plant, law, y1, n, u0)
     if not np.all(np.isfinite(ys)):
         return np.inf
     return float(np.sum(np.abs(y1 - ys)) * ts)
+
+
+#: Tunings of this process by their inputs: pid, multirate and rc need the same one.
+_TUNED: dict[tuple, Design] = {}
+_TUNED_MAX = 32
 
 
 def design_pid(
@@ -96,6 +125,10 @@ def design_pid(
     check: Any = None,
 ) -> Design:
     """Tune the PID on the full plant (see the module docstring).
+
+    A tuning is kept for the rest of the process by its inputs (plant, ts and options):
+    the ``pid``, ``multirate`` and ``rc`` designs of one plant share one, and each call
+    gets its own copy.
 
     Parameters
     ----------
@@ -118,6 +151,36 @@ def design_pid(
         the delay, and gains it refuses are scaled down until it accepts them; without
         it, the continuous delay-free margins.
     """
+    import copy
+
+    key = (
+        tuple(float(v) for v in full_plant[0]),
+        tuple(float(v) for v in full_plant[1]),
+        float(ts),
+        tuple(float(v) for v in v_range),
+        None if omega_m is None else float(omega_m),
+        float(step_fraction),
+        float(horizon_s),
+        int(max_eval),
+    )
+    if key not in _TUNED:
+        if len(_TUNED) >= _TUNED_MAX:
+            _TUNED.clear()
+        _TUNED[key] = _tune_pid(
+            full_plant, ts, v_range, omega_m, step_fraction, horizon_s, max_eval
+        )
+    return copy.deepcopy(_TUNED[key])
+
+
+def _tune_pid(
+    full_plant: tuple[list[float], list[float]],
+    ts: float,
+    v_range: tuple[float, float],
+    omega_m: float | None,
+    step_fraction: float,
+    horizon_s: float,
+    max_eval: int,
+) -> Design:
     import control
     from scipy.optimize import minimize
 

@@ -19,11 +19,12 @@ does not buy tracking with noise amplification.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 
-from piezoid.design.discrete_plant import DiscretePlant, run_loop
+from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 
 __all__ = ["GAIN_SCALES", "margin_ok", "tracking_cost", "tune_by_tracking"]
 
@@ -66,17 +67,26 @@ def _run(
     nz = NOISE_RMS_UM * np.random.default_rng(0).standard_normal(r.size)
     # a slow drift the feedforward does not know (creep), against the gain error's sign
     d = DRIFT * (v_range[1] - v_range[0]) * (1.0 if scale < 1 else -1.0)
-    ys, _ = run_loop(
-        scaled,
-        lambda k, y: d + law(r[k], rdot[k], rddot[k], y + nz[k], u_ff[k]),
-        r.size,
-        u0=u0 if from_rest else u0 + d,
+    ys, _ = run_law_loop(
+        scaled, law, r, rdot, rddot, noise=nz, u_ff=u_ff, offset=d, u0=u0 if from_rest else u0 + d
     )
     return ys
 
 
+@lru_cache(maxsize=16)
+def _plants(num: tuple[float, ...], den: tuple[float, ...], ts: float) -> tuple[DiscretePlant, ...]:
+    """The plant and its resonance-shifted versions, discretised once per design."""
+    full = (list(num), list(den))
+    shifted = [DiscretePlant.from_tf(*shifted_resonance(full, f), ts) for f in RESONANCE_SCALES]
+    return (DiscretePlant.from_tf(*full, ts), *shifted)
+
+
+def _key(full) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    return tuple(float(v) for v in full[0]), tuple(float(v) for v in full[1])
+
+
 def _setup(full, ts, v_range, duration_s):
-    plant = DiscretePlant.from_tf(*full, ts)
+    plant = _plants(*_key(full), float(ts))[0]
     stroke = plant.dc * (v_range[1] - v_range[0])
     t = np.arange(round(duration_s / ts)) * ts
     r = stroke * (0.2 + 0.6 * (1 - np.abs(2 * ((5 * t) % 1) - 1)))
@@ -101,9 +111,8 @@ def tracking_cost(
     plant, stroke, t, r = _setup(full, ts, v_range, duration_s)
     keep = t >= 0.2
     worst = 0.0
-    cases = [(s, None) for s in GAIN_SCALES] + [
-        (1.0, DiscretePlant.from_tf(*shifted_resonance(full, f), ts)) for f in RESONANCE_SCALES
-    ]
+    shifted = _plants(*_key(full), float(ts))[1:]
+    cases = [(s, None) for s in GAIN_SCALES] + [(1.0, p) for p in shifted]
     for s, true in cases:
         ys = _run(doc, plant, ts, v_range, r, s, true=true)
         if not np.all(np.isfinite(ys)) or np.max(np.abs(ys)) > 10 * stroke:
