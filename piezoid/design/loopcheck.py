@@ -118,6 +118,29 @@ class LoopCheck:
             if frf is None
             else MeasuredLoop(plant, delay_s, frf[0], frf[1], ts, carries=carries)
         )
+        # what the test depends on, as plain values (a design tuned against one check is
+        # reused for an equal one: piezoid.design.pid keeps its tunings by this key)
+        self._key = (
+            tuple(float(v) for v in plant[0]),
+            tuple(float(v) for v in plant[1]),
+            self.delay_s,
+            self.ts,
+            str(method),
+            float(self.criteria.min_gain_margin_db),
+            float(self.criteria.min_phase_margin_deg),
+            None
+            if frf is None
+            else (
+                np.asarray(frf[0], dtype=np.float64).tobytes(),
+                np.asarray(frf[1], dtype=np.complex128).tobytes(),
+            ),
+            str(carries),
+            self.allow_short,
+        )
+
+    def cache_key(self) -> tuple:
+        """The check's inputs as a hashable tuple (equal checks, equal keys)."""
+        return self._key
 
     def where(self) -> str:
         """What the test runs on, for notes: 'the sampled loop with the 208 µs delay and ...'."""

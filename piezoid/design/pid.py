@@ -162,12 +162,13 @@ def design_pid(
         float(step_fraction),
         float(horizon_s),
         int(max_eval),
+        None if check is None else check.cache_key(),
     )
     if key not in _TUNED:
         if len(_TUNED) >= _TUNED_MAX:
             _TUNED.clear()
         _TUNED[key] = _tune_pid(
-            full_plant, ts, v_range, omega_m, step_fraction, horizon_s, max_eval
+            full_plant, ts, v_range, omega_m, step_fraction, horizon_s, max_eval, check
         )
     return copy.deepcopy(_TUNED[key])
 
@@ -180,6 +181,7 @@ def _tune_pid(
     step_fraction: float,
     horizon_s: float,
     max_eval: int,
+    check: Any = None,
 ) -> Design:
     import control
     from scipy.optimize import minimize
