@@ -21,7 +21,13 @@ def test_one_pid_tuning_for_three_methods(monkeypatch):
     monkeypatch.setattr(pid_mod, "_TUNED", {})
     monkeypatch.setattr(pid_mod, "_tune_pid", lambda *a: calls.append(a) or real(*a))
     doc = {"tf": {"num": PLANT[0], "den": PLANT[1]}, "reduced": {}}
-    opts = {"v_range": (0.0, 150.0), "period_s": 0.2, "multirate_n": 10, "hysteresis": None}
+    opts = {
+        "v_range": (0.0, 150.0),
+        "period_s": 0.2,
+        "multirate_n": 10,
+        "hysteresis": None,
+        "check": None,  # no margin check: the continuous delay-free tuning
+    }
     a = _pid(doc, TS, opts)
     a.gains["kp"] = -1.0  # a caller's change stays its own
     b = _multirate(doc, TS, opts)
