@@ -146,3 +146,32 @@ def test_info_on_frf_csv(tmp_path):
     assert s["points"] == 50 and s["f_min_hz"] == pytest.approx(1.0, rel=1e-12)
     assert s["peak_freq_hz"] == pytest.approx(f[k], rel=1e-12)
     assert s["peak_magnitude"] == pytest.approx(abs(h[k]), rel=1e-12)
+
+
+def test_a_mat_log_in_metres_says_its_unit_is_assumed_and_looks_like_metres(tmp_path):
+    # a ±20 µm stroke stored in metres under a plain name 'y': read as µm it spans 4e-5 µm
+    t = np.arange(500) / 1000.0
+    u = 75.0 + 50.0 * np.sin(2 * np.pi * 5 * t)
+    y_m = 0.4e-6 * (u - 75.0)
+    p = tmp_path / "metres.mat"
+    savemat(p, {"t": t, "u": u, "y": y_m})
+    log = read_log(p)
+    assert log.assumed_units == ("input", "output")
+    assert any("looks like metres" in w and "--output-unit m" in w for w in log.warnings)
+    r = CliRunner().invoke(cli, ["info", str(p)])
+    assert r.exit_code == 0, r.output
+    assert "[um, assumed]" in r.stdout and "[V, assumed]" in r.stdout
+    assert "looks like metres (40 µm if it is)" in r.stderr
+    # said, it is converted and nothing is assumed
+    log_m = read_log(p, output_unit="m", input_unit="V")
+    assert log_m.assumed_units == () and not log_m.warnings
+    assert_allclose(log_m.y, y_m * 1e6, rtol=1e-12, atol=0)
+
+
+def test_a_stated_unit_is_not_assumed(tmp_path):
+    p = tmp_path / "stated.csv"
+    t = np.arange(100) / 1000.0
+    np.savetxt(p, np.c_[t, 10 + t * 100, 3 * t], delimiter=",", header="t_s,u_V,y_um", comments="")
+    r = CliRunner().invoke(cli, ["info", str(p)])
+    assert r.exit_code == 0, r.output
+    assert "assumed" not in r.stdout

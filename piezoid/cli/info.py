@@ -79,8 +79,9 @@ def _lines(path: str, summary: dict[str, Any]) -> list[str]:
         + (", resampled" if summary["resampled"] else ""),
     ]
     for name, s in summary["signals"].items():
+        unit = f"{s['unit']}, assumed" if s.get("unit_assumed") else s["unit"]
         lines.append(
-            f"  {name:<16} {s['role']:<7} [{s['unit']}]  min {s['min']:>10.4g}  "
+            f"  {name:<16} {s['role']:<7} [{unit}]  min {s['min']:>10.4g}  "
             f"max {s['max']:>10.4g}  mean {s['mean']:>10.4g}  rms(ac) {s['rms_ac']:>9.4g}"
         )
     if summary["stepped_sine_segments"]:

@@ -462,6 +462,12 @@ def _log_from_frame(
     )
     _check_input_varies(u, cols["input"], source)
     warnings = _span_warnings({"input": u, "output": y}, cols, out_units, source)
+    assumed = tuple(
+        role
+        for role in ("input", "output")
+        if units.get(role) is None and not any(_parse_name(c).unit for c in _names(cols[role]))
+    )
+    warnings += _assumed_unit_warnings(y, cols["output"], assumed, source)
     return Log(
         t=t,
         u=u,
@@ -476,7 +482,38 @@ def _log_from_frame(
         resampled=resampled,
         warnings=tuple(warnings),
         origin=str(frame.attrs.get("table", "")),
+        assumed_units=assumed,
     )
+
+
+def _names(cols: str | tuple[str, ...] | None) -> tuple[str, ...]:
+    if cols is None:
+        return ()
+    return (cols,) if isinstance(cols, str) else tuple(cols)
+
+
+#: A displacement read in an assumed µm whose span is below this [µm] (1 nm) looks like
+#: one in metres (a ±10 µm stroke in metres spans 2e-5).
+METRES_LIKE_SPAN_UM = 1e-3
+
+
+def _assumed_unit_warnings(
+    y: np.ndarray, cols: str | tuple[str, ...], assumed: tuple[str, ...], source: str
+) -> list[str]:
+    """A displacement of assumed unit µm whose values look like metres."""
+    if "output" not in assumed:
+        return []
+    y2 = y.reshape(y.shape[0], -1)
+    out = []
+    for k, name in enumerate(_names(cols)):
+        span = float(np.ptp(y2[:, k]))
+        if 0 < span < METRES_LIKE_SPAN_UM:
+            out.append(
+                f"{source}: column {name!r} has no unit and is read as µm (assumed), but its "
+                f"span {span:.3g} looks like metres ({span * 1e6:.3g} µm if it is); pass "
+                "--output-unit m (or nm, mm) to say what it is"
+            )
+    return out
 
 
 def _span_warnings(
@@ -670,6 +707,7 @@ def summarize_log(log: Log) -> dict[str, object]:
             signals[str(name)] = {
                 "role": role,
                 "unit": log.units[role],
+                "unit_assumed": role in log.assumed_units,
                 "min": float(col.min()),
                 "max": float(col.max()),
                 "mean": float(col.mean()),

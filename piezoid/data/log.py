@@ -54,6 +54,9 @@ class Log:
     origin : str
         Where in the file the data came from when it holds several tables
         (``Table 2 at line 14``), else empty.
+    assumed_units : tuple of str
+        Roles (``input``, ``output``) whose unit nothing stated (no suffix in the column
+        name, no ``--input-unit``/``--output-unit``): piezoid's own unit was assumed.
     """
 
     t: np.ndarray
@@ -69,6 +72,7 @@ class Log:
     resampled: bool = False
     warnings: tuple[str, ...] = ()
     origin: str = ""
+    assumed_units: tuple[str, ...] = ()
 
     @classmethod
     def from_arrays(
