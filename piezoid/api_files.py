@@ -519,6 +519,7 @@ def predict(
         x,
         {**doc.get("params", {}), **doc.get("fit", {}).get("tdnn_options", {})},
         score_all=score_all or before is not None or periodic,
+        warm=before is not None or periodic,
     )
     if direction == "forward":
         cols = {"t_s": lg.t, "u_V": lg.u, "y_um": lg.y, "y_model_um": out}
@@ -533,7 +534,13 @@ def predict(
         "scoring_notes": notes,
     }
     comment = f"piezoid predict: {doc['model']} {direction} model {where} on {lg.source}"
-    return CsvLog(cols, dict.fromkeys(cols, "%.10g"), [comment], summary)
+    comments = [comment]
+    if k0 > 0:
+        comments.append(
+            f"rows 1-{k0} (t < {float(lg.t[k0]):.6g} s) are not scored: "
+            + "; ".join(notes or ["before the scored part"])
+        )
+    return CsvLog(cols, dict.fromkeys(cols, "%.10g"), comments, summary)
 
 
 # ---------------------------------------------------------------- export-c

@@ -88,6 +88,7 @@ def score_start(
     params: dict[str, Any],
     *,
     score_all: bool = False,
+    warm: bool = False,
     min_scored: int = 16,
 ) -> tuple[int, list[str]]:
     """First sample to score and notes that say why.
@@ -103,7 +104,11 @@ def score_start(
     params : dict
         The model's ``params`` (thresholds, TDNN delays).
     score_all : bool
-        Score every sample (the caller knows the initial state, or wants it all).
+        Score every sample (the caller knows the initial state, or wants it all); a
+        TDNN's delay line still is not, unless ``warm``.
+    warm : bool
+        The model ran on input before ``x`` (a history, or ``x`` itself once): a TDNN's
+        delay line holds real samples from the start.
     min_scored : int
         Fewest samples left to score; below that every sample is scored, with a note.
 
@@ -114,6 +119,11 @@ def score_start(
     """
     x = np.asarray(x, dtype=np.float64).ravel()
     if score_all:
+        if model == "tdnn" and not warm:
+            # the delay line starts filled with the first input: its outputs are a warm-up
+            # (a network trained on real histories gives anything there), not a prediction
+            d = min(int(params.get("delays", 0)), max(x.size - 1, 0))
+            return d, [f"the first {d} samples (the TDNN delay line filling) are not scored"]
         return 0, []
     notes: list[str] = []
     start = 0

@@ -232,3 +232,28 @@ def test_compensate_with_an_inverse_tdnn(tmp_path):
     r = run("compensate", model, ref, "-o", tmp_path / "d.csv", "--stage", "stack-a", "--json")
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["open_loop"]["loop_reduction_pct"] > 30
+
+
+def test_predict_score_all_of_a_tdnn_skips_and_marks_its_warm_up(tmp_path):
+    # the delay line starts filled with the first input: the first D outputs are a warm-up
+    # (a network trained on real histories answers anything there; on another stage's log
+    # they reached ±2.8e5 um) and --score-all reported an RMSE of them
+    model = tmp_path / "nn.json"
+    r = run("fit-hysteresis", STACK / "ident_two_tone.csv", "--model", "tdnn", "--delays", "10",
+            "--epochs", "15", "-o", model)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    out = tmp_path / "p.csv"
+    r = run("predict", model, STACK / "sine_5hz.csv", "-o", out, "--score-all", "--json")
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    log = read_log(STACK / "sine_5hz.csv")
+    assert doc["scored_from_s"] == pytest.approx(10 * log.dt, rel=1e-9, abs=0)
+    assert doc["metrics"]["n"] == log.n - 10
+    assert "TDNN delay line filling" in " ".join(doc["scoring_notes"])
+    second = out.read_text().splitlines()[1]
+    assert second.startswith("# rows 1-10 ") and "not scored" in second
+    # with the state carried from a history the delay line is real: every sample counts
+    r = run("predict", model, STACK / "sine_5hz.csv", "--history", STACK / "sine_1hz.csv",
+            "-o", tmp_path / "h.csv", "--json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["scored_from_s"] == 0.0
