@@ -75,7 +75,37 @@ def base(tmp_path_factory) -> Path:
     _log(d / "hugeu.csv", u0 * 1e300, y0, 2000.0)
     (d / "ref.csv").write_text("t,ref\n" + "".join(f"{k / 1000},{5 + k % 7}\n" for k in range(200)))
     _edited_artifacts(d)
+    _drive_files(d)
     return d
+
+
+def _drive_files(d: Path) -> None:
+    """Drives, logs and controllers of the drives catalogue (Nyquist, kV, starts, units)."""
+    t = np.arange(1000) / 5000.0
+    kv = 0.075 + 0.05 * np.sin(2 * np.pi * 5 * t)  # 25-125 V, written in kV
+    np.savetxt(d / "kv_ok.csv", np.c_[t, kv], delimiter=",", header="t_s,u_kV", comments="")
+    kv[4] = 0.2  # 200 V: beyond stack-a's 150 V (read as volts it was 0.2 V, inside)
+    np.savetxt(d / "kv.csv", np.c_[t, kv], delimiter=",", header="t_s,u_kV", comments="")
+    # a zero operator column: two one-sample spikes make the thresholds reach 67.5 V,
+    # which the rate search's large c3, c4 shift out of reach
+    tt = np.arange(4000) / 1000.0
+    u = 20.0 * np.sin(2 * np.pi * 2 * tt)
+    u[1000], u[3000] = 75.0, -75.0
+    _log(d / "spikes.csv", u, 0.45 * u + 2.0 * np.sin(2 * np.pi * 2 * tt - 0.3), 1000.0)
+    # a stroke in metres under a plain name: read as an assumed um
+    tm = np.arange(400) / 1000.0
+    um = 75.0 + 50.0 * np.sin(2 * np.pi * 5 * tm)
+    _log(d / "metres.csv", um, 0.4e-6 * (um - 75.0), 1000.0)
+    c = d / "c.json"
+    _edit(c, d / "c_kp_huge.json", lambda doc: doc["gains"].update(kp=1e300))
+
+    def multirate_slew(doc):
+        doc["method"] = "multirate"
+        doc["gains"]["N"] = 4
+        doc["extra"]["max_slew_v_per_s"] = 2e4
+
+    _edit(c, d / "c_mr_slew.json", multirate_slew)
+    _edit(c, d / "c_slew.json", lambda doc: doc["extra"].update(max_slew_v_per_s=2e4))
 
 
 def _edit(src: Path, dst: Path, change) -> None:
@@ -252,6 +282,55 @@ CATALOGUE: list[dict] = [
         "exit": 1,
         "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond physical sense "
         r"\(\|u\| > 1e\+06 V\)",
+    },
+    # 5. drives a stage should never get, starts that jolt, units nobody stated
+    {
+        "id": "excitation-freq-at-nyquist",
+        "argv": "excitation --signal sine --freq 4999 -o q.csv",
+        "exit": 2,
+        "first": P + r"sine: --freq 4999 Hz is at or above the Nyquist frequency fs/2 = 2500 Hz "
+        r"\(--fs 5000\); sampled, it would alias to another frequency\. .*",
+    },
+    {
+        "id": "excitation-freq-1e9",
+        "argv": "excitation --signal triangle --freq 1e9 -o q.csv",
+        "exit": 2,
+        "first": P + r"triangle: --freq 1e\+09 Hz is at or above the Nyquist frequency .*",
+    },
+    {
+        "id": "simulate-burst-above-nyquist",
+        "argv": "simulate --signal bursts --freqs 2,3000 -o q.csv",
+        "exit": 2,
+        "first": P + r"bursts: --freqs 3000 Hz is at or above the Nyquist frequency fs/2 = "
+        r"2500 Hz .*",
+    },
+    {
+        "id": "simulate-stepped-sine-above-nyquist-low-fs",
+        "argv": "simulate --signal stepped-sine --freqs 10,600 --fs 1000 -o q.csv",
+        "exit": 2,
+        "first": P + r"stepped-sine: --freqs 600 Hz is at or above the Nyquist frequency "
+        r"fs/2 = 500 Hz \(--fs 1000\).*",
+    },
+    {
+        "id": "simulate-kv-drive-beyond-the-amplifier",
+        "argv": "simulate --drive kv.csv -o q.csv",
+        "exit": 1,
+        "first": P + r"kv\.csv: row 5: column 'u_kV' is 200 V, outside the amplifier range 0 to "
+        r"150 V of stage stack-a \(1 samples outside\)",
+    },
+    {
+        "id": "export-c-float-kp-1e300",
+        "argv": "export-c c_kp_huge.json --float -o ctl",
+        "exit": 1,
+        "first": P + r"c_kp_huge\.json: PID_KP is 1e\+300, beyond the largest float "
+        r"\(3\.40282e\+38\); it does not fit single precision: export without --float",
+    },
+    {
+        "id": "export-c-multirate-under-a-slew-limit",
+        "argv": "export-c c_mr_slew.json -o ctl",
+        "exit": 1,
+        "first": P + r"c_mr_slew\.json: a slew limit is not implemented for multirate "
+        r"controllers \(the feedforward steps between feedback samples are not slew-limited\)",
     },
     # 4. artifacts checked for meaning
     {
@@ -469,6 +548,77 @@ def test_hostile_run(case, workdir):
     assert "Warning" not in r.stderr  # no raw numpy/scipy warning class names
     # nothing written, nothing changed, not even with --overwrite
     assert _hashes(workdir) == before
+
+
+# --------------------------------------------------------------------------- accepted, with a word
+
+#: Runs that succeed and must say something (or, for a bumpless start, write it): exit
+#: code, first stderr line (None: nothing on stderr), the files they add and a text each
+#: must contain.
+ACCEPTED: list[dict] = [
+    {
+        "id": "rdpi-zero-operator-column",
+        "argv": "fit-hysteresis spikes.csv --model rdpi -o q.json",
+        "exit": 0,
+        "first": r"warning: spikes\.csv: forward rdpi: 7 of 10 operators never moved on this log "
+        r"\(thresholds 22\.5, 30, .*\): their weights are not identified and set to 0; .*",
+        "adds": {"q.json": "operators never moved on this log"},
+    },
+    {
+        "id": "unit-assumed-looks-like-metres",
+        "argv": "info metres.csv",
+        "exit": 0,
+        "first": r"warning: metres\.csv: column 'y' has no unit and is read as µm \(assumed\), "
+        r"but its span 4e-05 looks like metres \(40 µm if it is\); pass --output-unit m .*",
+        "stdout": "[um, assumed]",
+        "adds": {},
+    },
+    {
+        "id": "kv-drive-read-in-volts",
+        "argv": "simulate --drive kv_ok.csv -o q.csv",
+        "exit": 0,
+        "first": None,
+        "adds": {"q.csv": "\n0.000000,75.0000,"},  # 0.075 kV is 75 V, not 0.075 V
+    },
+    {
+        "id": "export-c-bumpless-reset",
+        "argv": "export-c c.json -o ctl",
+        "exit": 0,
+        "first": None,
+        "adds": {
+            "ctl/piezoid_ctl.h": "void piezoid_ctl_reset(piezoid_ctl_state *s, double y_um, "
+            "double u_v);",
+            "ctl/piezoid_ctl.c": "s->bl_target = u_v;",
+        },
+    },
+    {
+        "id": "export-c-slew-limited-rails",
+        "argv": "export-c c_slew.json -o ctl",
+        "exit": 0,
+        "first": None,
+        "adds": {"ctl/piezoid_ctl.h": "moves by at most 20000.0 V/s", "ctl/piezoid_ctl.c": ""},
+    },
+]
+
+
+@pytest.mark.parametrize("case", ACCEPTED, ids=[c["id"] for c in ACCEPTED])
+def test_accepted_hostile_run(case, workdir):
+    before = _hashes(workdir)
+    r = CliRunner().invoke(cli, _argv(case))
+    assert r.exit_code == case["exit"], r.output
+    lines = r.stderr.splitlines()
+    if case["first"] is None:
+        assert not lines, r.stderr
+    else:
+        assert lines and re.fullmatch(case["first"], lines[0]), lines
+    assert "Traceback" not in r.output and "internal error" not in r.output
+    if "stdout" in case:
+        assert case["stdout"] in r.stdout, r.stdout
+    after = _hashes(workdir)
+    assert {k: v for k, v in after.items() if k in before} == before  # nothing changed
+    assert sorted(set(after) - set(before)) == sorted(case["adds"])  # only these added
+    for path, text in case["adds"].items():
+        assert text in (workdir / path).read_text(), path
 
 
 # --------------------------------------------------------------------------- accepted poor fits

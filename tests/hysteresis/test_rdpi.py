@@ -118,22 +118,31 @@ def test_an_operator_the_log_never_moves_is_a_zero_column_not_a_crash(tmp_path):
     assert np.array_equal(still, unexcited_operators(log.u, log.dt, m.thresholds, m.c3, m.c4))
 
 
-def test_fit_hysteresis_names_the_unexcited_thresholds(tmp_path, monkeypatch):
+def _spikes_log(path):
+    """±20 V at 2 Hz with two one-sample spikes to ±75 V: half the span is 75 V, so the
+    thresholds reach 67.5 V, which only the spikes exceed; at the rate search's large c3, c4
+    the rate-shifted spikes reach nothing either (the shape of the Bouc-Wen benchmark log
+    whose fit ended in 'SVD did not converge')."""
+    fs = 1000.0
+    t = np.arange(4000) / fs
+    u = 20.0 * np.sin(2 * np.pi * 2 * t)
+    u[1000], u[3000] = 75.0, -75.0
+    y = 0.45 * u + 2.0 * np.sin(2 * np.pi * 2 * t - 0.3)
+    np.savetxt(path, np.c_[t, u, y], delimiter=",", header="t_s,u_V,y_um", comments="")
+
+
+def test_fit_hysteresis_names_the_unexcited_thresholds(tmp_path):
     from click.testing import CliRunner
 
     from piezoid.cli.main import cli
-    from piezoid.hysteresis import rdpi
 
-    log = _never_reached_log(tmp_path)
-    real = rdpi.fit_rdpi
-    # the rate search of the benchmark log that failed ends where this one's does
-    monkeypatch.setattr(
-        rdpi, "fit_rdpi", lambda *a, **k: real(*a, **{**k, "c_bounds": (0.3, 0.6), "grid": 3})
-    )
+    log = tmp_path / "spikes.csv"
+    _spikes_log(log)
     out = tmp_path / "m.json"
-    args = ["fit-hysteresis", str(tmp_path / log.source), "--model", "rdpi", "-o", str(out)]
-    r = CliRunner().invoke(cli, args)
-    assert r.exit_code == 0, r.output
-    assert "1 of 10 operators never moved on this log (thresholds 67.5" in r.stderr
+    r = CliRunner().invoke(cli, ["fit-hysteresis", str(log), "--model", "rdpi", "-o", str(out)])
+    assert r.exit_code == 0, r.output  # was: internal error: LinAlgError: SVD did not converge
+    assert "operators never moved on this log (thresholds 22.5, 30, 37.5" in r.stderr
     doc = json.loads(out.read_text())
     assert any("never moved" in w for w in doc["warnings"])
+    d = np.array(doc["params"]["d"])
+    assert np.all(np.isfinite(d)) and np.all(d[3:] == 0.0)
