@@ -24,6 +24,11 @@ than at the integral gain a lightly damped resonance allows. An SMC design on a 
 a second-order reduction uses :class:`SMC2Law` (the sliding surface of the second-order
 model, ``extra.sliding_surface = "second_order"``), else the PI + ISMC paper's
 first-order law :class:`SMCLaw`.
+
+:func:`controller_law` returns a :class:`FeedbackLaw`: ``start(y0, u0)`` makes the next
+output the present drive (a bumpless start, :mod:`piezoid.design.bumpless`), and a slew
+limit narrows the rails each law saturates to. The validation loop and the exported C
+controller both start and limit the laws this way.
 """
 
 from __future__ import annotations
