@@ -8,6 +8,7 @@ import click
 
 from piezoid.cli.channels import channel_error, column_table, tagged_path
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.progress import progress_option
 from piezoid.registry import DESIGN_METHODS
 
 METHODS = tuple(DESIGN_METHODS)
@@ -31,7 +32,12 @@ METHODS = tuple(DESIGN_METHODS)
 @click.option("--wb", type=float, help="Butterworth radius omega_b [rad/s] (pavpf, pvpf).")
 @click.option("--ts", type=float, help="Sample period [s] (default: the plant log's).")
 @click.option(
-    "--discretise", type=click.Choice(["tustin", "zoh"]), default="tustin", show_default=True
+    "--discretise",
+    type=click.Choice(["tustin", "zoh"]),
+    default="tustin",
+    show_default=True,
+    help="How the continuous controller becomes a difference equation at --ts: tustin "
+    "(bilinear, keeps the frequency response up to Nyquist) or zoh (zero-order hold).",
 )
 @click.option(
     "--period", type=float, default=0.2, show_default=True, help="Reference period [s] (rc)."
@@ -75,6 +81,7 @@ METHODS = tuple(DESIGN_METHODS)
 )
 @output_option()
 @json_option
+@progress_option
 @click.pass_context
 def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **opts: Any) -> None:
     """Design a controller on PLANT.json and write a controller artifact.

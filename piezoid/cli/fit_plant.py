@@ -24,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.cli.progress import progress_option
 
 
 @click.command("fit-plant")
@@ -41,7 +42,9 @@ from piezoid.cli.options import (
 @click.option(
     "--iter", "max_iter", type=int, default=50, show_default=True, help="Gauss-Newton iterations."
 )
-@click.option("--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance.")
+@click.option(
+    "--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance [-]."
+)
 @click.option(
     "--weights",
     type=click.Choice(["auto", "ones", "coherence", "inv-mag2"]),
@@ -64,7 +67,7 @@ from piezoid.cli.options import (
     type=float,
     default=2.0,
     show_default=True,
-    help="Settling periods dropped per segment.",
+    help="Settling time dropped at the start of each stepped-sine segment [periods].",
 )
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
@@ -90,6 +93,7 @@ from piezoid.cli.options import (
 @jobs_option
 @output_option()
 @json_option
+@progress_option
 @click.pass_context
 def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     """Estimate the FRF of LOG (or read an FRF CSV) and fit B(s)/A(s), invfreqs-style.
