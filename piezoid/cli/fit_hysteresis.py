@@ -14,6 +14,7 @@ from piezoid.cli.channels import (
     tagged_path,
 )
 from piezoid.cli.options import (
+    SMOOTH_SAMPLES,
     check_outputs,
     echo_json,
     json_option,
@@ -23,6 +24,7 @@ from piezoid.cli.options import (
     output_option,
     parse_range,
     read_log_from_options,
+    seed_option,
 )
 from piezoid.cli.progress import progress_option
 from piezoid.registry import HYSTERESIS_MODELS
@@ -69,13 +71,7 @@ CREEP_HELP = (
 @click.option("--delays", type=int, default=25, show_default=True, help="TDNN input delays.")
 @click.option("--hidden", type=int, default=10, show_default=True, help="TDNN tanh neurons.")
 @click.option("--epochs", type=int, default=1000, show_default=True, help="TDNN epoch limit.")
-@click.option(
-    "--seed",
-    type=int,
-    default=0,
-    show_default=True,
-    help="Seed of the TDNN initialisation and of the bootstrap resampling.",
-)
+@seed_option("Seed of the TDNN initialisation and of the bootstrap resampling.")
 @click.option(
     "--division",
     type=click.Choice(["contiguous", "random"]),
@@ -101,7 +97,7 @@ CREEP_HELP = (
 )
 @click.option(
     "--smooth",
-    type=float,
+    type=SMOOTH_SAMPLES,
     help="Gaussian smoothing of the displacement [samples] (default: 2 for the inverse rdpi, "
     "whose input is differentiated; 0 otherwise).",
 )
@@ -175,7 +171,6 @@ def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
         check_positive(opts[key], name)
     for key, name in (("delays", "--delays"), ("hidden", "--hidden"), ("epochs", "--epochs")):
         check_positive(opts[key], name)
-    check_positive(opts["smooth"], "--smooth", allow_zero=True)
     inputs = [log_path, *opts["validate_paths"]]
     if not all_channels:
         check_outputs(

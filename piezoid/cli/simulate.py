@@ -8,7 +8,18 @@ from typing import Any
 
 import click
 
-from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.options import (
+    DURATION,
+    GRID_SIZE,
+    SAMPLE_RATE,
+    SEED,
+    check_outputs,
+    echo_json,
+    json_option,
+    note,
+    output_option,
+)
+from piezoid.cli.progress import progress_option
 from piezoid.registry import EXCITATIONS as SIGNALS
 
 
@@ -97,7 +108,12 @@ def signal_options(default_signal: str | None) -> Any:
                 "Process. 2019), or --n log-spaced in --band.",
             ),
             click.option(
-                "--n", "n_freqs", type=int, default=40, show_default=True, help="Grid size (log)."
+                "--n",
+                "n_freqs",
+                type=GRID_SIZE,
+                default=40,
+                show_default=True,
+                help="Grid size (log).",
             ),
             click.option(
                 "--dense",
@@ -106,13 +122,17 @@ def signal_options(default_signal: str | None) -> Any:
             ),
             click.option(
                 "--duration",
-                type=float,
+                type=DURATION,
                 default=2.0,
                 show_default=True,
                 help="Duration [s] (not stepped).",
             ),
             click.option(
-                "--fs", type=float, default=5000.0, show_default=True, help="Sample rate [Hz]."
+                "--fs",
+                type=SAMPLE_RATE,
+                default=5000.0,
+                show_default=True,
+                help="Sample rate [Hz].",
             ),
             click.option(
                 "--low", type=float, help="Lowest drive [V] (default: amplifier minimum)."
@@ -139,7 +159,7 @@ def signal_options(default_signal: str | None) -> Any:
             ),
             click.option(
                 "--seed",
-                type=int,
+                type=SEED,
                 default=0,
                 show_default=True,
                 help="Seed of the noise signal (in simulate also of the sensor noise).",
@@ -172,6 +192,15 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
         dense=_dense(opts["dense"]),
     )
     levels = _floats(opts["levels"], "--levels")
+    from piezoid.checks import check_samples
+    from piezoid.signals import signal_samples
+
+    fs = float(opts["fs"])
+    if name == "stepped-sine":
+        what = f"a stepped sine over {len(freqs)} frequencies at {fs:g} Hz"
+    else:
+        what = f"--duration {float(opts['duration']):g} s at {fs:g} Hz"
+    check_samples(signal_samples(name, fs, float(opts["duration"]), freqs), what)
     return SignalSpec(
         name=name,
         fs_hz=float(opts["fs"]),
@@ -210,6 +239,7 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
 @click.option("--describe", is_flag=True, help="Print the stage description (JSON) and exit.")
 @output_option(required=False)
 @json_option
+@progress_option
 @click.pass_context
 def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     """Run an excitation or a drive file through a virtual stage and write the log as CSV.
@@ -220,7 +250,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     it. A drive made by `piezoid excitation` gives the same log, sample for sample, as
     the same --signal options here.
     """
-    from piezoid import api
+    from piezoid import api, progress
     from piezoid.stage import load_stage
 
     stage = load_stage(str(opts["stage"]))
@@ -242,6 +272,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     spec = None
     if opts["drive"] is None:
         spec = signal_spec(opts, stage.v_min, stage.v_max)
+    progress.stage(f"simulating stage {stage.name}")
     made = api.simulate(
         stage,
         signal=spec,
@@ -251,6 +282,7 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
         seed=int(opts["seed"]),
         command=f"piezoid simulate {_recipe(ctx)}",
     )
+    progress.stage(f"writing {out}")
     made.save(str(out))
     for w in made.warnings:
         note(ctx, f"warning: {w}")
@@ -272,7 +304,7 @@ def _given(ctx: click.Context, name: str) -> bool:
 
 def _recipe(ctx: click.Context) -> str:
     """The options that shaped the data, in a fixed order (no output path)."""
-    skip = {"output", "overwrite", "as_json", "describe"}
+    skip = {"output", "overwrite", "as_json", "describe", "progress"}
     parts = []
     for p in ctx.command.params:
         if p.name in skip or not isinstance(p, click.Option):

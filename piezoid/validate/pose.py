@@ -12,10 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.checks import unbounded_verdict
+from piezoid.checks import loop_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.kinematics import H_MM, L_MM, pose_matrix, pose_to_strokes
 from piezoid.validate.report import POSE_METRICS, Validation, acceptance, run_validation
+from piezoid.validate.report_tables import headline_sentence
 
 __all__ = ["default_pose", "pose_errors", "run_pose_validation"]
 
@@ -121,13 +122,29 @@ def pose_report_document(
     best = min(pose_metrics, key=lambda k: pose_metrics[k]["dz_rmse_um"]) if pose_metrics else ""
     bm = pose_metrics.get(best, {})
     checks, passed = acceptance(criteria, bm, POSE_METRICS, f"'{best}' on the pose trajectory")
-    bounded = all(m.get("bounded") for v in vals for runs in v.runs.values() for m in runs.values())
-    for v in vals:
-        passed, checks = unbounded_verdict(passed, checks, v.runs)
+    loops = [m for v in vals for runs in v.runs.values() for m in runs.values()]
+    bounded = bool(loops) and all(m.get("bounded") for m in loops)
+    # one verdict over every actuator's runs (one FAIL line per condition, not per actuator)
+    runs = {
+        f"{n} {ref}": cfgs for n, v in zip(names, vals, strict=True) for ref, cfgs in v.runs.items()
+    }
+    sizes = {
+        f"{n} {ref}": rms
+        for n, v in zip(names, vals, strict=True)
+        for ref, rms in v.reference_rms.items()
+    }
+    passed, checks = loop_verdict(
+        passed,
+        checks,
+        runs,
+        sizes,
+        n_controllers=sum(c["method"] != "fhan" for cs in controllers for c in cs),
+    )
     items = {
         "actuators": ", ".join(names),
         "controllers": ", ".join(sorted({c["method"] for cs in controllers for c in cs})),
-        "best configuration (pose, dz RMSE)": best or "none (no loop was bounded)",
+        "best configuration (pose, dz RMSE)": best
+        or ("none (no loop was bounded)" if loops else "none (no loop was run)"),
         "its dz RMSE [um]": bm.get("dz_rmse_um"),
         "its theta_x RMSE [mrad]": bm.get("theta_x_rmse_mrad"),
         "its theta_y RMSE [mrad]": bm.get("theta_y_rmse_mrad"),
@@ -177,12 +194,20 @@ def pose_report_document(
         "theta_y_max_mrad",
     ]
     pose_rows = [[name] + [pose_metrics[name][k] for k in pose_cols] for name in configs]
+    # only bounded configurations have pose metrics; the piston RMSE ranks them
+    sentence, _ = headline_sentence(
+        {k: {"bounded": True, "rmse": m["dz_rmse_um"]} for k, m in pose_metrics.items()},
+        "the pose trajectory (piston dz)",
+        bool(passed),
+        len(criteria),
+    )
     return {
         "summary": {
             "items": items,
             "pass": bool(passed),
             "criteria": checks,
             "headline_reference": "pose",
+            "headline": sentence,
         },
         "sections": {
             "hysteresis": {
