@@ -25,6 +25,7 @@ from piezoid.api_files import (
     simulate,
 )
 from piezoid.errors import FitError, ParameterError
+from piezoid.inputs import input_bytes
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
@@ -626,7 +627,7 @@ def fit_plant_all(
         if method == "frf" or (method == "auto" and is_frf_file(src)):
             import hashlib
 
-            sha = hashlib.sha256(Path(src).read_bytes()).hexdigest()
+            sha = hashlib.sha256(input_bytes(src)).hexdigest()
             frf_input = (read_frf(src), {"file": Path(src).name, "sha256": sha, "kind": "frf"})
         else:
             src = read_log(src)
@@ -894,14 +895,17 @@ def design_controller_all(
         failed.
     """
     from piezoid.channels import run_per_channel
+    from piezoid.publish import check_set
 
     hyst = hysteresis.name if isinstance(hysteresis, HysteresisFit) else hysteresis
+    read_together: list[tuple[str, Any]] = []
     if isinstance(hyst, (str, Path)):
         from piezoid.artifacts import load_artifact
 
-        load_artifact(hyst, "hysteresis-model")
+        read_together.append((str(hyst), load_artifact(hyst, "hysteresis-model")))
         hyst = Path(hyst).name
     typed = {label: _plant(p) for label, p in plants.items()}
+    check_set([*((p.path, p.doc) for p in typed.values() if p.path), *read_together])
     design_options = {
         "omega_b": omega_b,
         "period_s": period_s,
@@ -1401,4 +1405,7 @@ def pipeline(
         if taken:
             raise ParameterError(f"{taken[0]} exists; pass overwrite=True to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs, dataset=dataset)
+    from piezoid.publish import output_set
+
+    with output_set(pipeline_outputs(out, dataset.channels).values()):  # one set
+        return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs, dataset=dataset)

@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from piezoid.errors import ArtifactError, OutputExistsError, ParameterError
+from piezoid.inputs import input_bytes
+from piezoid.publish import staged_path
 
 __all__ = [
     "CExportSet",
@@ -300,16 +302,19 @@ class ExcitationPlan:
         ]
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write every drive and ``plan.json`` into ``out_dir`` (created); returns it."""
+        """Write every drive and ``plan.json`` into ``out_dir`` (created), as one set."""
         import json
 
         from piezoid.artifacts import write_atomic
+        from piezoid.publish import output_set
 
         out = Path(out_dir)
         out.mkdir(exist_ok=True)
-        for name, d in self.drives.items():
-            d.save(out / name)
-        write_atomic(out / "plan.json", json.dumps(self.doc, indent=2, allow_nan=False) + "\n")
+        with output_set([*(out / n for n in self.drives), out / "plan.json"]):
+            for name, d in self.drives.items():
+                d.save(out / name)
+            text = json.dumps(self.doc, indent=2, allow_nan=False) + "\n"
+            write_atomic(out / "plan.json", text)
         return out
 
 
@@ -363,7 +368,7 @@ def _resonances(path: str, fs_hz: float) -> tuple[list[float], str]:
             f"{Path(path).name}: no lightly damped resonance (zeta < 0.3) below 0.4 fs = "
             f"{0.4 * fs_hz:g} Hz to refine around"
         )
-    return freqs, hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return freqs, hashlib.sha256(input_bytes(path)).hexdigest()
 
 
 def excitation_plan(
@@ -601,15 +606,45 @@ class CExportSet:
         ]
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write every header and source into ``out_dir`` (created), atomically."""
+        """Write every header and source into ``out_dir`` (created), as one output set.
+
+        The header defines ``<PREFIX>_CTL_BUILD``, the set's build id, and the source
+        refuses to compile (``#error``) beside a header of another build: a header and a
+        source from two runs never make one program.
+        """
         from piezoid.artifacts import write_atomic
+        from piezoid.publish import output_set
 
         out = Path(out_dir)
         out.mkdir(exist_ok=True)
-        for e in self.exports:
-            write_atomic(out / e.header_name, e.header)
-            write_atomic(out / e.source_name, e.source)
+        names = [out / n for n in self.file_names()]
+        with output_set(names):
+            for e in self.exports:
+                header, source = _with_build(e)
+                write_atomic(out / e.header_name, header)
+                write_atomic(out / e.source_name, source)
         return out
+
+
+def _with_build(e: Any) -> tuple[str, str]:
+    """The header and source of one export with the output set's build id in both."""
+    from piezoid.publish import SLOT
+
+    macro = f"{e.prefix.upper()}_CTL_BUILD"
+    guard_end = e.header.rfind("#endif")
+    define = (
+        f"/* build id of the output set this header belongs to (piezoid export-c) */\n"
+        f"#define {macro} 0x{SLOT}u\n\n"
+    )
+    header = e.header[:guard_end] + define + e.header[guard_end:]
+    include = f'#include "{e.header_name}"\n'
+    check = (
+        f"\n#if !defined({macro}) || {macro} != 0x{SLOT}u\n"
+        f'#error "{e.header_name} is not the header written with {e.source_name} '
+        f'(another build): export both again"\n#endif\n'
+    )
+    k = e.source.index(include) + len(include)
+    return header, e.source[:k] + check + e.source[k:]
 
 
 def export_c(
@@ -665,18 +700,23 @@ def export_c(
             raise OutputExistsError(f"{out}: directory {out.parent} does not exist")
 
     def source(path: str, doc: dict[str, Any], name: str) -> Any:
-        digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        digest = hashlib.sha256(input_bytes(staged_path(path))).hexdigest()
         return Source(Path(path).name, doc["piezoid"], name, digest)
 
+    from piezoid.publish import check_set
+
+    ctl_docs = [load_artifact(p, "controller") for p in ctl_paths]
+    hyst_docs = [load_artifact(p, "hysteresis-model") for p in hyst_paths]
+    check_set([*zip(ctl_paths, ctl_docs, strict=True), *zip(hyst_paths, hyst_docs, strict=True)])
     several = len(ctl_paths) > 1
     exports, labels = [], []
     for k, path in enumerate(ctl_paths):
-        ctl = load_artifact(path, "controller")
+        ctl = ctl_docs[k]
         srcs = [source(path, ctl, str(ctl.get("method")))]
         hyst = None
         hpath = hyst_paths[k] if hyst_paths else None
         if hpath is not None:
-            hyst = load_artifact(hpath, "hysteresis-model")
+            hyst = hyst_docs[k]
             srcs.append(source(hpath, hyst, f"{hyst.get('model')} {hyst.get('direction')}"))
         label = _label(ctl, k)
         while several and label in labels:

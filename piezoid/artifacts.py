@@ -14,12 +14,16 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from contextvars import ContextVar
 from pathlib import Path
 from typing import Any
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None  # type: ignore[assignment]
 
 from piezoid import __version__
 from piezoid.errors import ArtifactError, OutputExistsError
@@ -132,7 +136,9 @@ def _publish_new(tmp: str, path: Path) -> None:
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write ``data`` to ``path`` so that readers see the old file or the whole new one.
 
-    The data goes to a temporary file in the same directory, is flushed to disk and
+    Inside a running output set (:func:`piezoid.publish.output_set`, which every command
+    runs in) the data are staged and published with the set's other files. Otherwise
+    they go to a marked temporary file in the same directory, are flushed to disk and
     then moved over the target with :func:`os.replace`. For a path planned as new
     (:func:`no_replace`) the move refuses to replace a file that appeared meanwhile.
 
@@ -141,32 +147,45 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     ArtifactError
         The directory is missing or not writable.
     OutputExistsError
-        A planned-new path was created by someone else while the command ran.
+        A planned-new path was created by someone else while the command ran, or the
+        path is a device, a FIFO, a socket or a directory.
     """
+    from piezoid.publish import active_set, check_regular_target, marked_tmp_name
+
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise ArtifactError(f"{path}: directory {directory} does not exist")
+    why = check_regular_target(path)
+    if why:
+        raise OutputExistsError(f"{path}: {why}")
     payload = data.encode("utf-8") if isinstance(data, str) else data
+    pub = active_set()
+    if pub is not None:
+        try:
+            pub.write(path, payload)
+        except OSError as exc:
+            raise ArtifactError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        return
+    tmp = str(directory / marked_tmp_name(path.name))
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except OSError as exc:
         raise ArtifactError(
             f"{path}: cannot write in {directory} ({exc.strerror or exc})"
         ) from None
     exclusive = _real(path) in _NO_REPLACE.get()
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        if fcntl is not None:  # a cleaner leaves the file of a running writer alone
+            fcntl.flock(fd, fcntl.LOCK_EX)
         with os.fdopen(fd, "wb") as fh:
             fh.write(payload)
             fh.flush()
             os.fsync(fh.fileno())
-        if exclusive:
-            _publish_new(tmp, path)
-        else:
-            os.replace(tmp, path)
+            if exclusive:
+                _publish_new(tmp, path)
+            else:
+                os.replace(tmp, path)
     except BaseException as exc:
         try:
             os.unlink(tmp)
@@ -246,11 +265,20 @@ def make_artifact(
 
 
 def save_artifact(path: str | Path, doc: Mapping[str, Any]) -> None:
-    """Write an artifact document (from :func:`make_artifact`) atomically as JSON."""
+    """Write an artifact document (from :func:`make_artifact`) atomically as JSON.
+
+    A member of a multi-file output set (:mod:`piezoid.publish`) also records the set:
+    ``"build": {"id": <16 hex digits>, "files": [the members' names in its directory]}``.
+    """
     kind = doc.get("piezoid")
     if not isinstance(kind, str) or kind not in SCHEMA:
         raise ArtifactError(f"{path}: not an artifact document (kind {kind!r})")
     _validate(doc, kind, source=str(path))
+    from piezoid.publish import set_record
+
+    record = set_record(path)
+    if record is not None:  # a member of a multi-file set: its build id and siblings
+        doc = {**doc, "build": record}
     text = json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
     write_atomic(path, text)
 
@@ -295,8 +323,12 @@ def load_artifact(
         without the gains its method needs, a non-invertible hysteresis model).
     """
     path = Path(path)
+    from piezoid.inputs import input_text
+    from piezoid.publish import recover_once, staged_path
+
+    recover_once(path)  # finish what an interrupted run left half-published here
     try:
-        text = path.read_text(encoding="utf-8-sig")
+        text = input_text(staged_path(path), encoding="utf-8-sig")
     except FileNotFoundError:
         raise ArtifactError(f"{path}: no such file") from None
     except UnicodeDecodeError:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from piezoid.errors import PiezoidError
+from piezoid.errors import ChannelsFailedError, PiezoidError
 
 __all__ = ["channel_names", "run_per_channel", "tagged_path"]
 
@@ -98,7 +98,7 @@ def run_per_channel(
             on_error(ch, value)
     if failed:
         ok_names = ", ".join(str(c) for c in results) or "none"
-        raise PiezoidError(
+        raise ChannelsFailedError(
             f"{len(failed)} channel(s) failed ({'; '.join(failed)}); done: {ok_names}"
         )
     return results

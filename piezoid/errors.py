@@ -10,8 +10,10 @@ from __future__ import annotations
 __all__ = [
     "AcceptanceError",
     "ArtifactError",
+    "ChannelsFailedError",
     "DataError",
     "FitError",
+    "NotRegularError",
     "OptionError",
     "OutputConflictError",
     "OutputExistsError",
@@ -25,6 +27,9 @@ class PiezoidError(Exception):
     """Base class of every error piezoid reports to the user (exit code 1)."""
 
     exit_code: int = 1
+    #: The command's outputs written before the error are still published (a run that
+    #: produced its results and then reports a failed verdict, or failed channels).
+    keeps_outputs: bool = False
 
 
 class DataError(PiezoidError):
@@ -70,3 +75,16 @@ class AcceptanceError(PiezoidError):
     """A validation ran and its acceptance criteria failed (exit code 3)."""
 
     exit_code = 3
+    keeps_outputs = True
+
+
+class ChannelsFailedError(PiezoidError):
+    """Some channels failed and the others succeeded: their outputs are published."""
+
+    keeps_outputs = True
+
+
+class NotRegularError(PiezoidError):
+    """An output names a device, a FIFO, a socket or a directory (exit 2)."""
+
+    exit_code = 2

@@ -22,6 +22,18 @@ def can_fork() -> bool:
     return "fork" in multiprocessing.get_all_start_methods()
 
 
+def _worker_start() -> None:
+    """A worker ends when the pool ends it: SIGTERM kills it, SIGINT is left to the parent.
+
+    The parent turns either signal into its own clean-up (see :mod:`piezoid.publish`);
+    a worker inheriting that handler would print a traceback instead of ending.
+    """
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _call(item: Any) -> tuple[bool, Any]:
     try:
         return True, _FN(item)  # type: ignore[misc]
@@ -54,7 +66,7 @@ def map_outcomes(
         return out
     _FN = fn
     try:
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(items))) as pool:
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(items)), _worker_start) as pool:
             return pool.map(_call, list(items), chunksize=1)
     finally:
         _FN = None

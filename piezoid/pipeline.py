@@ -276,9 +276,11 @@ def finish_pipeline(
     validation stage and of the whole run.
     """
     from piezoid.artifacts import save_artifact, write_atomic
+    from piezoid.publish import will_exist
+    from piezoid.results import html_with_build
 
     save_artifact(files["report_json"], doc)
-    write_atomic(files["report"], html_text)
+    write_atomic(files["report"], html_with_build(html_text))
     timings.append(
         (
             "validation and report" + (f" (on stage {stage})" if stage else ""),
@@ -286,7 +288,7 @@ def finish_pipeline(
         )
     )
     timings.append(("total", time.perf_counter() - t0))
-    written = {k: str(v) for k, v in files.items() if v.exists()}
+    written = {k: str(v) for k, v in files.items() if will_exist(v)}
     return PipelineResult(written, timings, warnings, doc["summary"])
 
 
@@ -301,6 +303,8 @@ def _run_multi(
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
     from piezoid.hysteresis.fitting import model_from_artifact
+    from piezoid.publish import will_exist
+    from piezoid.results import html_with_build
     from piezoid.validate.pose import (
         default_pose,
         pose_images,
@@ -369,9 +373,8 @@ def _run_multi(
         provenance={"dataset": d.name, "stage": stage, "ts": ts, "pose": "default_pose"},
     )
     save_artifact(files["report_json"], doc)
-    write_atomic(
-        files["report"], render_html(doc, pose_images(channels, vals, pose, traces, pdocs, ts))
-    )
+    images = pose_images(channels, vals, pose, traces, pdocs, ts)
+    write_atomic(files["report"], html_with_build(render_html(doc, images)))
     timings.append(
         (
             "pose validation and report" + (f" (on stage {stage})" if stage else ""),
@@ -379,5 +382,5 @@ def _run_multi(
         )
     )
     timings.append(("total", time.perf_counter() - t0))
-    written = {k: str(v) for k, v in files.items() if v.exists()}
+    written = {k: str(v) for k, v in files.items() if will_exist(v)}
     return PipelineResult(written, timings, warnings, doc["summary"])

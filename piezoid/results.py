@@ -421,6 +421,19 @@ class Design(_Result):
         return self.doc.get("stable_on_full_plant")
 
 
+def html_with_build(html: str) -> str:
+    """The report's HTML with a ``<meta name="piezoid-build">`` of its output set.
+
+    Outside a multi-file set (:mod:`piezoid.publish`) the HTML is returned as it is.
+    """
+    from piezoid.publish import SLOT, active_set
+
+    pub = active_set()
+    if pub is None or not pub.several or "<head>" not in html:
+        return html
+    return html.replace("<head>", f'<head>\n<meta name="piezoid-build" content="{SLOT}">', 1)
+
+
 def report_json_path(html_path: str | Path) -> str:
     """``report.html`` -> ``report.json``: where :meth:`Validation.save` puts the JSON."""
     return str(Path(html_path).with_suffix(".json"))
@@ -455,15 +468,21 @@ class Validation(_Result):
         return bool(self.summary.get("pass"))
 
     def save(self, path: str | Path) -> Path:
-        """Write ``path`` (HTML) and the JSON report beside it; returns the HTML path."""
+        """Write ``path`` (HTML) and the JSON report beside it, as one set; returns the HTML path.
+
+        Both record the set's build id (``build.id`` in the JSON, a ``piezoid-build``
+        meta element in the HTML).
+        """
         from piezoid.artifacts import save_artifact, write_atomic
+        from piezoid.publish import output_set
 
         html_path = Path(path)
         json_path = Path(report_json_path(html_path))
         if html_path.suffix == ".json":
             raise ParameterError(f"{path}: give the HTML path; the JSON goes beside it")
-        save_artifact(json_path, self.doc)
-        write_atomic(html_path, self.html)
+        with output_set([json_path, html_path]):  # one set: the same build id in both
+            save_artifact(json_path, self.doc)
+            write_atomic(html_path, html_with_build(self.html))
         self.path = str(json_path)
         return html_path
 

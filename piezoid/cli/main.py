@@ -39,9 +39,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
 class CommandFailed(click.ClickException):
     """A library error shown as one line, with the error's own exit code."""
 
-    def __init__(self, message: str, exit_code: int) -> None:
+    def __init__(self, message: str, exit_code: int, keeps_outputs: bool = False) -> None:
         super().__init__(message)
         self.exit_code = exit_code
+        #: Publish the outputs staged before the error (see :mod:`piezoid.publish`).
+        self.keeps_outputs = keeps_outputs
 
     def show(self, file: Any = None) -> None:
         click.echo(f"piezoid: error: {self.format_message()}", err=True)
@@ -61,15 +63,28 @@ class LazyGroup(click.Group):
 
     def invoke(self, ctx: click.Context) -> Any:
         from piezoid.artifacts import reset_no_replace
+        from piezoid.publish import Interrupted, interruptions, output_set
 
         reset_no_replace()
         failed = True
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                result = self._invoke_reporting(ctx)
+                with interruptions(), output_set():
+                    result = self._invoke_reporting(ctx)
+                    _flush_stdout()
                 failed = False
                 return result
+            except _StdoutClosed:
+                failed = False
+                _quiet_stdout()
+                raise click.exceptions.Exit(EXIT_PIPE) from None
+            except KeyboardInterrupt as exc:
+                name = exc.args[0] if isinstance(exc, Interrupted) else "SIGINT"
+                raise CommandFailed(
+                    f"interrupted ({name}); outputs not yet published were removed",
+                    EXIT_INTERRUPTED,
+                ) from None
             finally:
                 reset_no_replace()
                 _report_warnings(ctx, caught, failed)
@@ -82,16 +97,73 @@ class LazyGroup(click.Group):
         except PiezoidError as exc:
             if ctx.obj and ctx.obj.get("verbose", 0) > 0:
                 traceback.print_exc(file=sys.stderr)
-            raise CommandFailed(str(exc), exc.exit_code) from exc
+            raise CommandFailed(str(exc), exc.exit_code, exc.keeps_outputs) from exc
         except (KeyboardInterrupt, SystemExit):
             raise
         except Exception as exc:  # a bug: keep the line short, -v shows where
+            if isinstance(exc, OSError) and _is_stdout_error(exc):
+                _stdout_failed(exc)
             if ctx.obj and ctx.obj.get("verbose", 0) > 0:
                 traceback.print_exc(file=sys.stderr)
                 raise CommandFailed(f"internal error: {type(exc).__name__}: {exc}", 1) from exc
             raise CommandFailed(
                 f"internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)", 1
             ) from exc
+
+
+#: Exit code when the reader of stdout went away (``| head -1``): what a shell reports
+#: for a Unix tool ended by SIGPIPE (128 + 13). Nothing is printed.
+EXIT_PIPE = 141
+#: Exit code after SIGINT or SIGTERM (128 + SIGINT), the same for both.
+EXIT_INTERRUPTED = 130
+
+
+class _StdoutClosed(Exception):
+    """stdout's reader went away (EPIPE): the command ends quietly."""
+
+    keeps_outputs = True  # the command's files were complete before it printed
+
+
+def _is_stdout_error(exc: OSError) -> bool:
+    """Whether an OSError came from writing stdout (EPIPE or a full device behind it)."""
+    import errno
+
+    if isinstance(exc, BrokenPipeError):
+        return True
+    # piezoid's own file writes raise ArtifactError naming the file; a bare OSError of
+    # a full or failing device without a file name comes from writing stdout
+    full = (errno.ENOSPC, errno.EIO, errno.EDQUOT, errno.EFBIG)
+    return exc.errno in full and getattr(exc, "filename", None) is None
+
+
+def _stdout_failed(exc: OSError) -> Any:
+    if isinstance(exc, BrokenPipeError):
+        raise _StdoutClosed() from None
+    _quiet_stdout()
+    raise CommandFailed(
+        f"stdout: cannot write the results ({exc.strerror or exc})", 1, keeps_outputs=True
+    ) from None
+
+
+def _flush_stdout() -> None:
+    """Flush stdout inside the command, so a closed pipe or a full disk is reported."""
+    try:
+        sys.stdout.flush()
+    except OSError as exc:
+        _stdout_failed(exc)
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's last flush does not fail again."""
+    import os
+
+    try:
+        fd = sys.stdout.fileno()
+    except (OSError, ValueError, AttributeError):
+        return  # not a real file (tests)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
 
 
 _SILENT = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
@@ -131,7 +203,9 @@ def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
     """Hysteresis models, plant fits and controllers for piezo actuators, from CSV logs.
 
     Results go to stdout (--json for one JSON document), messages to stderr.
-    Exit codes: 0 ok, 1 data/fit/I-O error, 2 usage error, 3 acceptance criteria failed.
+    Exit codes: 0 ok, 1 data/fit/I-O error, 2 usage error, 3 acceptance criteria failed,
+    130 interrupted (SIGINT or SIGTERM; nothing half-written is left), 141 stdout closed
+    by its reader (| head), quietly, as a Unix tool ends on SIGPIPE.
     """
     ctx.ensure_object(dict)
     ctx.obj["verbose"] = verbose - quiet

@@ -54,6 +54,14 @@ def log_options(f: F) -> F:
             type=click.IntRange(min=1),
             help="Table N of a file with several (default: the first with known columns).",
         ),
+        click.option(
+            "--concatenated",
+            is_flag=True,
+            help="The log is several logs written one after the other, each with the same "
+            "header line: read them as one (a part whose time starts again is shifted to "
+            "go on one sample period after the previous part). Without it a repeated "
+            "header is an error naming its line.",
+        ),
     ]
     for opt in reversed(opts):
         f = opt(f)
@@ -88,6 +96,7 @@ def read_log_from_options(path: str, opts: dict[str, Any]) -> Any:
         output_unit=opts.get("output_unit"),
         skip_rows=opts.get("skip_rows"),
         table=opts.get("table"),
+        concatenated=bool(opts.get("concatenated")),
     )
     check_log_magnitudes(log)
     for w in log.warnings:

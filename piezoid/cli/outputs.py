@@ -9,6 +9,10 @@ Every command names all of its outputs (``-o``, derived names such as
   ``a.json`` and a symbolic link to it are one file), exit 2;
 * an output that is one of the inputs, exit 2;
 
+* an output that exists and is not a regular file (a device node such as
+  ``/dev/null``, a FIFO, a socket, a directory), exit 2: ``--overwrite`` replaces files,
+  nothing else;
+
 and, as before any work starts:
 
 * an existing output without ``--overwrite`` (exit 1);
@@ -25,7 +29,8 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
-from piezoid.errors import OutputConflictError, OutputExistsError
+from piezoid.errors import NotRegularError, OutputConflictError, OutputExistsError
+from piezoid.publish import check_regular_target
 
 __all__ = ["plan_outputs", "same_file"]
 
@@ -114,9 +119,11 @@ def plan_outputs(
                 )
     fresh: list[str] = []
     for label, p in planned:
+        why = check_regular_target(p)
+        if why:
+            raise NotRegularError(f"{_describe(label, p)}: {why}")
+    for _label, p in planned:
         path = Path(p)
-        if path.is_dir():
-            raise OutputExistsError(f"{_describe(label, p)}: is a directory, expected a file name")
         if path.exists() or path.is_symlink():
             if not overwrite:
                 raise OutputExistsError(f"{p}: exists; pass --overwrite to replace it")
@@ -135,4 +142,24 @@ def plan_outputs(
             raise OutputExistsError(f"{p}: directory {parent} is not writable")
     if not overwrite:
         mark_no_replace(fresh)
+    _recover_and_register([p for _, p in planned], fresh)
     return [p for _, p in planned]
+
+
+def _recover_and_register(paths: list[str], fresh: list[str]) -> None:
+    """Finish or clean what interrupted runs left beside the outputs; join the output set."""
+    import warnings
+
+    from piezoid.publish import active_set, recover
+
+    seen: set[str] = set()
+    for p in paths:
+        parent = os.path.dirname(os.path.abspath(p))
+        if parent in seen:
+            continue
+        seen.add(parent)
+        for line in recover(parent):
+            warnings.warn(line, stacklevel=2)
+    pub = active_set()
+    if pub is not None:
+        pub.plan(paths, fresh)

@@ -26,23 +26,18 @@ from piezoid.errors import DataError
 _HEAD_BYTES = 1 << 16
 
 
-def _hash_and_head(path: Path) -> tuple[str, bytes]:
-    """SHA-256 of the file, read in chunks, and its first bytes."""
-    digest = hashlib.sha256()
-    head = b""
+def _read_input(path: Path) -> bytes:
+    """The whole file, read once (a pipe or a FIFO cannot be read twice)."""
+    from piezoid.inputs import input_bytes
+
     try:
-        with path.open("rb") as fh:
-            while chunk := fh.read(1 << 20):
-                if not head:
-                    head = chunk[:_HEAD_BYTES]
-                digest.update(chunk)
+        return input_bytes(path)
     except FileNotFoundError:
         raise DataError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise DataError(f"{path}: is a directory, not a log") from None
     except OSError as exc:
         raise DataError(f"{path}: cannot read ({exc.strerror})") from None
-    return digest.hexdigest(), head
 
 
 def _decode_head(head: bytes) -> str:
@@ -151,12 +146,90 @@ def _field_count_error(source: str, msg: str, n_names: int) -> DataError:
     return DataError(f"{source}: unreadable table layout (field counts differ between rows)")
 
 
+def _is_data_line(line: str, sep: str, decimal: str) -> bool:
+    from piezoid.data.instrument import _is_number, split_fields
+
+    fields = split_fields(line, sep)
+    return bool(fields) and _is_number(fields[0], decimal)
+
+
+def _join_parts(
+    data: bytes, header: str, sep: str, decimal: str, source: str, concatenated: bool
+) -> tuple[bytes, list[tuple[int, int]]]:
+    """Find the header line repeated after data rows (logs written one after another).
+
+    Returns the bytes with those lines turned into comments, and per later part its
+    first data row (0-based) and its file line (1-based); no parts when the header is
+    not repeated. A repeated header after a title line (an instrument's next table) is
+    not a part: the table readers handle it.
+
+    Raises
+    ------
+    DataError
+        A repeated header and ``concatenated`` is False: naming the file and the line.
+    """
+    needle = b"\n" + header.encode("utf-8")
+    own = data.find(header.encode("utf-8"))  # the header itself
+    if own < 0 or data.find(needle, own + 1) < 0:
+        return data, []
+    starts: list[int] = []
+    pos = data.find(needle, own + 1)
+    while pos >= 0:
+        end = pos + len(needle)
+        if end == len(data) or data[end : end + 1] in (b"\n", b"\r"):
+            starts.append(pos + 1)
+        pos = data.find(needle, end)
+    if not starts:
+        return data, []
+    text = data.decode("utf-8-sig", errors="replace")
+    offset = len(data) - len(text.encode("utf-8"))  # a byte-order mark
+    lines = text.splitlines(keepends=True)
+    line_start = []
+    acc = offset
+    for ln in lines:
+        line_start.append(acc)
+        acc += len(ln.encode("utf-8"))
+    index = {b: k for k, b in enumerate(line_start)}
+    found: list[int] = []  # line indices of repeated headers that follow data rows
+    for st in starts:
+        k = index.get(st)
+        if k is None:
+            continue
+        j = k - 1
+        while j >= 0 and (not lines[j].strip() or lines[j].lstrip().startswith("#")):
+            j -= 1
+        if j >= 0 and _is_data_line(lines[j].rstrip("\r\n"), sep, decimal):
+            found.append(k)
+    if not found:
+        return data, []
+    if not concatenated:
+        raise DataError(
+            f"{source}: line {found[0] + 1}: the header line {header.strip()!r} again after "
+            "data rows: two logs written one after the other? pass --concatenated to read "
+            "them as one log, or split the file"
+        )
+    parts = []
+    rows = -1  # the first content line is the header
+    repeated = set(found)
+    for k, ln in enumerate(lines):
+        s = ln.strip()
+        if not s or s.startswith("#"):
+            continue
+        if k in repeated:
+            parts.append((rows, k + 1))
+            lines[k] = "#" + ln
+            continue
+        rows += 1
+    return "".join(lines).encode("utf-8"), parts
+
+
 def read_table(
     path: str | Path,
     *,
     skip_rows: int | None = None,
     table: int | None = None,
     accept: Any = None,
+    concatenated: bool = False,
 ) -> tuple[Any, str, str]:
     """Read a CSV table: checks encoding, header names and field counts.
 
@@ -171,11 +244,15 @@ def read_table(
         column names ``accept`` takes (a callable on the list of names), else the first.
     accept : callable, optional
         See ``table``.
+    concatenated : bool
+        The file is several logs written one after the other, each with the same
+        header line: read the parts as one table (the repeated header lines are
+        skipped; ``frame.attrs["parts"]`` lists the row where each later part starts).
+        Without it a repeated header line after data rows is an error naming its line.
 
     Returns the pandas DataFrame (columns named as in the header), the file name and
     the file's SHA-256. A trailing delimiter (an empty, unnamed last column) is ignored.
     """
-    import pandas as pd
 
     path = Path(path)
     source = path.name
@@ -183,7 +260,9 @@ def read_table(
         raise DataError(f"{source}: --skip-rows must be a whole number >= 0, got {skip_rows}")
     if table is not None and (not isinstance(table, int) or table < 1):
         raise DataError(f"{source}: --table must be a whole number >= 1, got {table}")
-    sha, head = _hash_and_head(path)
+    data = _read_input(path)
+    sha = hashlib.sha256(data).hexdigest()
+    head = data[:_HEAD_BYTES]
     try:
         text = _decode_head(head)
     except UnicodeDecodeError as exc:
@@ -194,10 +273,26 @@ def read_table(
     sep, decimal = _sniff(header)
     if sep == ";" and first_data is not None and re.search(r"\d,\d", first_data):
         decimal = ","
+    parts: list[tuple[int, int]] = []
+    if skip_rows is None and table is None:
+        data, parts = _join_parts(data, header, sep, decimal, source, concatenated)
     if skip_rows is not None or table is not None:
-        return _read_instrument(path, source, sha, skip_rows, table, accept), source, sha
+        return _read_instrument(data, source, skip_rows, table, accept), source, sha
+    if parts:
+        frame, source, sha = _read_plain(data, source, sha, header, sep, decimal)
+        frame.attrs["parts"] = parts
+        return frame, source, sha
     if not _fast_layout(text, header, first_data, sep, decimal):
-        return _read_instrument(path, source, sha, None, None, accept), source, sha
+        return _read_instrument(data, source, None, None, accept), source, sha
+    return _read_plain(data, source, sha, header, sep, decimal)
+
+
+def _read_plain(
+    data: bytes, source: str, sha: str, header: str, sep: str, decimal: str
+) -> tuple[Any, str, str]:
+    """One plain table (header line, then rows) parsed by pandas from the bytes read."""
+    import pandas as pd
+
     header_names = [h.strip().strip('"') for h in next(csv.reader([header], delimiter=sep))]
     while len(header_names) > 1 and header_names[-1] == "":
         header_names.pop()  # a trailing delimiter: no column
@@ -207,9 +302,9 @@ def read_table(
         if name in header_names[:k]:
             raise DataError(f"{source}: duplicated column name {name!r}")
     try:
-        # pandas streams the file itself: no second copy of the text in memory
+        # parsed from the bytes already read: the file is read once (pipes, FIFOs)
         frame = pd.read_csv(
-            path,
+            io.BytesIO(data),
             sep=sep,
             decimal=decimal,
             comment="#",
@@ -242,13 +337,13 @@ def read_table(
 
 
 def _read_instrument(
-    path: Path, source: str, sha: str, skip_rows: int | None, table: int | None, accept: Any
+    data: bytes, source: str, skip_rows: int | None, table: int | None, accept: Any
 ) -> Any:
     """The chosen table of an instrument export (see :mod:`piezoid.data.instrument`)."""
     import pandas as pd
 
     try:
-        text = path.read_bytes().decode("utf-8-sig")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise DataError(f"{source}: not UTF-8 text (byte {exc.start})") from None
     lines = text.splitlines()
@@ -317,6 +412,7 @@ def read_log(
     output_unit: str | None = None,
     skip_rows: int | None = None,
     table: int | None = None,
+    concatenated: bool = False,
 ) -> Log:
     """Read and validate a log: CSV (or instrument text export) or MATLAB ``.mat``.
 
@@ -347,6 +443,14 @@ def read_log(
     table : int, optional
         Table (1-based) of a file with several; by default the first whose columns are
         recognised.
+    concatenated : bool
+        The file is several logs written one after the other, each starting with the
+        same header line (without it such a file is refused, naming the line of the
+        second header). The parts are read as one log. A part whose time does not go on
+        from the previous part's end (it starts at or before it, e.g. at 0 again) is
+        shifted to start one sample period after that end; a part whose time goes on is
+        kept as it is (a gap then fails the sample-period check, unless
+        ``allow_jitter``). Each shift is reported in the log's warnings.
 
     Returns
     -------
@@ -380,7 +484,9 @@ def read_log(
                 return False
             return True
 
-        frame, source, sha = read_table(path, skip_rows=skip_rows, table=table, accept=accept)
+        frame, source, sha = read_table(
+            path, skip_rows=skip_rows, table=table, accept=accept, concatenated=concatenated
+        )
     return _log_from_frame(
         frame,
         source,
@@ -415,6 +521,9 @@ def _log_from_frame(
             return numeric_column(frame[c].to_numpy(), c, source)
         return np.column_stack([numeric_column(frame[x].to_numpy(), x, source) for x in c])
 
+    warnings = []
+    if frame.attrs.get("parts") and cols["time"] is not None:
+        warnings += _rebase_parts(frame, cols["time"], frame.attrs["parts"], source)
     scales = {}
     out_units = {}
     for role in ROLE_NAMES:
@@ -439,7 +548,7 @@ def _log_from_frame(
         scale=scales["time"],
     )
     _check_input_varies(u, cols["input"], source)
-    warnings = _span_warnings({"input": u, "output": y}, cols, out_units, source)
+    warnings += _span_warnings({"input": u, "output": y}, cols, out_units, source)
     return Log(
         t=t,
         u=u,
@@ -454,6 +563,34 @@ def _log_from_frame(
         resampled=resampled,
         warnings=tuple(warnings),
     )
+
+
+def _rebase_parts(frame: Any, tcol: str, parts: list[tuple[int, int]], source: str) -> list[str]:
+    """Shift the time of each later part that does not go on from the previous end.
+
+    The shift puts the part's first sample one sample period (the median step of the
+    part before) after the previous part's last sample. Returns one note per part.
+    """
+    t = numeric_column(frame[tcol].to_numpy(), tcol, source).copy()
+    notes = []
+    bounds = [0, *[r for r, _ in parts], t.size]
+    for k, (row, line) in enumerate(parts):
+        before = t[bounds[k] : row]
+        if before.size < 2 or row >= t.size:
+            raise DataError(
+                f"{source}: line {line}: a part of the concatenated log has fewer than two samples"
+            )
+        step = float(np.median(np.diff(before)))
+        if t[row] > t[row - 1]:
+            continue  # the time goes on: kept (a gap fails the sample-period check)
+        shift = t[row - 1] + step - t[row]
+        t[row:] += shift
+        notes.append(
+            f"{source}: line {line}: part {k + 2} (t from {t[row] - shift:g}) shifted by "
+            f"{shift:g} to go on after the previous part"
+        )
+    frame[tcol] = t
+    return notes
 
 
 def _span_warnings(

@@ -101,12 +101,14 @@ def is_drive_file(path: str | Path) -> bool:
 
     A drive file has no measured output, so it is summarised as a drive, not as a log.
     """
+    from piezoid.inputs import input_head
+
     try:
-        with Path(path).open(encoding="utf-8-sig") as fh:
-            for line in fh:
-                s = line.strip()
-                if s:
-                    return s.startswith("#") and s.lstrip("#").strip().startswith(DRIVE_MARK)
+        head = input_head(path).decode("utf-8-sig", errors="replace")
+        for line in head.splitlines():
+            s = line.strip()
+            if s:
+                return s.startswith("#") and s.lstrip("#").strip().startswith(DRIVE_MARK)
     except (OSError, UnicodeDecodeError):  # the reader names the problem
         return False
     return False

@@ -22,13 +22,15 @@ __all__ = ["frf_summary", "is_frf_csv", "is_frf_file", "read_frf", "write_frf"]
 
 def is_frf_csv(path: str | Path) -> bool:
     """Whether a CSV's header names an FRF (re and im, and a frequency column)."""
+    from piezoid.inputs import input_head
+
     try:
-        with Path(path).open(encoding="utf-8-sig") as fh:
-            for line in fh:
-                if line.strip() and not line.lstrip().startswith("#"):
-                    sep, _ = sniff_delimiter(line)  # the delimiter the log reader would split on
-                    names = {c.strip().strip('"').lower() for c in line.split(sep)}
-                    return {"re", "im"} <= names and bool(names & {"freq_hz", "w_rad_s", "omega"})
+        head = input_head(path).decode("utf-8-sig", errors="replace")
+        for line in head.splitlines():
+            if line.strip() and not line.lstrip().startswith("#"):
+                sep, _ = sniff_delimiter(line)  # the delimiter the log reader would split on
+                names = {c.strip().strip('"').lower() for c in line.split(sep)}
+                return {"re", "im"} <= names and bool(names & {"freq_hz", "w_rad_s", "omega"})
     except (OSError, UnicodeDecodeError):  # the log reader names the problem
         return False
     return False

@@ -27,11 +27,22 @@ def run_report(
     ``feedback_ts`` [s]: the slower feedback period of the multirate comparison.
     """
     from piezoid.artifacts import load_artifact
+    from piezoid.publish import check_set
 
+    plant_doc = load_artifact(plant_path, "plant-model")
+    controllers = [load_artifact(p, "controller") for p in controller_paths]
+    hysteresis_docs = [load_artifact(p, "hysteresis-model") for p in hysteresis_paths]
+    check_set(
+        [
+            (plant_path, plant_doc),
+            *zip(controller_paths, controllers, strict=True),
+            *zip(hysteresis_paths, hysteresis_docs, strict=True),
+        ]
+    )
     return report_from_documents(
-        plant_doc=load_artifact(plant_path, "plant-model"),
-        controllers=[load_artifact(p, "controller") for p in controller_paths],
-        hysteresis_docs=[load_artifact(p, "hysteresis-model") for p in hysteresis_paths],
+        plant_doc=plant_doc,
+        controllers=controllers,
+        hysteresis_docs=hysteresis_docs,
         names={
             "plant": Path(plant_path).name,
             "controllers": [Path(p).name for p in controller_paths],
@@ -206,6 +217,15 @@ def run_pose_report(
         raise ParameterError(f"the three plants must belong to three channels, got {names}")
     ctl = [load_artifact(p, "controller") for p in controller_paths]
     hys = [load_artifact(p, "hysteresis-model") for p in hysteresis_paths]
+    from piezoid.publish import check_set
+
+    check_set(
+        [
+            *zip(plant_paths, plants, strict=True),
+            *zip(controller_paths, ctl, strict=True),
+            *zip(hysteresis_paths, hys, strict=True),
+        ]
+    )
     ts = plants[0].get("provenance", {}).get("dt_s")
     if ts is None:
         raise ParameterError("the plants carry no sample period")
