@@ -12,6 +12,7 @@ artifact bytes as the matching CLI command for the same inputs.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ from piezoid.api_files import (
 )
 from piezoid.errors import FitError, ParameterError
 from piezoid.inputs import input_bytes
+from piezoid.publish import output_set
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
@@ -295,7 +297,8 @@ def fit_hysteresis_all(
                 fit.save(paths[fit.direction])
         return fits
 
-    return run_per_channel(channel_names(lg, channel), work, jobs, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(channel_names(lg, channel), work, jobs, on_error=on_channel_error)
 
 
 def _fit_directions(
@@ -663,7 +666,8 @@ def fit_plant_all(
             say(f"note: {w}")
         return result
 
-    return run_per_channel(channels, work, jobs, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(channels, work, jobs, on_error=on_channel_error)
 
 
 def _fit_one_plant(
@@ -954,7 +958,8 @@ def design_controller_all(
                     d.save(outputs(label, m))
         return out
 
-    return run_per_channel(list(typed), work, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(list(typed), work, on_error=on_channel_error)
 
 
 def _design_one(

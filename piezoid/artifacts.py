@@ -274,13 +274,13 @@ def save_artifact(path: str | Path, doc: Mapping[str, Any]) -> None:
     if not isinstance(kind, str) or kind not in SCHEMA:
         raise ArtifactError(f"{path}: not an artifact document (kind {kind!r})")
     _validate(doc, kind, source=str(path))
-    from piezoid.publish import set_record
+    from piezoid.publish import RECORD, in_set
 
-    record = set_record(path)
-    if record is not None:  # a member of a multi-file set: its build id and siblings
-        doc = {**doc, "build": record}
-    text = json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
-    write_atomic(path, text)
+    doc = {k: v for k, v in doc.items() if k != "build"}  # a loaded member's old record
+    text = json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False)
+    if in_set():  # filled in when the set is published: build id and sibling names
+        text = text[: text.rindex("}")].rstrip() + f',\n  "build": {RECORD}\n}}'
+    write_atomic(path, text + "\n")
 
 
 def _reject_constant(name: str) -> float:

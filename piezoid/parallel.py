@@ -34,11 +34,16 @@ def _worker_start() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _call(item: Any) -> tuple[bool, Any]:
+def _call(item: Any) -> tuple[bool, Any, list[Any]]:
+    """One item in a worker; also what it staged for the parent's output set."""
+    from piezoid.publish import active_set
+
+    pub = active_set()
     try:
-        return True, _FN(item)  # type: ignore[misc]
+        out: tuple[bool, Any] = (True, _FN(item))  # type: ignore[misc]
     except Exception as exc:  # handed back to the parent, item by item
-        return False, exc
+        out = (False, exc)
+    return (*out, pub.entries() if pub is not None else [])
 
 
 def map_outcomes(
@@ -64,9 +69,16 @@ def map_outcomes(
             except Exception as exc:
                 out.append((False, exc))
         return out
+    from piezoid.publish import active_set
+
     _FN = fn
     try:
         with multiprocessing.get_context("fork").Pool(min(jobs, len(items)), _worker_start) as pool:
-            return pool.map(_call, list(items), chunksize=1)
+            done = pool.map(_call, list(items), chunksize=1)
     finally:
         _FN = None
+    pub = active_set()
+    if pub is not None:  # files the workers staged are published with the parent's set
+        for _, _, staged in done:
+            pub.adopt(staged)
+    return [(ok, value) for ok, value, _ in done]

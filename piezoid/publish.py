@@ -65,18 +65,22 @@ __all__ = [
     "active_set",
     "check_regular_target",
     "check_set",
+    "in_set",
     "interruptions",
     "marked_tmp_name",
     "output_set",
     "recover",
     "recover_once",
-    "set_record",
     "staged_path",
     "will_exist",
 ]
 
 #: Placeholder of the build id in a staged member (as many bytes as the id itself).
 SLOT = "pzBuildIdPending"
+#: Placeholder of a JSON artifact's whole ``build`` record (``"build": RECORD`` last):
+#: filled in for a set of several files, removed (with its key) for a single file.
+RECORD = '"pzBuildRecord:pending"'
+
 _ID_LEN = len(SLOT)
 STAGE_PREFIX = ".piezoid-stage-"
 MANIFEST_PREFIX = ".piezoid-set-"
@@ -87,7 +91,8 @@ _STAGE_RE = re.compile(r"^\.piezoid-stage-(?P<rand>[0-9a-f]{16})(?P<check>[0-9a-
 
 #: Environment variable of the crash tests: ``N`` kills the process (SIGKILL) just
 #: before the N-th step of a publication (a staged write, the commit point, a move, the
-#: manifest, the clean-up), counting from 1; ``list`` prints each step on stderr.
+#: manifest, the clean-up), counting from 1; ``N:TERM`` sends it SIGTERM there instead;
+#: ``list`` prints each step on stderr.
 KILL_ENV = "PIEZOID_TEST_KILL_AT"
 
 
@@ -122,10 +127,11 @@ def _step(what: str) -> None:
     if not spec:
         return
     _steps["n"] += 1
+    at, _, how = spec.partition(":")
     if spec == "list":
         os.write(2, f"piezoid-step {_steps['n']}: {what}\n".encode())
-    elif spec.isdigit() and int(spec) == _steps["n"]:
-        os.kill(os.getpid(), signal.SIGKILL)
+    elif at.isdigit() and int(at) == _steps["n"]:
+        os.kill(os.getpid(), signal.SIGTERM if how == "TERM" else signal.SIGKILL)
 
 
 # ---------------------------------------------------------------- locks
@@ -209,6 +215,8 @@ def check_regular_target(path: str | Path) -> str | None:
 class _Entry:
     target: str
     staged: str
+    #: The path as the command named it (for messages).
+    shown: str = ""
 
 
 @dataclass
@@ -251,25 +259,20 @@ class OutputSet:
         """True when the set has more than one member (it then gets a build id)."""
         return len(self.members()) > 1
 
-    def member_names(self, path: str | Path) -> list[str]:
-        """Names of the members in ``path``'s directory (recorded in each member)."""
-        d = os.path.dirname(os.path.abspath(os.fspath(path)))
-        return [os.path.basename(m) for m in self.members() if os.path.dirname(m) == d]
-
     # ------------------------------------------------------------ staging
 
     def _staging_dir(self, target: str) -> Path:
         if self.staging is None:
             first = (self.members() or [target])[0]
             self.staging = Path(os.path.dirname(first)) / f"{STAGE_PREFIX}{self.token}"
+        marker = self.staging / _MARKER
         if not self.staging.is_dir():
             self.staging.mkdir()
-            marker = self.staging / _MARKER
             doc = {"piezoid": "staging", "token": self.token, "pid": os.getpid()}
             _write_file(marker, (json.dumps(doc) + "\n").encode())
-            if fcntl is not None and os.getpid() == self.owner:
-                self._lock = os.open(marker, os.O_RDWR)
-                fcntl.flock(self._lock, fcntl.LOCK_EX)
+        if fcntl is not None and os.getpid() == self.owner and self._lock is None:
+            self._lock = os.open(marker, os.O_RDWR)  # held while this process runs
+            fcntl.flock(self._lock, fcntl.LOCK_EX)
         return self.staging
 
     @staticmethod
@@ -295,9 +298,12 @@ class OutputSet:
         _write_file(staged, payload)
         _write_file(
             staging / f"{key}.entry",
-            (json.dumps({"target": target, "staged": str(staged)}) + "\n").encode(),
+            (
+                json.dumps({"target": target, "staged": str(staged), "shown": os.fspath(path)})
+                + "\n"
+            ).encode(),
         )
-        self._entries[target] = _Entry(target, str(staged))
+        self._entries[target] = _Entry(target, str(staged), os.fspath(path))
 
     def staged(self, path: str | Path) -> str | None:
         """Where ``path``'s new content is staged (also when a worker process staged it)."""
@@ -314,13 +320,26 @@ class OutputSet:
             return str(json.loads(entry.read_text())["staged"])
         return None
 
+    def adopt(self, entries: list[tuple[str, str, str]]) -> None:
+        """Files a forked worker process staged for this set: (target, staged, shown)."""
+        for target, staged, shown in entries:
+            self._entries[target] = _Entry(target, staged, shown)
+            if self.staging is None and os.path.basename(os.path.dirname(staged)).startswith(
+                STAGE_PREFIX
+            ):
+                self.staging = Path(os.path.dirname(staged))
+
+    def entries(self) -> list[tuple[str, str, str]]:
+        """What this process staged: (target, staged, shown)."""
+        return [(e.target, e.staged, e.shown) for e in self._entries.values()]
+
     def _gather(self) -> list[_Entry]:
         """Every staged file, also those staged by forked worker processes."""
         found: dict[str, _Entry] = dict(self._entries)
         if self.staging is not None and self.staging.is_dir():
             for p in sorted(self.staging.glob("*.entry")):
                 doc = json.loads(p.read_text())
-                found[doc["target"]] = _Entry(doc["target"], doc["staged"])
+                found[doc["target"]] = _Entry(doc["target"], doc["staged"], doc.get("shown", ""))
         order = {t: k for k, t in enumerate(self.members())}
         return sorted(found.values(), key=lambda e: (order.get(e.target, len(order)), e.target))
 
@@ -330,67 +349,74 @@ class OutputSet:
         """Publish every staged file (steps 1-5 of the module docstring); the build id."""
         from piezoid.errors import ArtifactError, OutputExistsError
 
-        entries = self._gather()
-        if not entries:
-            self._remove_staging()
-            return None
-        for e in entries:
-            if e.target in self.fresh and os.path.lexists(e.target):
-                self.abort()
-                raise OutputExistsError(
-                    f"{e.target}: now exists (created while this command ran); not replaced, "
-                    "pass --overwrite to replace it"
-                )
-            why = check_regular_target(e.target)
-            if why:
-                self.abort()
-                raise OutputExistsError(f"{e.target}: {why}")
-        blobs = [Path(e.staged).read_bytes() for e in entries]
-        several = len(entries) > 1 or self.several
-        build = None
-        slot = SLOT.encode()
-        if several:
-            h = hashlib.sha256()
-            for e, b in zip(entries, blobs, strict=True):
-                h.update(os.path.basename(e.target).encode() + b"\0")
-                h.update(hashlib.sha256(b).digest())
-            build = h.hexdigest()[:_ID_LEN]
+        try:  # anything that stops the run before the commit point: nothing published
+            entries = self._gather()
+            if not entries:
+                self._remove_staging()
+                return None
+            for e in entries:
+                if e.target in self.fresh and os.path.lexists(e.target):
+                    raise OutputExistsError(
+                        f"{e.shown or e.target}: now exists (created while this command ran); not "
+                        "replaced, pass --overwrite to replace it"
+                    )
+                why = check_regular_target(e.target)
+                if why:
+                    raise OutputExistsError(f"{e.shown or e.target}: {why}")
+            blobs = [Path(e.staged).read_bytes() for e in entries]
+            several = len(entries) > 1 or self.several
+            build = None
+            if several:  # the same contents under the same names give the same id
+                h = hashlib.sha256()
+                for name, b in sorted(
+                    (os.path.basename(e.target), b) for e, b in zip(entries, blobs, strict=True)
+                ):
+                    h.update(name.encode() + b"\0" + hashlib.sha256(b).digest())
+                build = h.hexdigest()[:_ID_LEN]
             for k, (e, b) in enumerate(zip(entries, blobs, strict=True)):
-                if slot in b:
-                    blobs[k] = b.replace(slot, build.encode())
-                    with open(e.staged, "r+b") as fh:
-                        fh.write(blobs[k])
+                new = _fill(b, build, entries, e)
+                if new is not b:
+                    blobs[k] = new
+                    with open(e.staged, "wb") as fh:
+                        fh.write(new)
                         fh.flush()
                         os.fsync(fh.fileno())
-        files = [
-            {
-                "target": e.target,
-                "staged": e.staged,
-                "sha256": hashlib.sha256(b).hexdigest(),
-                "new": e.target in self.fresh,
+            files = [
+                {
+                    "target": e.target,
+                    "staged": e.staged,
+                    "sha256": hashlib.sha256(b).hexdigest(),
+                    "new": e.target in self.fresh,
+                }
+                for e, b in zip(entries, blobs, strict=True)
+            ]
+            manifest = None
+            if several:
+                manifest = os.path.join(
+                    os.path.dirname(entries[0].target), f"{MANIFEST_PREFIX}{build}.json"
+                )
+            journal = {
+                "piezoid": "output-set-journal",
+                "schema": 1,
+                "build": build,
+                "files": files,
+                "manifest": manifest,
             }
-            for e, b in zip(entries, blobs, strict=True)
-        ]
-        manifest = None
-        if several:
-            manifest = os.path.join(
-                os.path.dirname(entries[0].target), f"{MANIFEST_PREFIX}{build}.json"
-            )
-        journal = {
-            "piezoid": "output-set-journal",
-            "schema": 1,
-            "build": build,
-            "files": files,
-            "manifest": manifest,
-        }
-        staging = self._staging_dir(entries[0].target)
-        _step("commit point (journal)")
-        tmp = staging / f"{_JOURNAL}.part"
-        _write_file(tmp, (json.dumps(journal, indent=1) + "\n").encode())
-        os.replace(tmp, staging / _JOURNAL)
-        _fsync_dir(staging)
+            staging = self._staging_dir(entries[0].target)
+            _step("commit point (journal)")
+        except BaseException:
+            self.abort()
+            raise
         try:
-            with _signals_held():
+            with _signals_held():  # from the commit point on, the moves are not interrupted
+                tmp = staging / f"{_JOURNAL}.part"
+                try:
+                    _write_file(tmp, (json.dumps(journal, indent=1) + "\n").encode())
+                    os.replace(tmp, staging / _JOURNAL)  # the commit point
+                except OSError:
+                    self.abort()
+                    raise
+                _fsync_dir(staging)
                 _roll_forward(staging, journal)
         except OSError as exc:
             raise ArtifactError(
@@ -420,6 +446,23 @@ class OutputSet:
         if self._lock is not None:
             os.close(self._lock)
             self._lock = None
+
+
+def _fill(blob: bytes, build: str | None, entries: list[_Entry], e: _Entry) -> bytes:
+    """A staged member with its build id and record filled in (or the record removed)."""
+    record = RECORD.encode()
+    out = blob
+    if record in out:
+        if build is None:  # a single file: exactly the bytes it had before sets existed
+            out = out.replace(b",\n  " + b'"build": ' + record, b"")
+        else:
+            d = os.path.dirname(e.target)
+            names = [os.path.basename(x.target) for x in entries if os.path.dirname(x.target) == d]
+            rec = json.dumps({"id": build, "files": names})
+            out = out.replace(record, rec.encode())
+    if build is not None and SLOT.encode() in out:
+        out = out.replace(SLOT.encode(), build.encode())
+    return out
 
 
 def _rmtree_staging(d: Path) -> None:
@@ -610,16 +653,9 @@ def will_exist(path: str | Path) -> bool:
     return (s is not None and s.staged(path) is not None) or os.path.exists(path)
 
 
-def set_record(path: str | Path) -> dict[str, Any] | None:
-    """The ``build`` field a member of a running multi-file set records, else None.
-
-    ``{"id": SLOT, "files": [names of the members in its directory]}``; the id is filled
-    in when the set is committed.
-    """
-    s = _ACTIVE.get()
-    if s is None or not s.several:
-        return None
-    return {"id": SLOT, "files": s.member_names(path)}
+def in_set() -> bool:
+    """True when files written now are staged in an output set."""
+    return _ACTIVE.get() is not None
 
 
 @contextmanager

@@ -132,4 +132,6 @@ def test_poor_fits_and_failed_channels_behave_as_the_commands(ttp, tmp_path):
             on_channel_error=lambda ch, msg: seen.append((ch, msg)),
         )
     assert seen == [("PEA2", "OSError: disk full")]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.PEA1.json", "h.PEA3.json"]
+    # the channels that succeeded, published as one set (with its manifest)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names[1:] == ["h.PEA1.json", "h.PEA3.json"] and names[0].startswith(".piezoid-set-")

@@ -11,6 +11,8 @@ import importlib
 import sys
 import traceback
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import click
@@ -63,14 +65,14 @@ class LazyGroup(click.Group):
 
     def invoke(self, ctx: click.Context) -> Any:
         from piezoid.artifacts import reset_no_replace
-        from piezoid.publish import Interrupted, interruptions, output_set
+        from piezoid.publish import Interrupted, interruptions
 
         reset_no_replace()
         failed = True
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                with interruptions(), output_set():
+                with interruptions(), _published(ctx):
                     result = self._invoke_reporting(ctx)
                     _flush_stdout()
                 failed = False
@@ -109,6 +111,20 @@ class LazyGroup(click.Group):
             raise CommandFailed(
                 f"internal error: {type(exc).__name__}: {exc} (run with -v for the traceback)", 1
             ) from exc
+
+
+@contextmanager
+def _published(ctx: click.Context) -> Iterator[None]:
+    """The command's outputs as one set; an error publishing them is reported as one line."""
+    from piezoid.publish import output_set
+
+    try:
+        with output_set():
+            yield
+    except PiezoidError as exc:  # raised by the publication itself
+        if ctx.obj and ctx.obj.get("verbose", 0) > 0:
+            traceback.print_exc(file=sys.stderr)
+        raise CommandFailed(str(exc), exc.exit_code) from exc
 
 
 #: Exit code when the reader of stdout went away (``| head -1``): what a shell reports

@@ -142,7 +142,7 @@ def plan_outputs(
             raise OutputExistsError(f"{p}: directory {parent} is not writable")
     if not overwrite:
         mark_no_replace(fresh)
-    _recover_and_register([p for _, p in planned], fresh)
+    _recover_and_register([p for _, p in planned], [] if overwrite else fresh)
     return [p for _, p in planned]
 
 

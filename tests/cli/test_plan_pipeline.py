@@ -24,7 +24,7 @@ def _ok(r):
     return r
 
 
-def _comparable(node, drop=("provenance", "file", "sha256", "version")):
+def _comparable(node, drop=("provenance", "file", "sha256", "version", "build")):
     """The document without where its inputs came from (file names and hashes differ)."""
     if isinstance(node, dict):
         return {k: _comparable(v, drop) for k, v in node.items() if k not in drop}
@@ -60,8 +60,8 @@ def test_plan_through_virtual_stage_then_pipeline_equals_dataset_pipeline(tmp_pa
     _ok(runner.invoke(cli, ["pipeline", str(plan), "-o", str(out_plan)]))
     _ok(runner.invoke(cli, ["pipeline", str(dataset), "-o", str(out_data)]))
 
-    names = sorted(p.name for p in out_data.glob("*.json"))
-    assert names == sorted(p.name for p in out_plan.glob("*.json"))
+    names = sorted(p.name for p in out_data.glob("*.json") if not p.name.startswith("."))
+    assert names == sorted(p.name for p in out_plan.glob("*.json") if not p.name.startswith("."))
     assert {"hysteresis.json", "plant.json", "report.json"} <= set(names)
     for name in names:
         text = (out_plan / name).read_text()

@@ -64,7 +64,10 @@ def test_readme_main_runs_the_export_on_a_csv(files, tmp_path):
     out = tmp_path / "ctl"
     r = invoke("export-c", files["pvpf.PEA1"], "--hysteresis", files["mpi"], "-o", out)
     assert r.exit_code == 0, r.output
-    assert sorted(p.name for p in out.iterdir()) == ["piezoid_ctl.c", "piezoid_ctl.h"]
+    # the pair and the manifest of the set they form (hashes, shared build id)
+    names = sorted(p.name for p in out.iterdir())
+    assert names[1:] == ["piezoid_ctl.c", "piezoid_ctl.h"]
+    assert re.fullmatch(r"\.piezoid-set-[0-9a-f]{16}\.json", names[0])
     main = _readme_main()
     assert len(main.strip().splitlines()) <= 22  # "a complete 20-line main()"
     (tmp_path / "main.c").write_text(main)
@@ -104,6 +107,7 @@ def test_multi_axis_export_compiles_and_runs(files, tmp_path):
     doc = json.loads(r.stdout)
     assert [e["step"] for e in doc["exports"]] == ["piezoid_pea1_ctl_step", "piezoid_pea2_ctl_step"]
     names = sorted(p.name for p in out.iterdir())
+    assert re.fullmatch(r"\.piezoid-set-[0-9a-f]{16}\.json", names.pop(0))  # the manifest
     assert names == [
         "piezoid_pea1_ctl.c",
         "piezoid_pea1_ctl.h",
@@ -159,7 +163,7 @@ def test_channel_all_finds_the_per_channel_files(files, tmp_path):
     assert r.exit_code == 0, r.output
     rows = json.loads(r.stdout)["exports"]
     assert [Path(e["hysteresis"]).name for e in rows] == ["h.PEA1.json", "h.PEA2.json"]
-    assert sorted(p.name for p in out.iterdir())[::2] == [
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith("."))[::2] == [
         "piezoid_pea1_ctl.c",
         "piezoid_pea2_ctl.c",
     ]
