@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -83,8 +84,16 @@ def test_validate_matches_the_cli(logs, tmp_path):
 
     val = pz.validate(plant, [design])
     val.save(tmp_path / "api.html")
-    assert (tmp_path / "api.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
-    assert (tmp_path / "api.html").read_text() == html.read_text()
+    # the same report; each pair has its own build id (it depends on the file names)
+    api, cli = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("api", "cli"))
+    assert api.pop("build")["files"] == ["api.json", "api.html"]
+    assert cli.pop("build")["files"] == ["cli.html", "cli.json"]
+    assert api == cli
+
+    def no_build(text: str) -> str:
+        return re.sub(r'\n<meta name="piezoid-build" content="[0-9a-f]{16}">', "", text)
+
+    assert no_build((tmp_path / "api.html").read_text()) == no_build(html.read_text())
     assert isinstance(pz.load(tmp_path / "api.json"), pz.Validation)
     tri = val.metrics["triangle_5hz"]
     assert all(np.isfinite(m["rmse"]) for m in tri.values() if m.get("bounded"))

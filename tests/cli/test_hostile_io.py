@@ -28,6 +28,7 @@ from click.testing import CliRunner
 from piezoid.cli.main import cli
 
 P = r"piezoid: error: "
+DATASETS = Path(__file__).resolve().parents[2] / "datasets"
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +102,8 @@ def run_stdout_closed(argv: str, d: Path) -> tuple[int, str]:
         [*PIEZOID, *argv.split()], cwd=d, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     proc.stdout.close()
-    err = proc.stderr.read().decode()
+    with proc.stderr:
+        err = proc.stderr.read().decode()
     return proc.wait(timeout=120), err
 
 
@@ -159,7 +161,7 @@ def run_stdin_pipe(argv: str, d: Path) -> tuple[int, str]:
 
 
 def run_process_substitution(argv: str, d: Path) -> tuple[int, str]:
-    script = shlex_join([*PIEZOID, *argv.split()]).replace("'<(cat h.csv)'", "<(cat h.csv)")
+    script = shlex_join([*PIEZOID, *argv.split()]).replace("SUBST", "<(cat h.csv)")
     r = subprocess.run(
         ["bash", "-c", script],
         cwd=d,
@@ -273,7 +275,7 @@ CATALOGUE: list[dict] = [
         "run": run_plain,
         "argv": "fit-hysteresis h.csv -o m.json --plot /dev/null --overwrite",
         "exit": 2,
-        "first": P + r"/dev/null \(--plot\)|/dev/null: is a character device.*",
+        "first": P + r"/dev/null: is a character device, not a regular file; .*",
     },
     # concatenated logs: an error naming the line, unless --concatenated
     {
@@ -310,7 +312,7 @@ CATALOGUE: list[dict] = [
     {
         "id": "process-substitution",
         "run": run_process_substitution,
-        "argv": "info <(cat h.csv)",
+        "argv": "info SUBST",
         "exit": 0,
         "first": None,
     },
@@ -353,9 +355,9 @@ CATALOGUE: list[dict] = [
     },
     # signals
     {
-        "id": "sigterm-during-fit",
+        "id": "sigterm-during-pipeline",
         "run": run_sigterm,
-        "argv": "fit-hysteresis h.csv --model tdnn --epochs 100000 -o t.json",
+        "argv": f"pipeline {DATASETS / 'stack-a'} -o out",
         "exit": 130,
         "first": P + r"interrupted \(SIGTERM\); outputs not yet published were removed",
     },
