@@ -387,6 +387,7 @@ class OutputSet:
                     "staged": e.staged,
                     "sha256": hashlib.sha256(b).hexdigest(),
                     "new": e.target in self.fresh,
+                    "shown": e.shown,
                 }
                 for e, b in zip(entries, blobs, strict=True)
             ]
@@ -417,7 +418,7 @@ class OutputSet:
                     self.abort()
                     raise
                 _fsync_dir(staging)
-                _roll_forward(staging, journal)
+                taken = _roll_forward(staging, journal)
         except OSError as exc:
             raise ArtifactError(
                 f"{entries[0].target}: publishing the outputs failed ({exc.strerror or exc}); "
@@ -425,6 +426,11 @@ class OutputSet:
             ) from None
         finally:
             self._release()
+        if taken:
+            raise OutputExistsError(
+                f"{taken[0]}: now exists (created while this command ran); not replaced, "
+                "pass --overwrite to replace it"
+            )
         return build
 
     def abort(self) -> None:
@@ -486,8 +492,13 @@ def _sha(path: str) -> str:
     return h.hexdigest()
 
 
-def _roll_forward(staging: Path, journal: dict[str, Any]) -> None:
-    """Steps 3-5: move each staged file onto its target, write the manifest, clean up."""
+def _roll_forward(staging: Path, journal: dict[str, Any]) -> list[str]:
+    """Steps 3-5: move each staged file onto its target, write the manifest, clean up.
+
+    Returns the planned-new targets that another process created meanwhile (left as
+    they are).
+    """
+    taken = []
     for f in journal["files"]:
         staged, target = f["staged"], f["target"]
         if not os.path.exists(staged):
@@ -497,7 +508,7 @@ def _roll_forward(staging: Path, journal: dict[str, Any]) -> None:
             try:
                 os.link(staged, target)
             except FileExistsError:
-                pass  # appeared meanwhile: not replaced (the command reported it)
+                taken.append(f.get("shown") or target)  # appeared meanwhile: not replaced
             except OSError:
                 if not os.path.lexists(target):
                     os.replace(staged, target)
@@ -514,6 +525,7 @@ def _roll_forward(staging: Path, journal: dict[str, Any]) -> None:
         _write_manifest(manifest, journal)
     _step("remove the staging folder")
     _rmtree_staging(staging)
+    return taken
 
 
 def _write_manifest(path: str, journal: dict[str, Any]) -> None:

@@ -74,6 +74,8 @@ def base(tmp_path_factory) -> Path:
     _log(d / "bigy_m.csv", u0, y0 * 0 + 2000.0 + np.arange(y0.size) % 3, 2000.0, "t,u [V],y [m]")
     _log(d / "hugeu.csv", u0 * 1e300, y0, 2000.0)
     (d / "ref.csv").write_text("t,ref\n" + "".join(f"{k / 1000},{5 + k % 7}\n" for k in range(200)))
+    text = (d / "h.csv").read_text()
+    (d / "twice.csv").write_text(text + text)  # two logs written one after the other
     _edited_artifacts(d)
     return d
 
@@ -426,6 +428,52 @@ CATALOGUE: list[dict] = [
         "exit": 1,
         "first": P + r"hugeu\.csv: row 2: column 'u': drive 1\.5e\+297 V is beyond "
         r"physical sense .*",
+    },
+]
+
+
+# issue 23 (io): outputs that are not files, logs written one after another; the classes
+# that need a real process (pipes, FIFOs, /dev/full, SIGTERM, a kill between the files of
+# a set) are in test_hostile_io.py
+CATALOGUE += [
+    {
+        "id": "convert-to-dev-null",
+        "argv": "convert h.csv -o /dev/null --overwrite",
+        "exit": 2,
+        "first": P + r"/dev/null: is a character device, not a regular file; refusing to "
+        r"replace it \(with or without --overwrite\)",
+    },
+    {
+        "id": "info-json-to-dev-null",
+        "argv": "info m.json -o /dev/null --overwrite",
+        "exit": 2,
+        "first": P + r"/dev/null: is a character device, not a regular file; .*",
+    },
+    {
+        "id": "plot-to-directory",
+        "argv": "fit-hysteresis h.csv -o q.json --plot sub --overwrite",
+        "exit": 2,
+        "first": r"Usage: .* fit-hysteresis \[OPTIONS\] LOG",  # click's own check, exit 2
+    },
+    {
+        "id": "concatenated-log-info",
+        "argv": "info twice.csv",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again after data rows: "
+        r"two logs written one after the other\? pass --concatenated to read them as one log, "
+        r"or split the file",
+    },
+    {
+        "id": "concatenated-log-fit",
+        "argv": "fit-hysteresis twice.csv -o q.json",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again .*",
+    },
+    {
+        "id": "concatenated-log-convert",
+        "argv": "convert twice.csv -o q.csv",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again .*",
     },
 ]
 
