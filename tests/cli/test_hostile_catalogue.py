@@ -459,9 +459,9 @@ CATALOGUE += [
         "id": "concatenated-log-info",
         "argv": "info twice.csv",
         "exit": 1,
-        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again after data rows: "
-        r"two logs written one after the other\? pass --concatenated to read them as one log, "
-        r"or split the file",
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again after data "
+        r"rows: two logs written one after the other\? pass --concatenated to read them as one "
+        r"log, or split the file",
     },
     {
         "id": "concatenated-log-fit",
