@@ -71,13 +71,15 @@ def map_outcomes(
         return out
     from piezoid.publish import active_set
 
+    pub = active_set()
+    if pub is not None:
+        pub.prepare()  # the workers stage into a folder this process locks
     _FN = fn
     try:
         with multiprocessing.get_context("fork").Pool(min(jobs, len(items)), _worker_start) as pool:
             done = pool.map(_call, list(items), chunksize=1)
     finally:
         _FN = None
-    pub = active_set()
     if pub is not None:  # files the workers staged are published with the parent's set
         for _, _, staged in done:
             pub.adopt(staged)

@@ -320,6 +320,12 @@ class OutputSet:
             return str(json.loads(entry.read_text())["staged"])
         return None
 
+    def prepare(self) -> None:
+        """Create and lock the staging folder now (before worker processes are forked)."""
+        members = self.members()
+        if members and os.path.isdir(os.path.dirname(members[0])):
+            self._staging_dir(members[0])
+
     def adopt(self, entries: list[tuple[str, str, str]]) -> None:
         """Files a forked worker process staged for this set: (target, staged, shown)."""
         for target, staged, shown in entries:
@@ -328,6 +334,8 @@ class OutputSet:
                 STAGE_PREFIX
             ):
                 self.staging = Path(os.path.dirname(staged))
+        if self.staging is not None:
+            self._staging_dir(str(self.staging))  # the parent holds the lock from now on
 
     def entries(self) -> list[tuple[str, str, str]]:
         """What this process staged: (target, staged, shown)."""
