@@ -6,6 +6,7 @@ one channel of a multi-channel run is the one-channel function on that channel.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,11 @@ from click.testing import CliRunner
 import piezoid as pz
 from piezoid.cli.main import cli
 from piezoid.errors import PiezoidError, PoorFitError
+
+
+def _unbuilt(path) -> bytes:
+    """An artifact's bytes without its output-set record (its build id depends on the names)."""
+    return re.sub(rb',\n  "build": \{[^\n]*\}', b"", Path(path).read_bytes())
 
 
 def _run(*args: object) -> str:
@@ -49,8 +55,8 @@ def test_fit_hysteresis_all_is_the_command_and_the_one_channel_fit(ttp, tmp_path
         assert [f.direction for f in fits] == ["forward", "inverse"]
         for f in fits:
             suffix = ".inverse" if f.direction == "inverse" else ""
-            cli_bytes = (tmp_path / f"cli.{ch}{suffix}.json").read_bytes()
-            assert Path(outputs(ch)[f.direction]).read_bytes() == cli_bytes, (ch, f.direction)
+            cli_bytes = _unbuilt(tmp_path / f"cli.{ch}{suffix}.json")
+            assert _unbuilt(outputs(ch)[f.direction]) == cli_bytes, (ch, f.direction)
         # the one-channel, one-direction function on that channel: the same artifact
         one = pz.fit_hysteresis(log.channel(ch), "pi", "inverse")
         assert one.to_artifact() == fits[1].to_artifact()
@@ -70,9 +76,7 @@ def test_fit_plant_all_is_the_command(ttp, tmp_path):
         jobs=2,
     )
     for ch in ("PEA1", "PEA2", "PEA3"):
-        assert (tmp_path / f"api.{ch}.json").read_bytes() == (
-            tmp_path / f"cli.{ch}.json"
-        ).read_bytes()
+        assert _unbuilt(tmp_path / f"api.{ch}.json") == _unbuilt(tmp_path / f"cli.{ch}.json")
         assert done[ch].provenance["channels"] == [ch]
     one = pz.fit_plant(pz.read_log(ttp["noise"], channel="PEA2"))
     assert one.to_artifact() == done["PEA2"].to_artifact()
@@ -91,9 +95,7 @@ def test_design_controller_all_is_the_command(ttp, tmp_path):
     )
     for label in plants:
         assert isinstance(done[label]["pid"], pz.Design)
-        assert (tmp_path / f"api.{label}.json").read_bytes() == (
-            tmp_path / f"cli.{label}.json"
-        ).read_bytes()
+        assert _unbuilt(tmp_path / f"api.{label}.json") == _unbuilt(tmp_path / f"cli.{label}.json")
 
 
 def test_compensate_is_the_command(ttp, tmp_path):
