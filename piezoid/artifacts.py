@@ -27,6 +27,16 @@ except ImportError:  # pragma: no cover - Windows
 
 from piezoid import __version__
 from piezoid.errors import ArtifactError, OutputExistsError
+from piezoid.inputs import input_text
+from piezoid.publish import (
+    RECORD,
+    active_set,
+    check_regular_target,
+    in_set,
+    marked_tmp_name,
+    recover_once,
+    staged_path,
+)
 
 __all__ = [
     "FIXED_FIELDS",
@@ -150,8 +160,6 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
         A planned-new path was created by someone else while the command ran, or the
         path is a device, a FIFO, a socket or a directory.
     """
-    from piezoid.publish import active_set, check_regular_target, marked_tmp_name
-
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
@@ -274,8 +282,6 @@ def save_artifact(path: str | Path, doc: Mapping[str, Any]) -> None:
     if not isinstance(kind, str) or kind not in SCHEMA:
         raise ArtifactError(f"{path}: not an artifact document (kind {kind!r})")
     _validate(doc, kind, source=str(path))
-    from piezoid.publish import RECORD, in_set
-
     doc = {k: v for k, v in doc.items() if k != "build"}  # a loaded member's old record
     text = json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False)
     if in_set():  # filled in when the set is published: build id and sibling names
@@ -323,9 +329,6 @@ def load_artifact(
         without the gains its method needs, a non-invertible hysteresis model).
     """
     path = Path(path)
-    from piezoid.inputs import input_text
-    from piezoid.publish import recover_once, staged_path
-
     recover_once(path)  # finish what an interrupted run left half-published here
     try:
         text = input_text(staged_path(path), encoding="utf-8-sig")

@@ -53,6 +53,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from piezoid.errors import ArtifactError, OutputExistsError
+
 try:  # POSIX advisory locks; elsewhere every leftover is assumed live (never removed)
     import fcntl
 except ImportError:  # pragma: no cover - Windows
@@ -355,8 +357,6 @@ class OutputSet:
 
     def commit(self) -> str | None:
         """Publish every staged file (steps 1-5 of the module docstring); the build id."""
-        from piezoid.errors import ArtifactError, OutputExistsError
-
         try:  # anything that stops the run before the commit point: nothing published
             entries = self._gather()
             if not entries:
@@ -772,8 +772,6 @@ def check_set(docs: Iterable[tuple[str | Path, Any]]) -> None:
     ArtifactError
         Naming the file that does not belong.
     """
-    from piezoid.errors import ArtifactError
-
     items = []
     for path, doc in docs:
         rec = doc.get("build") if isinstance(doc, dict) else None
