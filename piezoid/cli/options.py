@@ -52,7 +52,9 @@ def log_options(f: F) -> F:
         click.option(
             "--table",
             type=click.IntRange(min=1),
-            help="Table N of a file with several (default: the first with known columns).",
+            help="Table N of a file with several: the one the file labels 'Table N' "
+            "(instrument exports), else the N-th from the top, counted from 1 (default: the "
+            "first with known columns).",
         ),
         click.option(
             "--concatenated",
@@ -157,7 +159,7 @@ def level_option(f: F) -> F:
         type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
         default=0.9,
         show_default=True,
-        help="Coverage of the bootstrap intervals.",
+        help="Coverage of the bootstrap intervals [-] (0.9: 5th to 95th percentile).",
     )(f)
 
 
