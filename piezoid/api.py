@@ -341,6 +341,8 @@ def _fit_directions(
             say(f"warning: {train.source}: {direction} {fit.model_name}: {w}")
         if held_out:
             progress_stage(f"scoring {o['model']} {direction} on {len(held_out)} held-out logs")
+        for note in fit.info.get("notes", []):
+            say(f"note: {train.source}: {direction} {fit.model_name}: {note}")
         validation = [evaluate(fit, v, score_all=o["score_all"]) for v in held_out]
         for v in validation:
             if "warning" in v:
@@ -481,6 +483,7 @@ def fit_plant(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -507,6 +510,12 @@ def fit_plant(
         As the ``fit-plant`` options.
     delay : {"none", "auto"} or float
         Dead time of ``B(s)/A(s)·e^(-sτ)``: none, fitted jointly, or fixed [s].
+    allow_fast_poles : bool
+        Keep poles above ten times the highest fitted frequency (``--allow-fast-poles``;
+        ``accept_poor_fit`` keeps them too); without it such a fit raises
+        :class:`~piezoid.errors.FitError`. A fit with fewer
+        independent frequency points than parameters always raises
+        :class:`~piezoid.plant.support.TooFewPointsError`.
     bootstrap : int
         Replicates of the FRF residual bootstrap (0: none; ``--bootstrap``), stored in
         the artifact's ``uncertainty``.
@@ -539,6 +548,7 @@ def fit_plant(
         tol=tol,
         allow_unstable=allow_unstable,
         delay=delay,
+        allow_fast_poles=allow_fast_poles,
         bootstrap=bootstrap,
         level=level,
         seed=seed,
@@ -579,6 +589,7 @@ def fit_plant_all(
     tol: float = 1e-8,
     allow_unstable: bool = False,
     delay: float | str = "none",
+    allow_fast_poles: bool = False,
     bootstrap: int = 0,
     level: float = 0.9,
     seed: int = 0,
@@ -629,6 +640,7 @@ def fit_plant_all(
         "allow_unstable": allow_unstable,
         "delay": parse_delay(delay),
         "delay_text": str(delay),
+        "allow_fast_poles": allow_fast_poles,
         "bootstrap": bootstrap,
         "level": level,
         "seed": seed,
@@ -702,6 +714,9 @@ def _fit_one_plant(
         "tol": o["tol"],
         "allow_unstable": o["allow_unstable"],
         "delay": o["delay"],
+        # fast poles are judged below, after the poor-fit check (a fit that explains
+        # nothing says so first); the bootstrap refits keep theirs like the fit
+        "allow_fast_poles": True,
     }
     pf = _fit(frf, o["nb"], o["na"], full=full, **fit_opts)
     poor = plant_fit_problems(pf.fit.rel_error, frf.coherence)
@@ -709,6 +724,12 @@ def _fit_one_plant(
         raise PoorFitError(
             f"{label}: {'; '.join(poor)}; nothing written (--accept-poor-fit keeps it)"
         )
+    if not (o["allow_fast_poles"] or o["accept_poor_fit"]):
+        from piezoid.plant.support import fast_pole_problem
+
+        fast = fast_pole_problem(pf.fit.den, float(frf.freq_hz.max()))
+        if fast:
+            raise FitError(fast)
     uncertainty = None
     if o["bootstrap"]:
         from piezoid.plant.bootstrap import bootstrap_plant

@@ -10,15 +10,16 @@ and del Rio et al. 2025 define them) are computed after the first tenth of the r
 from __future__ import annotations
 
 import html
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from piezoid import progress
-from piezoid.checks import unbounded_verdict
+from piezoid.checks import loop_verdict
 from piezoid.design.prediction import Prediction
 from piezoid.metrics import loop_width, tracking_metrics
+from piezoid.validate.approach import APPROACH_S, HOLD_S, after_approach, with_approach
 from piezoid.validate.loop import LoopResult, simulate_loop
 from piezoid.validate.report_html import render_html
 
@@ -167,6 +168,9 @@ class Validation:
     notes: list[str]
     multirate: dict[str, Any] | None = None
     smc_inverse: dict[str, Any] | None = None
+    #: Reference -> its RMS about its mean over the scored window [µm] (the size tracking
+    #: must beat; see :func:`piezoid.checks.loop_verdict`).
+    reference_rms: dict[str, float] = field(default_factory=dict)
 
 
 def run_validation(
@@ -222,6 +226,12 @@ def run_validation(
         "the reference's period; other references are scored after their first tenth"
     )
     notes.append(
+        f"each reference is preceded by an approach from rest to its first value "
+        f"({APPROACH_S:g} s raised-cosine move, {HOLD_S:g} s hold) run by the same "
+        "configuration, as a bench run starts once the stage has settled at the scan's start; "
+        "scores and plots begin where the reference does"
+    )
+    notes.append(
         "smc and backstepping + feedforward: the inverse-hysteresis model replaces the laws' "
         "own static model inverse (u = u_ff + u_fb); both subtract a disturbance observer's "
         "estimate of what the feedforward leaves (observer on the full identified plant)"
@@ -236,6 +246,7 @@ def run_validation(
     traces: dict[str, dict[str, LoopResult]] = {}
     n_loops = sum(_runs_on(rname, name) for rname in refs for name, _, _ in configs)
     n_done = 0
+    ref_rms: dict[str, float] = {}
     for rname, r in refs.items():
         runs[rname], traces[rname] = {}, {}
         period = round(PERIODS[rname] / ts) if rname in PERIODS else None
@@ -246,6 +257,10 @@ def run_validation(
         skip = score_start(rname, r.size, ts)
         if rname.startswith("step"):
             skip = step_start(r)  # the move, not the settling from rest onto r[0]
+        # the reference's own size, which a loop must track better than: its RMS about its
+        # mean over the scored window; a step is scored from its move, where the reference
+        # already sits (nearly) at its final value, so its size is taken with its start
+        ref_rms[rname] = float(np.std(r if rname.startswith("step") else r[skip:]))
         base = None
         if not rname.startswith("step"):
             # the uncompensated open loop: the reference scaled linearly onto the drive range,
@@ -256,8 +271,9 @@ def run_validation(
                 continue
             if name == "multirate + feedforward" and rname not in MULTIRATE_REFS:
                 continue
+            r_run, n_pre = with_approach(r, ts)
             res = simulate_loop(
-                r,
+                r_run,
                 ts,
                 plant,
                 hysteresis=hysteresis,
@@ -270,6 +286,7 @@ def run_validation(
                 period_samples=rc_n,
                 delay_s=delay_s,
             )
+            res = after_approach(res, n_pre)
             traces[rname][name] = res
             n_done += 1
             progress.advance("validation: closed loops", n_done, n_loops)
@@ -312,7 +329,7 @@ def run_validation(
     if smc_doc is not None and feedforward is not None:
         dc = float(plant[0][-1]) / float(plant[1][-1])
         diag = smc_inverse_diagnosis(traces, ts, dc, smc_doc)
-    return Validation(runs, traces, [c[0] for c in configs], notes, mr, diag)
+    return Validation(runs, traces, [c[0] for c in configs], notes, mr, diag, ref_rms)
 
 
 #: Sine frequencies [Hz] of the sliding-mode table (the PI + ISMC paper's Table 1).
@@ -444,8 +461,9 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip) -> fl
     dc = float(plant[0][-1]) / float(plant[1][-1])
     if not np.isfinite(dc) or dc <= 0:
         return None
+    r_run, n_pre = with_approach(r, ts)
     res = simulate_loop(
-        r,
+        r_run,
         ts,
         plant,
         hysteresis=hysteresis,
@@ -454,6 +472,7 @@ def _open_loop_width(plant, ts, r, hysteresis, stage, seed, channel, skip) -> fl
         seed=seed,
         channel=channel,
     )
+    res = after_approach(res, n_pre)
     if not res.bounded:
         return None
     u = res.u[skip:]
@@ -675,8 +694,12 @@ def report_document(
     """The ``report`` artifact body: summary (with pass/fail) and four sections."""
     best, hm = headline(val)
     checks, passed = acceptance(criteria, hm, SINGLE_AXIS_METRICS, f"'{best}' on triangle_5hz")
-    bounded = all(m.get("bounded") for runs in val.runs.values() for m in runs.values())
-    passed, checks = unbounded_verdict(passed, checks, val.runs)
+    loops = [m for runs in val.runs.values() for m in runs.values()]
+    bounded = bool(loops) and all(m.get("bounded") for m in loops)
+    feedback = sum(c["method"] != "fhan" for c in controllers)
+    passed, checks = loop_verdict(
+        passed, checks, val.runs, val.reference_rms, n_controllers=feedback
+    )
     from piezoid.validate import report_tables as rt
 
     sentence, figures = rt.headline_sentence(
@@ -690,7 +713,8 @@ def report_document(
         "hysteresis models": ", ".join(f"{d['model']} ({d['direction']})" for d in hysteresis_docs)
         or "none",
         "controllers": ", ".join(c["method"] for c in controllers) or "none",
-        "best configuration (triangle 5 Hz)": best or "none (no loop was bounded)",
+        "best configuration (triangle 5 Hz)": best
+        or ("none (no loop was bounded)" if loops else "none (no loop was run)"),
         "its RMSE [µm]": hm.get("rmse"),
         "its max error e_ma [µm]": hm.get("e_ma"),
         "its e_mr = e_ma / max ref [-]": hm.get("e_mr"),

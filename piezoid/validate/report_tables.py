@@ -118,11 +118,11 @@ def hysteresis_tables(hysteresis_docs: list[dict[str, Any]]) -> list[dict[str, A
         unit = "µm" if unit == "um" else unit
         what = "voltage → displacement" if d["direction"] == "forward" else "displacement → voltage"
         # an analytic inverse made in Python (HysteresisFit.inverse()) was not evaluated on
-        # data: its train metrics are empty, shown as "-"
+        # data: its train metrics are empty, shown as "–" rather than failing the report
         tr = d["metrics"]["train"]
         rows = [
             [
-                d["provenance"].get("file", ""),
+                d.get("provenance", {}).get("file", ""),
                 "train" if tr else "train (not evaluated)",
                 tr.get("rmse"),
                 tr.get("max_error"),
