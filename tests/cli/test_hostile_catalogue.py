@@ -749,7 +749,10 @@ def test_empty_validation_fails_with_its_reason(case, workdir):
     html = (workdir / "v.html").read_text()
     assert "acceptance: FAIL" in html
     after = _hashes(workdir)
-    assert {k: v for k, v in after.items() if k not in ("v.html", "v.json")} == before
+    added = ("v.html", "v.json")  # and the manifest of the pair (.piezoid-set-<build>.json)
+    assert {
+        k: v for k, v in after.items() if k not in added and not k.startswith(".piezoid-set-")
+    } == before
 
 
 def test_coarse_grid_warns_of_the_under_resolved_resonance(workdir):
