@@ -12,6 +12,7 @@ artifact bytes as the matching CLI command for the same inputs.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -25,8 +26,10 @@ from piezoid.api_files import (
     simulate,
 )
 from piezoid.errors import FitError, ParameterError
+from piezoid.inputs import input_bytes
 from piezoid.progress import advance as progress_advance
 from piezoid.progress import stage as progress_stage
+from piezoid.publish import output_set
 from piezoid.results import Design, HysteresisFit, PlantFit, Validation, load
 
 __all__ = [
@@ -300,7 +303,8 @@ def fit_hysteresis_all(
                 fit.save(paths[fit.direction])
         return fits
 
-    return run_per_channel(channel_names(lg, channel), work, jobs, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(channel_names(lg, channel), work, jobs, on_error=on_channel_error)
 
 
 def _fit_directions(
@@ -652,7 +656,7 @@ def fit_plant_all(
         if method == "frf" or (method == "auto" and is_frf_file(src)):
             import hashlib
 
-            sha = hashlib.sha256(Path(src).read_bytes()).hexdigest()
+            sha = hashlib.sha256(input_bytes(src)).hexdigest()
             frf_input = (read_frf(src), {"file": Path(src).name, "sha256": sha, "kind": "frf"})
         else:
             src = read_log(src)
@@ -688,7 +692,8 @@ def fit_plant_all(
             say(f"note: {w}")
         return result
 
-    return run_per_channel(channels, work, jobs, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(channels, work, jobs, on_error=on_channel_error)
 
 
 def _fit_one_plant(
@@ -954,14 +959,17 @@ def design_controller_all(
         failed.
     """
     from piezoid.channels import run_per_channel
+    from piezoid.publish import check_set
 
     hyst = hysteresis.name if isinstance(hysteresis, HysteresisFit) else hysteresis
+    read_together: list[tuple[str, Any]] = []
     if isinstance(hyst, (str, Path)):
         from piezoid.artifacts import load_artifact
 
-        load_artifact(hyst, "hysteresis-model")
+        read_together.append((str(hyst), load_artifact(hyst, "hysteresis-model")))
         hyst = Path(hyst).name
     typed = {label: _plant(p) for label, p in plants.items()}
+    check_set([*((p.path, p.doc) for p in typed.values() if p.path), *read_together])
     design_options = {
         "omega_b": omega_b,
         "period_s": period_s,
@@ -1046,7 +1054,8 @@ def design_controller_all(
                     d.save(outputs(label, m))
         return out
 
-    return run_per_channel(list(typed), work, on_error=on_channel_error)
+    with output_set() if outputs is not None else nullcontext():  # the files as one set
+        return run_per_channel(list(typed), work, on_error=on_channel_error)
 
 
 def _design_one(
@@ -1529,4 +1538,7 @@ def pipeline(
         if taken:
             raise ParameterError(f"{taken[0]} exists; pass overwrite=True to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs, dataset=dataset)
+    from piezoid.publish import output_set
+
+    with output_set(pipeline_outputs(out, dataset.channels).values()):  # one set
+        return run_pipeline(dataset_dir, out, stage=stage, jobs=jobs, dataset=dataset)

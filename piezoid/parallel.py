@@ -22,11 +22,28 @@ def can_fork() -> bool:
     return "fork" in multiprocessing.get_all_start_methods()
 
 
-def _call(item: Any) -> tuple[bool, Any]:
+def _worker_start() -> None:
+    """A worker ends when the pool ends it: SIGTERM kills it, SIGINT is left to the parent.
+
+    The parent turns either signal into its own clean-up (see :mod:`piezoid.publish`);
+    a worker inheriting that handler would print a traceback instead of ending.
+    """
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _call(item: Any) -> tuple[bool, Any, list[Any]]:
+    """One item in a worker; also what it staged for the parent's output set."""
+    from piezoid.publish import active_set
+
+    pub = active_set()
     try:
-        return True, _FN(item)  # type: ignore[misc]
+        out: tuple[bool, Any] = (True, _FN(item))  # type: ignore[misc]
     except Exception as exc:  # handed back to the parent, item by item
-        return False, exc
+        out = (False, exc)
+    return (*out, pub.entries() if pub is not None else [])
 
 
 def map_outcomes(
@@ -52,9 +69,18 @@ def map_outcomes(
             except Exception as exc:
                 out.append((False, exc))
         return out
+    from piezoid.publish import active_set
+
+    pub = active_set()
+    if pub is not None:
+        pub.prepare()  # the workers stage into a folder this process locks
     _FN = fn
     try:
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(items))) as pool:
-            return pool.map(_call, list(items), chunksize=1)
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(items)), _worker_start) as pool:
+            done = pool.map(_call, list(items), chunksize=1)
     finally:
         _FN = None
+    if pub is not None:  # files the workers staged are published with the parent's set
+        for _, _, staged in done:
+            pub.adopt(staged)
+    return [(ok, value) for ok, value, _ in done]

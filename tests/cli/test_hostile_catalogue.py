@@ -76,6 +76,8 @@ def base(tmp_path_factory) -> Path:
     _log(d / "bigy_m.csv", u0, y0 * 0 + 2000.0 + np.arange(y0.size) % 3, 2000.0, "t,u [V],y [m]")
     _log(d / "hugeu.csv", u0 * 1e300, y0, 2000.0)
     (d / "ref.csv").write_text("t,ref\n" + "".join(f"{k / 1000},{5 + k % 7}\n" for k in range(200)))
+    text = (d / "h.csv").read_text()
+    (d / "twice.csv").write_text(text + text)  # two logs written one after the other
     _frf_csv(d / "frf3.csv", 800.0, np.array([50.0, 400.0, 1500.0]))  # 3 points, 6 parameters
     run("design-controller", d / "p.json", "--method", "rc", "--ts", "2e-4", "-o", d / "c_rc.json")
     _edited_artifacts(d)
@@ -696,6 +698,52 @@ CATALOGUE: list[dict] = [
 ]
 
 
+# issue 23 (io): outputs that are not files, logs written one after another; the classes
+# that need a real process (pipes, FIFOs, /dev/full, SIGTERM, a kill between the files of
+# a set) are in test_hostile_io.py
+CATALOGUE += [
+    {
+        "id": "convert-to-dev-null",
+        "argv": "convert h.csv -o /dev/null --overwrite",
+        "exit": 2,
+        "first": P + r"/dev/null: is a character device, not a regular file; refusing to "
+        r"replace it \(with or without --overwrite\)",
+    },
+    {
+        "id": "info-json-to-dev-null",
+        "argv": "info m.json -o /dev/null --overwrite",
+        "exit": 2,
+        "first": P + r"/dev/null: is a character device, not a regular file; .*",
+    },
+    {
+        "id": "plot-to-directory",
+        "argv": "fit-hysteresis h.csv -o q.json --plot sub --overwrite",
+        "exit": 2,
+        "first": r"Usage: .* fit-hysteresis \[OPTIONS\] LOG",  # click's own check, exit 2
+    },
+    {
+        "id": "concatenated-log-info",
+        "argv": "info twice.csv",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again after data "
+        r"rows: two logs written one after the other\? pass --concatenated to read them as one "
+        r"log, or split the file",
+    },
+    {
+        "id": "concatenated-log-fit",
+        "argv": "fit-hysteresis twice.csv -o q.json",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again .*",
+    },
+    {
+        "id": "concatenated-log-convert",
+        "argv": "convert twice.csv -o q.csv",
+        "exit": 1,
+        "first": P + r"twice\.csv: line 3008: the header line 't_s,u_V,y_um' again .*",
+    },
+]
+
+
 def _hashes(d: Path) -> dict[str, str]:
     return {
         str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
@@ -832,7 +880,10 @@ def test_empty_validation_fails_with_its_reason(case, workdir):
     html = (workdir / "v.html").read_text()
     assert "acceptance: FAIL" in html
     after = _hashes(workdir)
-    assert {k: v for k, v in after.items() if k not in ("v.html", "v.json")} == before
+    added = ("v.html", "v.json")  # and the manifest of the pair (.piezoid-set-<build>.json)
+    assert {
+        k: v for k, v in after.items() if k not in added and not k.startswith(".piezoid-set-")
+    } == before
 
 
 def test_coarse_grid_warns_of_the_under_resolved_resonance(workdir):
