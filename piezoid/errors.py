@@ -11,6 +11,7 @@ __all__ = [
     "AcceptanceError",
     "ArtifactError",
     "DataError",
+    "DatabaseError",
     "FitError",
     "OptionError",
     "OutputConflictError",
@@ -70,3 +71,7 @@ class AcceptanceError(PiezoidError):
     """A validation ran and its acceptance criteria failed (exit code 3)."""
 
     exit_code = 3
+
+
+class DatabaseError(PiezoidError):
+    """The calibration database cannot be opened, migrated, read or written."""

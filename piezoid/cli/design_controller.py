@@ -8,6 +8,7 @@ import click
 
 from piezoid.cli.channels import channel_error, column_table, tagged_path
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.record import recordable
 from piezoid.registry import DESIGN_METHODS
 
 METHODS = tuple(DESIGN_METHODS)
@@ -75,6 +76,7 @@ METHODS = tuple(DESIGN_METHODS)
 )
 @output_option()
 @json_option
+@recordable("design-controller")
 @click.pass_context
 def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **opts: Any) -> None:
     """Design a controller on PLANT.json and write a controller artifact.

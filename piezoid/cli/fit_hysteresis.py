@@ -24,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.cli.record import recordable
 from piezoid.registry import HYSTERESIS_MODELS
 
 
@@ -145,6 +146,7 @@ CREEP_HELP = (
 @jobs_option
 @output_option()
 @json_option
+@recordable("fit-hysteresis")
 @click.pass_context
 def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     """Fit a hysteresis model to LOG and write a hysteresis-model artifact.

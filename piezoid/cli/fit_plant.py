@@ -24,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.cli.record import recordable
 
 
 @click.command("fit-plant")
@@ -90,6 +91,7 @@ from piezoid.cli.options import (
 @jobs_option
 @output_option()
 @json_option
+@recordable("fit-plant")
 @click.pass_context
 def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     """Estimate the FRF of LOG (or read an FRF CSV) and fit B(s)/A(s), invfreqs-style.

@@ -22,7 +22,8 @@ that appeared after the check (see :func:`piezoid.artifacts.write_atomic`).
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextvars import ContextVar
 from pathlib import Path
 
 from piezoid.errors import OutputConflictError, OutputExistsError
@@ -30,6 +31,12 @@ from piezoid.errors import OutputConflictError, OutputExistsError
 __all__ = ["plan_outputs", "same_file"]
 
 Outputs = Mapping[str, "str | Path | None"] | Sequence["str | Path | None"]
+
+#: Told every checked plan (labelled outputs, inputs): the ``--db`` recorder
+#: (:mod:`piezoid.cli.record`) learns from it what a command reads and writes.
+PLAN_LISTENER: ContextVar[Callable[[list[tuple[str, str]], list[str]], None] | None] = ContextVar(
+    "piezoid_plan_listener", default=None
+)
 
 
 def same_file(a: str | Path, b: str | Path) -> bool:
@@ -135,4 +142,7 @@ def plan_outputs(
             raise OutputExistsError(f"{p}: directory {parent} is not writable")
     if not overwrite:
         mark_no_replace(fresh)
+    listener = PLAN_LISTENER.get()
+    if listener is not None:
+        listener(planned, ins)
     return [p for _, p in planned]

@@ -9,6 +9,7 @@ import click
 
 from piezoid.cli.channels import jobs_option
 from piezoid.cli.options import echo_json, json_option, note
+from piezoid.cli.record import recordable
 
 
 @click.command("pipeline")
@@ -28,6 +29,7 @@ from piezoid.cli.options import echo_json, json_option, note
 )
 @jobs_option
 @json_option
+@recordable("pipeline")
 @click.pass_context
 def pipeline_cmd(
     ctx: click.Context, dataset_dir: str, out_dir: str, overwrite: bool, **opts: Any

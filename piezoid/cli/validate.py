@@ -8,6 +8,7 @@ from typing import Any
 import click
 
 from piezoid.cli.options import check_outputs, echo_json, json_option, note, output_option
+from piezoid.cli.record import recordable
 
 
 @click.command("validate")
@@ -86,6 +87,7 @@ from piezoid.cli.options import check_outputs, echo_json, json_option, note, out
 @click.option("--max-error", type=float, help="Acceptance: headline max error [um] at most this.")
 @output_option()
 @json_option
+@recordable("validate")
 @click.pass_context
 def validate_cmd(ctx: click.Context, **opts: Any) -> None:
     """Simulate the closed loops and write report.html (self-contained) and report.json.

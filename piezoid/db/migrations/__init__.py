@@ -1,0 +1,1 @@
+"""Alembic migration scripts of the calibration database (run by :mod:`piezoid.db.engine`)."""
