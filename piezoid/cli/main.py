@@ -33,6 +33,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "validate": ("validate", "validate_cmd"),
     "pipeline": ("pipeline", "pipeline_cmd"),
     "export-c": ("export_c", "export_c_cmd"),
+    "history": ("history", "history_cmd"),
+    "check": ("check", "check_cmd"),
+    "batch": ("batch", "batch_cmd"),
+    "fleet": ("fleet", "fleet_cmd"),
 }
 
 
