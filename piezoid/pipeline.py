@@ -38,8 +38,15 @@ class PipelineResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> dict[str, Path]:
-    """Every file the pipeline writes, by role (per channel ``NAME.<channel>.json``)."""
+def pipeline_outputs(
+    out_dir: str | Path,
+    channels: list[str] | None = None,
+    controllers: tuple[str, ...] | None = None,
+) -> dict[str, Path]:
+    """Every file the pipeline writes, by role (per channel ``NAME.<channel>.json``).
+
+    ``controllers`` are the methods designed (default every one, :data:`CONTROLLERS`).
+    """
     out = Path(out_dir)
     files = {"report": out / "report.html", "report_json": out / "report.json"}
     for ch in channels or [None]:
@@ -48,7 +55,7 @@ def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> 
         files[f"hysteresis{key}"] = out / f"hysteresis{tag}.json"
         files[f"hysteresis_inverse{key}"] = out / f"hysteresis{tag}.inverse.json"
         files[f"plant{key}"] = out / f"plant{tag}.json"
-        for m in CONTROLLERS:
+        for m in controllers or CONTROLLERS:
             files[f"controller{key}_{m}"] = out / f"controller{tag}.{m}.json"
     return files
 
@@ -146,6 +153,7 @@ def _identify_and_design(
     files: dict[str, Path],
     timings: list[tuple[str, float]],
     warnings: list[str],
+    controllers: tuple[str, ...] | None = None,
 ) -> tuple[list[dict], dict, list[dict]]:
     """Hysteresis (RDPI forward + inverse), plant and every controller of one actuator.
 
@@ -189,7 +197,7 @@ def _identify_and_design(
     t2 = time.perf_counter()
     ts = pl.dt
     cdocs = []
-    for m in CONTROLLERS:
+    for m in controllers or CONTROLLERS:
         try:
             design = design_method(pdoc, m, ts, hysteresis=files[f"hysteresis_inverse{key}"].name)
             body = controller_body(design, pdoc, ts, "tustin")
@@ -213,13 +221,17 @@ def run_pipeline(
     stage: str | None = None,
     jobs: int = 1,
     dataset: Dataset | None = None,
+    controllers: tuple[str, ...] | None = None,
+    criteria: dict[str, float] | None = None,
 ) -> PipelineResult:
     """Run every stage (see the module docstring) and write the artifacts into ``out_dir``.
 
     ``jobs`` worker processes identify and design the actuators of a multi-actuator
     dataset side by side (the artifacts are the same bytes as with one). ``dataset``
     is the directory's logs from :func:`read_dataset` when the caller has read them
-    already (to plan the outputs); otherwise they are read here.
+    already (to plan the outputs); otherwise they are read here. ``controllers``
+    limits the designs to these methods (default every one); ``criteria`` are the
+    report's acceptance limits (``max_rmse`` ... [µm], default none).
     """
     from piezoid.validate.run import run_report
 
@@ -234,11 +246,15 @@ def run_pipeline(
         return run_walking_pipeline(d, out_dir, stage=stage)
     ident, held, plant_log = dataset.ident, dataset.held, dataset.plant_log
     if ident.n_channels > 1:
-        return _run_multi(d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs)
-    files = pipeline_outputs(out_dir)
+        return _run_multi(
+            d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs, controllers, criteria
+        )
+    files = pipeline_outputs(out_dir, None, controllers)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
-    _, _, cdocs = _identify_and_design(ident, held, plant_log, None, files, timings, warnings)
+    _, _, cdocs = _identify_and_design(
+        ident, held, plant_log, None, files, timings, warnings, controllers
+    )
     controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
     t3 = time.perf_counter()
@@ -252,7 +268,7 @@ def run_pipeline(
         reference_path=None,
         noise_rms=0.015,
         seed=0,
-        criteria={},
+        criteria=dict(criteria or {}),
     )
     return finish_pipeline(
         files, doc, html_text, timings, warnings, stage=stage, t_report=t3, t0=t0
@@ -297,6 +313,8 @@ def _run_multi(
     stage: str | None,
     t0: float,
     jobs: int = 1,
+    controllers: tuple[str, ...] | None = None,
+    criteria: dict[str, float] | None = None,
 ) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
@@ -311,7 +329,7 @@ def _run_multi(
 
     ident, held, plant_log = logs
     channels = list(ident.channels)
-    files = pipeline_outputs(out, channels)
+    files = pipeline_outputs(out, channels, controllers)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
     ts = plant_log.dt
@@ -321,7 +339,11 @@ def _run_multi(
     def one(ch: str) -> tuple[Any, ...]:
         tim: list[tuple[str, float]] = []
         warn: list[str] = []
-        return (*_identify_and_design(ident, held, plant_log, ch, files, tim, warn), tim, warn)
+        return (
+            *_identify_and_design(ident, held, plant_log, ch, files, tim, warn, controllers),
+            tim,
+            warn,
+        )
 
     from piezoid.parallel import map_outcomes
 
@@ -361,7 +383,7 @@ def _run_multi(
         plant_docs=pdocs,
         controllers=cdocs_all,
         hysteresis_docs=hdocs_all,
-        criteria={},
+        criteria=dict(criteria or {}),
     )
     doc = make_artifact(
         "report",

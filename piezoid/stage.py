@@ -43,11 +43,13 @@ from piezoid.errors import ParameterError
 
 __all__ = [
     "ActuatorSpec",
+    "Ageing",
     "BoucWen",
     "Creep",
     "SimResult",
     "StageSpec",
     "StageStepper",
+    "aged_stage",
     "builtin_stage",
     "check_sample_rate",
     "load_stage",
@@ -139,6 +141,37 @@ class ActuatorSpec:
 
 
 @dataclass(frozen=True)
+class Ageing:
+    """How a stack stage ages (:func:`aged_stage`): changes per decade of time.
+
+    Piezoceramics age logarithmically: a property changes by about the same amount in
+    each decade of time since poling (Jaffe, Cook and Jaffe 1971, *Piezoelectric
+    Ceramics*, Academic Press, ch. 5). piezoid applies that law, counted from ``t0_days``,
+    to three things a re-identification sees: the stroke (the piezo gain d falls as the
+    stack depolarises), the resonances (every pole and zero of G(s) moves by one factor,
+    as a stiffness loss or an added load would move them; the DC gain is kept) and the
+    creep (the creep gains grow). The defaults are assumptions of piezoid's, of the size
+    datasheets quote for soft PZT, not measurements.
+
+    Attributes
+    ----------
+    stroke_loss_per_decade : float
+        Relative loss of d per decade (0.02: 2 %).
+    resonance_shift_per_decade : float
+        Relative change of every natural frequency per decade (-0.015: 1.5 % lower).
+    creep_growth_per_decade : float
+        Relative growth of every creep gain per decade.
+    t0_days : float
+        Age [days] at which the stage was identified new (the first decade's start).
+    """
+
+    stroke_loss_per_decade: float = 0.02
+    resonance_shift_per_decade: float = -0.015
+    creep_growth_per_decade: float = 0.15
+    t0_days: float = 1.0
+
+
+@dataclass(frozen=True)
 class StageSpec:
     """A virtual stage: amplifier, sensor, geometry and one or more actuators.
 
@@ -158,6 +191,8 @@ class StageSpec:
         Hysteresis integration sub-steps per sample.
     kind : {"stack", "walking"}
         ``walking``: a type-1 drive without hysteresis or creep (module docstring).
+    ageing : Ageing
+        How the stage ages (:func:`aged_stage`, ``piezoid simulate --age DAYS``).
     """
 
     name: str = "stack-a"
@@ -170,10 +205,13 @@ class StageSpec:
     h_mm: float = 77.0
     substeps: int = 4
     kind: str = "stack"
+    ageing: Ageing = field(default_factory=Ageing)
 
     def to_dict(self) -> dict[str, Any]:
         """The stage as a JSON-ready dictionary (the format :func:`stage_from_dict` reads)."""
         d = asdict(self)
+        if self.ageing == Ageing():
+            del d["ageing"]
         d["actuators"] = [asdict(a) for a in self.actuators]
         if self.kind == "walking":
             for a in d["actuators"]:
@@ -307,6 +345,14 @@ def stage_from_dict(d: Mapping[str, Any], *, source: str = "stage") -> StageSpec
         if "den" in a:
             a["den"] = _floats(a["den"], f"{where}.den")
         acts.append(ActuatorSpec(hysteresis=hy, creep=cr, **a))
+    if "ageing" in top:
+        if not isinstance(top["ageing"], Mapping):
+            raise ParameterError(f"{source}: 'ageing' must be an object")
+        ag = _take(top["ageing"], Ageing, f"{source}: ageing")
+        for k, v in ag.items():
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise ParameterError(f"{source}: ageing.{k} must be a number, got {v!r}")
+        top["ageing"] = Ageing(**{k: float(v) for k, v in ag.items()})
     spec = StageSpec(actuators=tuple(acts), **top)
     _check_stage(spec, source)
     return spec
@@ -317,6 +363,8 @@ def _check_stage(spec: StageSpec, source: str) -> None:
         raise ParameterError(f"{source}: v_max must exceed v_min, got {spec.v_min}:{spec.v_max}")
     if spec.noise_rms_um < 0 or spec.quantum_um < 0:
         raise ParameterError(f"{source}: noise_rms_um and quantum_um must be >= 0")
+    if spec.ageing.t0_days <= 0:
+        raise ParameterError(f"{source}: ageing.t0_days must be positive")
     if spec.substeps < 1:
         raise ParameterError(f"{source}: substeps must be >= 1, got {spec.substeps}")
     names = [a.name for a in spec.actuators]
@@ -368,6 +416,57 @@ def _check_walking(a: ActuatorSpec, spec: StageSpec, where: str) -> None:
         )
     if not (np.isfinite(a.reverse_gain) and a.reverse_gain > 0):
         raise ParameterError(f"{where}: reverse_gain must be positive, got {a.reverse_gain}")
+
+
+def aged_stage(stage: StageSpec, days: float) -> StageSpec:
+    """The stage after ``days`` of ageing under its :class:`Ageing` law.
+
+    With ``n = log10(1 + days / t0_days)`` decades: d scales by
+    ``1 - stroke_loss_per_decade * n``; G(s) becomes G(s / a) with
+    ``a = 1 + resonance_shift_per_decade * n`` (every pole and zero times a, the DC gain
+    kept); every creep gain scales by ``1 + creep_growth_per_decade * n``. A walking
+    stage has no ageing law here.
+
+    Raises
+    ------
+    ParameterError
+        A negative age, a walking stage, or an age at which the stroke or a frequency
+        would vanish.
+    """
+    from dataclasses import replace
+
+    if not (np.isfinite(days) and days >= 0):
+        raise ParameterError(f"age must be >= 0 days, got {days}")
+    if days == 0:
+        return stage
+    if stage.kind == "walking":
+        raise ParameterError("a walking stage has no ageing law; --age applies to stack stages")
+    ag = stage.ageing
+    n = float(np.log10(1.0 + days / ag.t0_days))
+    k_d = 1.0 - ag.stroke_loss_per_decade * n
+    a = 1.0 + ag.resonance_shift_per_decade * n
+    k_c = 1.0 + ag.creep_growth_per_decade * n
+    if k_d <= 0 or a <= 0 or k_c < 0:
+        raise ParameterError(
+            f"stage {stage.name} aged {days:g} days: stroke factor {k_d:.3g}, frequency factor "
+            f"{a:.3g}; the ageing law does not reach that far"
+        )
+    acts = []
+    for act in stage.actuators:
+        deg = len(act.den) - 1
+        den = tuple(c * a**k for k, c in enumerate(act.den))
+        m = len(act.num) - 1
+        num = tuple(c * a ** (deg - (m - j)) for j, c in enumerate(act.num))
+        acts.append(
+            replace(
+                act,
+                hysteresis=replace(act.hysteresis, d_um_per_v=act.hysteresis.d_um_per_v * k_d),
+                creep=replace(act.creep, gains=tuple(g * k_c for g in act.creep.gains)),
+                num=num,
+                den=den,
+            )
+        )
+    return replace(stage, actuators=tuple(acts))
 
 
 def load_stage(spec: str | Path) -> StageSpec:

@@ -12,6 +12,48 @@ from piezoid.cli.options import echo_json, json_option, note
 from piezoid.cli.record import recordable
 
 
+def _controllers(ctx: click.Context, param: Any, value: str | None) -> tuple[str, ...] | None:
+    from piezoid.registry import DESIGN_METHODS
+
+    if value is None:
+        return None
+    names = tuple(v.strip() for v in value.split(",") if v.strip())
+    bad = [n for n in names if n not in DESIGN_METHODS]
+    if bad or not names:
+        raise click.BadParameter(
+            f"unknown method {bad[0] if bad else value!r}; methods are {', '.join(DESIGN_METHODS)}",
+            param_hint="--controllers",
+        )
+    return names
+
+
+def design_options(f: Any) -> Any:
+    """``--controllers`` and the acceptance limits, shared by ``pipeline`` and ``batch``."""
+    opts = [
+        click.option(
+            "--controllers",
+            callback=_controllers,
+            help="Design only these methods, comma-separated (default every one).",
+        ),
+        click.option(
+            "--max-rmse", type=float, help="Acceptance: RMSE [um] of the best loop at most this."
+        ),
+        click.option(
+            "--max-error",
+            type=float,
+            help="Acceptance: max error [um] of the best loop at most this.",
+        ),
+    ]
+    for opt in reversed(opts):
+        f = opt(f)
+    return f
+
+
+def criteria_of(opts: dict[str, Any]) -> dict[str, float]:
+    """The acceptance criteria the design options give (``max_rmse``, ``max_error``)."""
+    return {k: float(opts[k]) for k in ("max_rmse", "max_error") if opts.get(k) is not None}
+
+
 @click.command("pipeline")
 @click.argument("dataset_dir", metavar="DATASET_DIR", type=click.Path(file_okay=False))
 @click.option(
@@ -28,6 +70,7 @@ from piezoid.cli.record import recordable
     help="Validate on this virtual stage (default: the dataset's own stage for datasets/stack-a).",
 )
 @jobs_option
+@design_options
 @json_option
 @recordable("pipeline")
 @click.pass_context
@@ -36,7 +79,8 @@ def pipeline_cmd(
 ) -> None:
     """Fit hysteresis and plant, design the controllers, validate, and write the report.
 
-    Prints the time each stage took and the path of report.html.
+    Prints the time each stage took and the path of report.html. With --max-rmse or
+    --max-error the report's verdict is the exit code (3 when a criterion fails).
     """
     from piezoid.cli.outputs import plan_outputs
     from piezoid.errors import DataError
@@ -47,22 +91,37 @@ def pipeline_cmd(
         raise click.UsageError(f"{out} exists and is not a directory")
     if not Path(dataset_dir).is_dir():
         raise DataError(f"{dataset_dir}: not a dataset directory")
+    controllers = opts["controllers"]
     dataset = read_dataset(dataset_dir)  # reads and checks every log, once
     inputs = [str(p) for p in Path(dataset_dir).iterdir() if p.is_file()]
     plan_outputs(
-        {k: str(p) for k, p in pipeline_outputs(out, dataset.channels).items()},
+        {k: str(p) for k, p in pipeline_outputs(out, dataset.channels, controllers).items()},
         inputs=inputs,
         overwrite=overwrite,
         create_dirs=True,
     )
     out.mkdir(parents=True, exist_ok=True)  # only now that the inputs and outputs are checked
-    res = run_pipeline(dataset_dir, out, stage=opts["stage"], jobs=opts["jobs"], dataset=dataset)
+    criteria = criteria_of(opts)
+    res = run_pipeline(
+        dataset_dir,
+        out,
+        stage=opts["stage"],
+        jobs=opts["jobs"],
+        dataset=dataset,
+        controllers=controllers,
+        criteria=criteria,
+    )
     for w in res.warnings:
         note(ctx, f"warning: {w}")
     if opts["as_json"]:
         echo_json({"outputs": res.outputs, "timings_s": dict(res.timings), "summary": res.summary})
-        return
-    click.echo(f"pipeline {dataset_dir} -> {out_dir}")
-    for name, sec in res.timings:
-        click.echo(f"  {name:<48} {sec:7.2f} s")
-    click.echo(f"report: {res.outputs['report']}")
+    else:
+        click.echo(f"pipeline {dataset_dir} -> {out_dir}")
+        for name, sec in res.timings:
+            click.echo(f"  {name:<48} {sec:7.2f} s")
+        click.echo(f"report: {res.outputs['report']}")
+    if criteria and not res.summary.get("pass", True):
+        from piezoid.errors import AcceptanceError
+
+        failed = [c for c in res.summary.get("criteria", []) if "FAIL" in c]
+        raise AcceptanceError("acceptance criteria failed: " + "; ".join(failed))

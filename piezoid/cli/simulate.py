@@ -203,6 +203,18 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
     is_flag=True,
     help="With --drive: resample a drive whose period varies by > 1 % instead of refusing it.",
 )
+@click.option(
+    "--age",
+    "age_days",
+    type=click.FloatRange(min=0),
+    help="Age the stage by this many days under its ageing law (stroke loss, resonance "
+    "shift, more creep; piezoid.stage.Ageing) before simulating.",
+)
+@click.option(
+    "--recorded",
+    help="Time of the data (ISO 8601, e.g. 2026-03-01T09:00:00Z), written in the file's "
+    "header where the calibration database reads it.",
+)
 @click.option("--describe", is_flag=True, help="Print the stage description (JSON) and exit.")
 @output_option(required=False)
 @json_option
@@ -220,6 +232,12 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
     from piezoid.stage import load_stage
 
     stage = load_stage(str(opts["stage"]))
+    if opts["age_days"]:
+        from piezoid.stage import aged_stage
+
+        stage = aged_stage(stage, float(opts["age_days"]))
+    if opts["recorded"] is not None:
+        _check_recorded(str(opts["recorded"]))
     if opts["describe"]:
         click.echo(json.dumps(stage.to_dict(), indent=2))
         return
@@ -259,6 +277,20 @@ def simulate_cmd(ctx: click.Context, **opts: Any) -> None:
             f"wrote {out}: {summary['n']} samples at {summary['fs_hz']:g} Hz, "
             f"stage {stage.name}, {shown}"
         )
+
+
+def _check_recorded(text: str) -> None:
+    """Refuse a --recorded value that is no ISO 8601 date or date-time (exit 2)."""
+    import datetime as dt
+
+    t = text[:-1] + "+00:00" if text.endswith("Z") else text
+    try:
+        dt.datetime.fromisoformat(t)
+    except ValueError:
+        raise click.BadParameter(
+            f"expected an ISO 8601 date-time such as 2026-03-01T09:00:00Z, got {text!r}",
+            param_hint="--recorded",
+        ) from None
 
 
 def _given(ctx: click.Context, name: str) -> bool:
