@@ -2,8 +2,8 @@
 
 A URL with ``://`` is any SQLAlchemy URL (``postgresql+psycopg://user@host/db``); anything
 else is the path of an SQLite file. SQLite runs in WAL mode (readers do not block the
-writer) with a busy timeout, and every transaction starts with ``BEGIN IMMEDIATE`` so
-concurrent writers queue for the lock instead of failing half-way. On PostgreSQL the
+writer) with a busy timeout, and every write transaction starts with ``BEGIN IMMEDIATE``
+so concurrent writers queue for the lock instead of failing half-way. On PostgreSQL the
 migration takes an advisory lock, so two processes opening a new database at once
 migrate it once.
 """
@@ -11,17 +11,28 @@ migrate it once.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from piezoid.errors import DatabaseError
 
-__all__ = ["BUSY_TIMEOUT_S", "default_db_path", "is_url", "open_db", "sqlite_path"]
+__all__ = [
+    "BUSY_TIMEOUT_S",
+    "default_db_path",
+    "is_url",
+    "open_db",
+    "sqlite_path",
+    "write_transaction",
+]
 
 #: How long an SQLite writer waits for another writer's lock [s].
 BUSY_TIMEOUT_S = 60.0
 #: Advisory-lock key of the PostgreSQL migration (any constant shared by all piezoids).
 _PG_LOCK = 7_426_830_281
+#: Execution option that marks a write transaction (see :func:`write_transaction`).
+_WRITE = "piezoid_write"
 #: The environment variable naming the default database.
 ENV_VAR = "PIEZOID_DB"
 #: The default database file name in an output folder.
@@ -73,7 +84,23 @@ def _sqlite_events(engine: Any) -> None:
 
     @event.listens_for(engine, "begin")
     def _begin(conn: Any) -> None:
-        conn.exec_driver_sql("BEGIN IMMEDIATE")
+        # writers take the lock up front (and queue for it); readers never block in WAL
+        write = conn.get_execution_options().get(_WRITE, False)
+        conn.exec_driver_sql("BEGIN IMMEDIATE" if write else "BEGIN")
+
+
+@contextmanager
+def write_transaction(engine: Any) -> Iterator[Any]:
+    """A connection in one write transaction (committed at exit, rolled back on error).
+
+    On SQLite it starts with ``BEGIN IMMEDIATE``: the writer waits for the write lock
+    (up to :data:`BUSY_TIMEOUT_S`) before its first statement, so two writers never
+    both start and then collide at the commit.
+    """
+    with engine.connect() as conn:
+        conn.execution_options(**{_WRITE: True})
+        with conn.begin():
+            yield conn
 
 
 def _alembic_config(connection: Any) -> Any:
@@ -92,7 +119,7 @@ def _migrate(engine: Any, where: str) -> None:
 
     from piezoid.db.schema import HEAD
 
-    with engine.begin() as conn:
+    with write_transaction(engine) as conn:
         if engine.dialect.name == "postgresql":
             conn.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _PG_LOCK})
         current = MigrationContext.configure(conn).get_current_revision()
@@ -152,6 +179,9 @@ def open_db(spec: str, *, create: bool = True) -> Any:
         engine.dispose()
         msg = str(exc.orig if getattr(exc, "orig", None) is not None else exc).splitlines()[0]
         raise DatabaseError(f"{shown}: cannot open the database ({msg})") from None
+    except BaseException:
+        engine.dispose()
+        raise
     return engine
 
 

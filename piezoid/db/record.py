@@ -272,8 +272,9 @@ def record_run(engine: Any, rec: RunRecord) -> int:
     from sqlalchemy import insert
 
     from piezoid.db import schema as s
+    from piezoid.db.engine import write_transaction
 
-    with engine.begin() as conn:
+    with write_transaction(engine) as conn:
         run_id = conn.execute(
             insert(s.runs).values(
                 stage=rec.stage,
