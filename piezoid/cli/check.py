@@ -54,9 +54,10 @@ def check_cmd(ctx: click.Context, **opts: Any) -> None:
 
     The controllers in use are those of the newest run that designed any (or
     --controllers-run); each linear loop is analysed on the newest plant (stability
-    continuous and sampled, gain and phase margins) and the inverse hysteresis model of
-    that run is run through the newest forward model. Exit 3 when a criterion no longer
-    holds, naming it.
+    continuous and sampled, gain and phase margins) and the feedforward (inverse
+    hysteresis model) is run through the newest forward model. Exit 3 when a criterion no longer
+    holds, naming it. The feedforward in use is the newest inverse model recorded up
+    to the controllers' run.
     """
     from piezoid.db.check import feedforward_error_pct, recheck_controller
     from piezoid.db.engine import open_db
@@ -107,14 +108,16 @@ def check_cmd(ctx: click.Context, **opts: Any) -> None:
         for f in res.failures:
             failures.append(f"{label}: {f} on the plant of {pa.data_time:%Y-%m-%d}: re-tune")
         results.append((label, res, pa))
-    ff = []
-    for a in hyst:
-        if a.run_id != run_id:
+    # the feedforward in use: the newest inverse model recorded up to the controllers' run
+    in_use_inv: dict[str, Any] = {}
+    for a in sorted(hyst, key=lambda x: (x.run_id, x.id), reverse=True):
+        if a.run_id > run_id:
             continue
         idoc = json.loads(a.content)
-        if idoc.get("direction") != "inverse":
-            continue
-        ch = _channel_of(idoc)
+        if idoc.get("direction") == "inverse":
+            in_use_inv.setdefault(_channel_of(idoc), idoc)
+    ff = []
+    for ch, idoc in sorted(in_use_inv.items()):
         if ch not in newest_fwd:
             continue
         fa, fdoc = newest_fwd[ch]

@@ -88,16 +88,16 @@ class Change:
     def describe(self) -> str:
         """One line, e.g. ``first resonance 205.7 → 198.2 Hz, outside the 90 % interval``."""
         label = figure_label(self.name)
-        unit = f" {self.unit}" if self.unit and self.unit != "%" else (" %" if self.unit else "")
+        unit = f" {self.unit}" if self.unit else ""
         rel = self.relative_pct
-        rel_text = "" if rel is None else f" ({rel:+.1f} %)"
         if self.reason == "interval":
             lvl = f"{100 * self.level:.0f} % " if self.level else ""
+            rel_text = "" if rel is None else f" ({rel:+.1f} %)"
             return (
                 f"{label} {self.old:.4g} → {self.new:.4g}{unit}{rel_text}, "
                 f"outside the {lvl}interval"
             )
-        if self.unit == "%" or rel is None:
+        if rel is None:
             return f"{label} {self.old:.4g} → {self.new:.4g}{unit}"
         return f"{label} {rel:+.0f} % ({self.old:.4g} → {self.new:.4g}{unit})"
 
@@ -135,9 +135,14 @@ def changes(history: list[Any], threshold_pct: float = 10.0) -> list[Change]:
         new, new_run = newest[name]
         reason = ""
         level = old.level or new.level
+        has_interval = old.lo is not None or new.lo is not None
         if _outside(old, new.value) or _outside(new, old.value):
             reason = "interval"
-        elif old.value != 0 and abs(new.value - old.value) > threshold_pct / 100 * abs(old.value):
+        elif (
+            not has_interval
+            and old.value != 0
+            and abs(new.value - old.value) > threshold_pct / 100 * abs(old.value)
+        ):
             reason = "relative"
         out.append(
             Change(

@@ -41,9 +41,11 @@ def history_png(history: list[Any], names: list[str], stage: str) -> bytes:
             continue
         t = [p[0] for p in pts]
         v = [p[1].value for p in pts]
-        lo = [p[1].value - p[1].lo if p[1].lo is not None else 0.0 for p in pts]
-        hi = [p[1].hi - p[1].value if p[1].hi is not None else 0.0 for p in pts]
-        ax.errorbar(t, v, yerr=[lo, hi], fmt="o-", ms=3, lw=1, capsize=2)
+        ax.plot(t, v, "o-", ms=3, lw=1)
+        # the interval as a bar (a percentile interval need not contain the estimate)
+        iv = [(ti, f.lo, f.hi) for ti, (_, f) in zip(t, pts, strict=True) if f.lo is not None]
+        if iv:
+            ax.vlines([x[0] for x in iv], [x[1] for x in iv], [x[2] for x in iv], lw=2, alpha=0.5)
         unit = pts[-1][1].unit
         ax.set_ylabel(f"{figure_label(name)}" + (f" [{unit}]" if unit else ""), fontsize=8)
         ax.grid(True, alpha=0.3)
