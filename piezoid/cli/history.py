@@ -33,11 +33,9 @@ def db_read_option(f: Any) -> Any:
 
 def headline_names(history: list[Any], wanted: tuple[str, ...]) -> list[str]:
     """The figure names to show: ``wanted`` (exact names) or the default headline set."""
-    present: list[str] = []
+    present: dict[str, None] = {}
     for r in history:
-        for n in r.figures:
-            if n not in present:
-                present.append(n)
+        present.update(dict.fromkeys(r.figures))
     if wanted:
         missing = [w for w in wanted if w not in present]
         if missing:

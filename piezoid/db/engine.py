@@ -112,19 +112,34 @@ def _alembic_config(connection: Any) -> Any:
     return cfg
 
 
+def _current_revision(conn: Any) -> str | None:
+    """The schema revision recorded in the database (None for a new one), without Alembic."""
+    from sqlalchemy import inspect, text
+
+    if not inspect(conn).has_table("alembic_version"):
+        return None
+    return conn.execute(text("SELECT version_num FROM alembic_version")).scalar()
+
+
 def _migrate(engine: Any, where: str) -> None:
-    """Bring the schema to :data:`~piezoid.db.schema.HEAD` (nothing when it is there)."""
-    from alembic.runtime.migration import MigrationContext
+    """Bring the schema to :data:`~piezoid.db.schema.HEAD` (nothing when it is there).
+
+    Alembic is imported only when there is something to migrate: a database at the
+    newest revision opens in the time of one query.
+    """
     from sqlalchemy import text
 
     from piezoid.db.schema import HEAD
 
+    with engine.connect() as conn:  # the common case: already at head, read-only check
+        if _current_revision(conn) == HEAD:
+            return
     with write_transaction(engine) as conn:
         if engine.dialect.name == "postgresql":
             conn.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _PG_LOCK})
-        current = MigrationContext.configure(conn).get_current_revision()
+        current = _current_revision(conn)
         if current == HEAD:
-            return
+            return  # another process migrated it meanwhile
         from alembic import command
         from alembic.script import ScriptDirectory
 

@@ -26,15 +26,16 @@ validation.pass                         1      1 when the report passed, else 0
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 __all__ = ["Figure", "artifact_figures", "hysteresis_width_pct"]
 
 
-@dataclass(frozen=True)
-class Figure:
-    """One headline figure: value [unit] and, where known, its interval at ``level``."""
+class Figure(NamedTuple):
+    """One headline figure: value [unit] and, where known, its interval at ``level``.
+
+    A named tuple: a history of a thousand runs holds ~10⁵ of them.
+    """
 
     name: str
     value: float | None

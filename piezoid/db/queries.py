@@ -58,9 +58,6 @@ class StoredArtifact:
 
 
 def _summaries(conn: Any, run_rows: list[Any]) -> list[RunSummary]:
-    from sqlalchemy import select
-
-    from piezoid.db import schema as s
 
     out = {
         r.id: RunSummary(
@@ -78,17 +75,44 @@ def _summaries(conn: Any, run_rows: list[Any]) -> list[RunSummary]:
     }
     if not out:
         return []
-    f = s.figures.c
-    ids = list(out)
-    # chunks keep the IN list below every backend's parameter limit
-    for i in range(0, len(ids), 900):
-        chunk = ids[i : i + 900]
-        q = select(f.run_id, f.name, f.value, f.unit, f.lo, f.hi, f.level).where(
-            f.run_id.in_(chunk)
-        )
-        for run_id, name, value, unit, lo, hi, level in conn.execute(q):
-            out[run_id].figures[name] = Figure(name, value, unit, lo, hi, level)
+    figs = {rid: run.figures for rid, run in out.items()}
+    make = tuple.__new__  # Figure._make without its checks: ~10⁵ rows
+    for row in _figure_rows(conn, list(out)):
+        figs[row[0]][row[1]] = make(Figure, row[1:])
     return list(out.values())
+
+
+def _figure_rows(conn: Any, ids: list[int]) -> list[tuple]:
+    """(run_id, name, value, unit, lo, hi, level) of the runs ``ids``, by the DBAPI cursor.
+
+    A thousand runs hold ~10⁵ figures; plain DBAPI tuples read them several times faster
+    than SQLAlchemy rows (``piezoid history`` on 1000 runs must print within 1 s).
+    """
+    style = conn.dialect.paramstyle
+    mark = "?" if style == "qmark" else "%s" if style in ("format", "pyformat") else None
+    cols = "run_id, name, value, unit, lo, hi, level"
+    rows: list[tuple] = []
+    if mark is None:  # another driver: the portable way
+        from sqlalchemy import select
+
+        from piezoid.db import schema as s
+
+        f = s.figures.c
+        q = select(f.run_id, f.name, f.value, f.unit, f.lo, f.hi, f.level)
+        for i in range(0, len(ids), 900):
+            rows += [tuple(r) for r in conn.execute(q.where(f.run_id.in_(ids[i : i + 900])))]
+        return rows
+    cur = conn.connection.driver_connection.cursor()
+    try:
+        # chunks keep the IN list below every backend's parameter limit
+        for i in range(0, len(ids), 900):
+            chunk = ids[i : i + 900]
+            marks = ", ".join([mark] * len(chunk))
+            cur.execute(f"SELECT {cols} FROM figures WHERE run_id IN ({marks})", chunk)
+            rows += cur.fetchall()
+    finally:
+        cur.close()
+    return rows
 
 
 def stages(engine: Any) -> list[str]:

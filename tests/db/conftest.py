@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("sqlalchemy")  # the db extra; make test installs it
 
-from piezoid.db.figures import Figure  # noqa: E402
-from piezoid.db.record import RunRecord, StoredFile  # noqa: E402
+from piezoid.db.figures import Figure
+from piezoid.db.record import RunRecord, StoredFile
 
 #: The PostgreSQL server .ci/run starts (a real one); the PostgreSQL tests skip without it.
 PG_URL = os.environ.get("PIEZOID_TEST_PG_URL")
