@@ -73,6 +73,13 @@ def _cell(f: Any) -> str:
     show_default=True,
     help="Relative change [%] that counts for a figure without a bootstrap interval.",
 )
+@click.option(
+    "--against",
+    type=click.Choice(["previous", "first"]),
+    default="previous",
+    show_default=True,
+    help="Compare the newest run with the run before it, or with the oldest.",
+)
 @click.option("--plot", type=click.Path(dir_okay=False), help="Plot the figures to this PNG.")
 @click.option("--html", "html_path", type=click.Path(dir_okay=False), help="Write an HTML page.")
 @click.option("--get", "get_id", type=int, help="Write the stored artifact with this id to -o.")
@@ -116,7 +123,7 @@ def history_cmd(ctx: click.Context, **opts: Any) -> None:
             return
         history = stage_history(engine, opts["stage"], opts["command"])
         names = headline_names(history, opts["figures"])
-        diff = changes(history, opts["threshold"])
+        diff = changes(history, opts["threshold"], opts["against"])
         if opts["as_json"]:
             arts = {r.id: run_artifacts(engine, r.id) for r in history}
     finally:
@@ -124,7 +131,7 @@ def history_cmd(ctx: click.Context, **opts: Any) -> None:
     if opts["as_json"]:
         echo_json(_json(history, diff, arts))
     else:
-        _print(history, names, diff, opts["stage"])
+        _print(history, names, diff, opts["stage"], opts["against"])
     png = None
     if opts["plot"] or opts["html_path"]:
         from piezoid.artifacts import write_atomic
@@ -137,7 +144,7 @@ def history_cmd(ctx: click.Context, **opts: Any) -> None:
             write_atomic(opts["html_path"], history_html(history, names, diff, opts["stage"], png))
 
 
-def _print(history: list[Any], names: list[str], diff: list[Any], stage: str) -> None:
+def _print(history: list[Any], names: list[str], diff: list[Any], stage: str, against: str) -> None:
     from piezoid.db.drift import figure_label
 
     click.echo(f"stage {stage}: {len(history)} runs")
@@ -157,7 +164,8 @@ def _print(history: list[Any], names: list[str], diff: list[Any], stage: str) ->
     if len(history) < 2:
         click.echo("one run: nothing to compare yet")
     elif flagged:
-        click.echo(f"changed in the newest run ({len(flagged)}):")
+        what = "the run before" if against == "previous" else "the first run"
+        click.echo(f"changed in the newest run since {what} ({len(flagged)}):")
         for c in flagged:
             click.echo(f"  {c.describe()}")
     else:

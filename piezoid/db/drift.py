@@ -1,9 +1,9 @@
 """What changed in a stage's history, and how a fleet is spread (pure functions).
 
 Drift: the newest value of each figure against the previous run that has it. A change
-is *significant* when the new value lies outside the previous run's bootstrap interval
-(or the old value outside the new one's), or, for a figure without an interval, when
-it moved by more than ``threshold_pct`` of the old value.
+is *significant* when the two runs' bootstrap intervals do not overlap (when only one
+run has an interval: the other value lies outside it), or, for a figure without an
+interval, when it moved by more than ``threshold_pct`` of the old value.
 
 Fleet: per figure the median and the median absolute deviation (MAD) over the units;
 a unit is an outlier when ``|x - median| > k * 1.4826 * MAD``. The factor 1.4826 makes
@@ -74,6 +74,8 @@ class Change:
     #: "interval" (outside a bootstrap interval), "relative" (beyond the threshold) or ""
     reason: str
     level: float | None = None
+    #: the new value lies outside the previous run's interval
+    outside_old: bool = False
 
     @property
     def significant(self) -> bool:
@@ -93,10 +95,8 @@ class Change:
         if self.reason == "interval":
             lvl = f"{100 * self.level:.0f} % " if self.level else ""
             rel_text = "" if rel is None else f" ({rel:+.1f} %)"
-            return (
-                f"{label} {self.old:.4g} → {self.new:.4g}{unit}{rel_text}, "
-                f"outside the {lvl}interval"
-            )
+            where = "outside the" if self.outside_old else "beyond its"
+            return f"{label} {self.old:.4g} → {self.new:.4g}{unit}{rel_text}, {where} {lvl}interval"
         if rel is None:
             return f"{label} {self.old:.4g} → {self.new:.4g}{unit}"
         return f"{label} {rel:+.0f} % ({self.old:.4g} → {self.new:.4g}{unit})"
@@ -106,8 +106,10 @@ def _outside(f_ref: Any, value: float) -> bool:
     return f_ref.lo is not None and f_ref.hi is not None and not (f_ref.lo <= value <= f_ref.hi)
 
 
-def changes(history: list[Any], threshold_pct: float = 10.0) -> list[Change]:
-    """Newest value of each figure against the previous run that has it.
+def changes(
+    history: list[Any], threshold_pct: float = 10.0, against: str = "previous"
+) -> list[Change]:
+    """Newest value of each figure against the previous (or the first) run that has it.
 
     Parameters
     ----------
@@ -115,6 +117,8 @@ def changes(history: list[Any], threshold_pct: float = 10.0) -> list[Change]:
         Oldest first (:func:`piezoid.db.queries.stage_history`).
     threshold_pct : float
         Relative change [%] that counts for a figure without an interval.
+    against : {"previous", "first"}
+        Compare with the run before the newest, or with the oldest run.
 
     Returns
     -------
@@ -127,16 +131,24 @@ def changes(history: list[Any], threshold_pct: float = 10.0) -> list[Change]:
         for name, fig in run.figures.items():
             if fig.value is None:
                 continue
-            if name in newest:
+            if name in newest and (against == "previous" or name not in previous):
                 previous[name] = newest[name]
             newest[name] = (fig, run)
+    if against not in ("previous", "first"):
+        raise ValueError(f"against must be previous or first, got {against!r}")
     out = []
     for name, (old, old_run) in previous.items():
         new, new_run = newest[name]
         reason = ""
         level = old.level or new.level
         has_interval = old.lo is not None or new.lo is not None
-        if _outside(old, new.value) or _outside(new, old.value):
+        both = old.lo is not None and new.lo is not None
+        if both:
+            # two intervals: they must not overlap (robust to an interval that, as a
+            # percentile interval may, does not contain its own estimate)
+            if new.lo > old.hi or new.hi < old.lo:
+                reason = "interval"
+        elif _outside(old, new.value) or _outside(new, old.value):
             reason = "interval"
         elif (
             not has_interval
@@ -154,6 +166,7 @@ def changes(history: list[Any], threshold_pct: float = 10.0) -> list[Change]:
                 new_run.data_time,
                 reason,
                 level,
+                _outside(old, new.value),
             )
         )
     out.sort(key=lambda c: (not c.significant, c.name))

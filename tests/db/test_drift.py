@@ -27,6 +27,22 @@ def test_outside_interval_is_named_with_its_level():
     assert c.describe() == ("first resonance 205.7 → 198.2 Hz (-3.6 %), outside the 90 % interval")
 
 
+def test_biased_intervals_that_overlap_are_no_change():
+    # percentile intervals need not hold their estimate; overlapping ones are no change
+    old = Figure("plant.dc_gain", 0.52, "um/V", 0.65, 0.71, 0.9)
+    new = Figure("plant.dc_gain", 0.50, "um/V", 0.63, 0.67, 0.9)
+    (c,) = changes([run(0, a=old), run(1, a=new)])
+    assert not c.significant
+
+
+def test_one_interval_judges_the_other_value():
+    old = Figure("plant.resonance_1_hz", 205.7, "Hz")
+    new = Figure("plant.resonance_1_hz", 198.2, "Hz", 197.5, 199.0, 0.9)
+    (c,) = changes([run(0, a=old), run(1, a=new)])
+    assert c.reason == "interval"
+    assert c.describe().endswith("beyond its 90 % interval")
+
+
 def test_inside_interval_is_not_a_change_even_beyond_threshold():
     old = Figure("plant.dc_gain", 1.0, "um/V", 0.5, 1.5, 0.9)
     new = Figure("plant.dc_gain", 1.2, "um/V", 0.6, 1.7, 0.9)
@@ -51,6 +67,14 @@ def test_newest_against_previous_run_that_has_the_figure():
     other = Figure("x", 1.0)
     (c, *_rest) = changes([run(0, a=a), run(1, o=other), run(2, a=b)])
     assert (c.old, c.new) == (1.0, 2.0)
+
+
+def test_against_the_first_run():
+    runs = [run(i, a=Figure("plant.dc_gain", v)) for i, v in enumerate((1.0, 1.08, 1.16))]
+    (prev,) = changes(runs)  # +7.4 %: below 10 %
+    (first,) = changes(runs, against="first")  # +16 %
+    assert not prev.significant
+    assert first.significant and first.old == 1.0
 
 
 @pytest.mark.parametrize(
