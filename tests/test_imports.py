@@ -6,7 +6,15 @@ import json
 import subprocess
 import sys
 
-HEAVY = ("matplotlib", "pandas", "scipy.optimize", "control")
+HEAVY = (
+    "matplotlib",
+    "pandas",
+    "scipy.optimize",
+    "control",
+    "sqlalchemy",
+    "alembic",
+    "distributed",
+)
 
 PROBE = """
 import json, sys

@@ -216,3 +216,41 @@ def test_without_db_nothing_is_recorded(tmp_path):
         code=2,
     )
     assert "--stage-name applies with --db only" in out
+
+
+def test_validate_failing_its_criteria_is_recorded_as_fail(lab, tmp_path):
+    root, db = lab
+    copy = tmp_path / "calib.db"
+    shutil.copy(db, copy)
+    first = root / DATES[0]
+    r = CliRunner().invoke(
+        cli,
+        [
+            "validate",
+            "--plant",
+            str(first / "plant.json"),
+            "--controller",
+            str(first / "pavpf.json"),
+            "--hysteresis",
+            str(first / "hyst.json"),
+            "--hysteresis",
+            str(first / "hyst.inverse.json"),
+            "--max-rmse",
+            "1e-6",
+            "-o",
+            str(tmp_path / "report.html"),
+            "--db",
+            str(copy),
+        ],
+    )
+    assert r.exit_code == 3, r.output
+    doc = json.loads(run("history", "--db", copy, "--stage", "lab-stage", "--json"))
+    (last,) = [x for x in doc["runs"] if x["command"] == "validate"]
+    # the data it judged are of the first date (its inputs' runs)
+    assert (last["status"], last["data_time_source"], last["data_time"][:10]) == (
+        "fail",
+        "lineage",
+        DATES[0],
+    )
+    assert {a["name"] for a in last["artifacts"]} == {"report.html", "report.json"}
+    assert last["figures"]["validation.pass"]["value"] == 0.0
