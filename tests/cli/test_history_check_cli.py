@@ -71,6 +71,7 @@ def lab(tmp_path_factory):
     return root, db
 
 
+@pytest.mark.slow
 def test_runs_are_recorded_with_the_header_time_and_stage(lab):
     root, db = lab
     doc = json.loads(run("history", "--db", db, "--stage", "lab-stage", "--json"))
@@ -93,6 +94,7 @@ def test_runs_are_recorded_with_the_header_time_and_stage(lab):
     assert res["lo"] < res["value"] < res["hi"] and res["level"] == 0.9
 
 
+@pytest.mark.slow
 def test_history_names_what_moved_beyond_its_interval(lab):
     root, db = lab
     text = run(
@@ -116,6 +118,7 @@ def test_history_names_what_moved_beyond_its_interval(lab):
     assert "outside the 90 % interval" in (root / "h.html").read_text()
 
 
+@pytest.mark.slow
 def test_history_errors(lab):
     root, db = lab
     out = run("history", "--db", db, "--stage", "nope", code=1)
@@ -126,6 +129,7 @@ def test_history_errors(lab):
     assert not (root / "missing.db").exists()
 
 
+@pytest.mark.slow
 def test_check_passes_then_fails_on_a_stiffer_gain(lab, tmp_path):
     root, db = lab
     copy = tmp_path / "calib.db"
@@ -162,6 +166,7 @@ def test_check_passes_then_fails_on_a_stiffer_gain(lab, tmp_path):
     assert not after["pass"]
 
 
+@pytest.mark.slow
 def test_check_flags_a_feedforward_that_no_longer_fits(lab, tmp_path):
     root, db = lab
     copy = tmp_path / "calib.db"
@@ -218,6 +223,7 @@ def test_without_db_nothing_is_recorded(tmp_path):
     assert "--stage-name applies with --db only" in out
 
 
+@pytest.mark.slow
 def test_validate_failing_its_criteria_is_recorded_as_fail(lab, tmp_path):
     root, db = lab
     copy = tmp_path / "calib.db"
