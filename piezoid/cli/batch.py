@@ -54,6 +54,13 @@ def batch_cmd(ctx: click.Context, dataset_dirs: tuple[str, ...], **opts: Any) ->
     from piezoid.db.record import file_sha256, inputs_hash
     from piezoid.errors import DataError, OutputExistsError
 
+    if opts["scheduler"]:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise click.UsageError(
+                "--scheduler needs dask[distributed]: pip install 'piezoid[fleet]'"
+            ) from None
     if opts["scheduler"] and opts["jobs"]:
         raise click.UsageError(
             "--jobs sets local processes; with --scheduler the cluster's "
@@ -101,12 +108,7 @@ def batch_cmd(ctx: click.Context, dataset_dirs: tuple[str, ...], **opts: Any) ->
             note(ctx, f"{name}: skipped, recorded as run {run_id} with the same inputs")
         paths = [os.path.abspath(names[n]) for n in todo]
         if opts["scheduler"]:
-            try:
-                outcomes = run_dask(paths, opts["scheduler"], controllers, criteria)
-            except ImportError:
-                raise click.UsageError(
-                    "--scheduler needs dask[distributed]: pip install 'piezoid[fleet]'"
-                ) from None
+            outcomes = run_dask(paths, opts["scheduler"], controllers, criteria)
         else:
             outcomes = run_local(paths, opts["jobs"] or 1, controllers, criteria)
         results = {}
@@ -120,6 +122,8 @@ def batch_cmd(ctx: click.Context, dataset_dirs: tuple[str, ...], **opts: Any) ->
                     + (f": {oc.error}" if oc.error else ""),
                 )
         except OSError as exc:
+            if not opts["scheduler"] or results:
+                raise
             raise click.UsageError(f"--scheduler {opts['scheduler']}: {exc}") from None
         previous = _recorded_statuses(engine, [r for _, r in skipped])
     finally:
