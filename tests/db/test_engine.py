@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import sqlalchemy as sa
+from dbkit import db_url_fixture  # noqa: F401 (the db_url fixture)
 
 from piezoid.db.engine import open_db, sqlite_path
 from piezoid.db.schema import HEAD, metadata

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from click.testing import CliRunner
-from conftest import make_record
+from dbkit import make_record
 
 from piezoid.cli.main import cli
 from piezoid.db.engine import open_db

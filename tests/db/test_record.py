@@ -10,7 +10,7 @@ import sys
 import time
 
 import sqlalchemy as sa
-from conftest import make_record
+from dbkit import db_url_fixture, make_record  # noqa: F401 (the db_url fixture)
 
 from piezoid.db.engine import open_db
 from piezoid.db.figures import Figure
@@ -60,7 +60,7 @@ def test_round_trip_bytes_and_figures(db_url):
 KILLED_CHILD = """
 import datetime as dt, sys, time
 sys.path.insert(0, {tests!r})
-from conftest import make_record
+from dbkit import db_url_fixture, make_record  # noqa: F401 (the db_url fixture)
 from piezoid.db import record
 from piezoid.db.engine import open_db
 from piezoid.db.figures import Figure
@@ -99,7 +99,7 @@ def test_killed_run_leaves_no_partial_record(db_url):
 WRITER = """
 import datetime as dt, sys
 sys.path.insert(0, {tests!r})
-from conftest import make_record
+from dbkit import db_url_fixture, make_record  # noqa: F401 (the db_url fixture)
 from piezoid.db.engine import open_db
 from piezoid.db.figures import Figure
 from piezoid.db.record import record_run

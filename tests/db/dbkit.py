@@ -1,4 +1,4 @@
-"""Databases and recorded runs for the calibration-database tests."""
+"""Databases and recorded runs for the calibration-database tests (imported by them)."""
 
 from __future__ import annotations
 
@@ -46,8 +46,8 @@ def make_record(
     )
 
 
-@pytest.fixture(params=["sqlite", "postgresql"])
-def db_url(request, tmp_path):
+@pytest.fixture(name="db_url", params=["sqlite", "postgresql"])
+def db_url_fixture(request, tmp_path):
     """An empty database: an SQLite file, and the test PostgreSQL server when there is one."""
     if request.param == "sqlite":
         yield str(tmp_path / "calib.db")
