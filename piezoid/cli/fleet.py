@@ -125,6 +125,8 @@ def fleet_cmd(**opts: Any) -> None:
                 click.echo(f"{r.stage}: error: {r.error}")
         if by_unit:
             for st, names in sorted(by_unit.items()):
+                # the headline figures first: a resonance says more than a gain symbol
+                names = sorted(names, key=lambda n: (not any(n.endswith(h) for h in HEADLINE), n))
                 click.echo(
                     f"{st}: outside on {len(names)} figure(s): "
                     + ", ".join(figure_label(n) for n in names[:6])
