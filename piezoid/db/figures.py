@@ -15,7 +15,7 @@ hysteresis[.inverse].width_pct          %      loop width of the model on a slow
 hysteresis[.inverse].weights_sum, _max  1      operator weights
 hysteresis[.inverse].creep_tau_N_s      s      creep time constants
 hysteresis[.inverse].rmse, val_rmse     out    training RMSE, mean held-out RMSE
-METHOD.gain.SYMBOL                      1      controller gains (interval: bootstrap)
+METHOD.gain.SYMBOL                      *      controller gains (* piezoid.design.gain_units)
 METHOD.gain_margin_db, phase_margin_deg dB, °  predicted on the full plant
 METHOD.bandwidth_hz                     Hz     predicted on the full plant
 validation.rmse_um, max_error_um        um     best configuration on the 5 Hz triangle
@@ -183,12 +183,15 @@ def _hysteresis(doc: dict[str, Any]) -> list[Figure]:
 
 
 def _controller(doc: dict[str, Any]) -> list[Figure]:
+    from piezoid.design.gain_units import gain_unit
+
     m = doc.get("method", "controller")
     unc = doc.get("uncertainty")
     out = []
     for k, v in doc.get("gains", {}).items():
         if _num(v) is not None and not isinstance(v, bool):
-            out.append(Figure(f"{m}.gain.{k}", _num(v), "", *_interval(unc, f"gains.{k}")))
+            unit = gain_unit(str(m), k)
+            out.append(Figure(f"{m}.gain.{k}", _num(v), unit, *_interval(unc, f"gains.{k}")))
     full = (doc.get("predicted") or {}).get("full") or {}
     for key, unit in (
         ("gain_margin_db", "dB"),
