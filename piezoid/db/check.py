@@ -115,8 +115,8 @@ def feedforward_error_pct(inverse: dict[str, Any], forward: dict[str, Any]) -> f
     try:
         inv = model_from_artifact(inverse, "inverse")
         fwd = model_from_artifact(forward, "forward")
-    except (ParameterError, KeyError, TypeError, ValueError):
-        return None
+    except (ParameterError, KeyError, TypeError, ValueError, IndexError, ArithmeticError):
+        return None  # a model this piezoid cannot run has no such figure
     n = max(round(0.5 / float(dt)), 50)
     half = np.linspace(lo, hi, n, endpoint=False)
     r = np.concatenate([half, half[::-1], half, half[::-1]])

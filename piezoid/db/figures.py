@@ -138,8 +138,8 @@ def hysteresis_width_pct(doc: dict[str, Any]) -> float | None:
         return None
     try:
         model = model_from_artifact(doc)
-    except (ParameterError, KeyError, TypeError, ValueError):
-        return None
+    except (ParameterError, KeyError, TypeError, ValueError, IndexError, ArithmeticError):
+        return None  # a model this piezoid cannot run has no such figure
     n = max(round(0.5 / dt), 50)  # samples per half period of a 1 Hz triangle
     up = np.linspace(lo, hi, n, endpoint=False)
     down = np.linspace(hi, lo, n, endpoint=False)
