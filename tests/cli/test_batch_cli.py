@@ -83,6 +83,10 @@ def test_local_batch_equals_sequential_records_errors_and_skips(sequential, brok
     assert r2.returncode == 1
     assert "unit-01: skipped, recorded as run" in r2.stderr
     assert "1 skipped (already recorded)" in r2.stdout
+    # every dataset passed (here: recorded as passed): exit 0
+    r4 = piezoid("batch", UNIT, "-o", out, *OPTS)
+    assert r4.returncode == 0, r4.stderr
+    assert r4.stdout.strip().splitlines()[-1].startswith("batch: 1 datasets, 1 passed")
     # other options are another result: not skipped (and the folder is not silently replaced)
     r3 = piezoid("batch", UNIT, "-o", out, "--controllers", "pid")
     assert r3.returncode == 1 and "pass --overwrite" in r3.stderr
