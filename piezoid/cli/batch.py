@@ -214,10 +214,15 @@ def _report(
     errors = [r["dataset"] for r in rows if r["status"] == "error"]
     fails = [r["dataset"] for r in rows if r["status"] == "fail"]
     passed = [r["dataset"] for r in rows if r["status"] in ("pass", "ok")]
+
+    def plural(n: int, word: str) -> str:
+        return f"{n} {word}" + ("" if n == 1 else "s")
+
     summary = (
-        f"batch: {len(rows)} datasets, {len(passed)} passed, {len(fails)} failed their criteria"
+        f"batch: {plural(len(rows), 'dataset')}, {len(passed)} passed, {len(fails)} failed "
+        "their criteria"
         + (f" ({', '.join(fails)})" if fails else "")
-        + f", {len(errors)} errors"
+        + f", {plural(len(errors), 'error')}"
         + (f" ({', '.join(errors)})" if errors else "")
         + f", {len(skipped)} skipped (already recorded); database {spec}"
     )

@@ -58,7 +58,7 @@ def test_local_batch_equals_sequential_records_errors_and_skips(sequential, brok
     r = piezoid("batch", UNIT, broken, "-o", out, "--jobs", "2", *OPTS)
     assert r.returncode == 1, r.stderr
     last = r.stdout.strip().splitlines()[-1]
-    assert last.startswith("batch: 2 datasets, 1 passed, 0 failed their criteria, 1 errors")
+    assert last.startswith("batch: 2 datasets, 1 passed, 0 failed their criteria, 1 error")
     assert "(broken)" in last
     assert files(out / "unit-01") == sequential  # byte-identical to `piezoid pipeline`
     assert not (out / "broken").exists()
@@ -86,7 +86,7 @@ def test_local_batch_equals_sequential_records_errors_and_skips(sequential, brok
     # every dataset passed (here: recorded as passed): exit 0
     r4 = piezoid("batch", UNIT, "-o", out, *OPTS)
     assert r4.returncode == 0, r4.stderr
-    assert r4.stdout.strip().splitlines()[-1].startswith("batch: 1 datasets, 1 passed")
+    assert r4.stdout.strip().splitlines()[-1].startswith("batch: 1 dataset, 1 passed")
     # other options are another result: not skipped (and the folder is not silently replaced)
     r3 = piezoid("batch", UNIT, "-o", out, "--controllers", "pid")
     assert r3.returncode == 1 and "pass --overwrite" in r3.stderr
