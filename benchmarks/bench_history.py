@@ -109,7 +109,7 @@ def main() -> None:
     print(f"  printed {len(lines)} lines; last: {lines[-1].strip()}")
     print(
         f"  whole command, best of 3: {min(walls):.3f} s wall (goal <= 1 s), "
-        f"{min(cpus):.3f} s CPU (the wall time of a quiet machine)"
+        f"{min(cpus):.3f} s CPU (about the wall time on an idle machine)"
     )
     print(f"  query + drift in-process: {query:.3f} s")
     print(f"  piezoid --version start-up: {base:.3f} s; ratio {min(walls) / base:.1f}x")
