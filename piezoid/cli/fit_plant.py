@@ -24,6 +24,7 @@ from piezoid.cli.options import (
     parse_range,
     read_log_from_options,
 )
+from piezoid.cli.progress import progress_option
 from piezoid.cli.record import recordable
 
 
@@ -42,7 +43,9 @@ from piezoid.cli.record import recordable
 @click.option(
     "--iter", "max_iter", type=int, default=50, show_default=True, help="Gauss-Newton iterations."
 )
-@click.option("--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance.")
+@click.option(
+    "--tol", type=float, default=1e-8, show_default=True, help="Relative step tolerance [-]."
+)
 @click.option(
     "--weights",
     type=click.Choice(["auto", "ones", "coherence", "inv-mag2"]),
@@ -65,7 +68,7 @@ from piezoid.cli.record import recordable
     type=float,
     default=2.0,
     show_default=True,
-    help="Settling periods dropped per segment.",
+    help="Settling time dropped at the start of each stepped-sine segment [periods].",
 )
 @click.option("--allow-unstable", is_flag=True, help="Keep a model with right-half-plane poles.")
 @click.option("--frf-out", type=click.Path(dir_okay=False), help="Also write the FRF as CSV.")
@@ -91,6 +94,7 @@ from piezoid.cli.record import recordable
 @jobs_option
 @output_option()
 @json_option
+@progress_option
 @recordable("fit-plant")
 @click.pass_context
 def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:

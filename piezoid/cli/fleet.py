@@ -25,7 +25,7 @@ from piezoid.cli.options import echo_json, json_option
     type=click.FloatRange(min=0, min_open=True),
     default=3.5,
     show_default=True,
-    help="Limits at median ± k·1.4826·MAD (3.5: the modified z-score rule).",
+    help="Limits at median ± k·1.4826·MAD [-] (3.5: the modified z-score rule).",
 )
 @click.option(
     "--figure",

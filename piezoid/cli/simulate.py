@@ -121,7 +121,11 @@ def signal_options(default_signal: str | None) -> Any:
                 "--high", type=float, help="Highest drive [V] (default: amplifier maximum)."
             ),
             click.option(
-                "--decay", type=float, default=0.8, show_default=True, help="Minor-loop decay."
+                "--decay",
+                type=float,
+                default=0.8,
+                show_default=True,
+                help="Minor-loop peak ratio from one period to the next [-].",
             ),
             click.option(
                 "--band",
@@ -207,7 +211,7 @@ def signal_spec(opts: dict[str, Any], v_min: float, v_max: float) -> Any:
     "--age",
     "age_days",
     type=click.FloatRange(min=0),
-    help="Age the stage by this many days under its ageing law (stroke loss, resonance "
+    help="Age the stage by this many days [days] under its ageing law (stroke loss, resonance "
     "shift, more creep; piezoid.stage.Ageing) before simulating.",
 )
 @click.option(
