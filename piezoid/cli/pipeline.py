@@ -95,8 +95,9 @@ def pipeline_cmd(
 
     Writes into OUT_DIR: hysteresis.json, hysteresis.inverse.json, plant.json,
     controller.<method>.json, report.html (open it in a browser) and report.json.
-    Prints the time each stage took and the path of report.html. With --max-rmse or
-    --max-error the report's verdict is the exit code (3 when a criterion fails).
+    Prints the time each stage took and the path of report.html. Exit code 3 when the
+    report fails (no controller could be designed, a loop is unbounded or does not track, or
+    a --max-rmse / --max-error criterion fails).
     """
     from piezoid.cli.outputs import plan_outputs
     from piezoid.errors import DataError
@@ -136,8 +137,10 @@ def pipeline_cmd(
         for name, sec in res.timings:
             click.echo(f"  {name:<48} {sec:7.2f} s")
         click.echo(f"report: {res.outputs['report']}")
-    if criteria and not res.summary.get("pass", True):
+    if not res.summary.get("pass", False):
         from piezoid.errors import AcceptanceError
 
         failed = [c for c in res.summary.get("criteria", []) if "FAIL" in c]
-        raise AcceptanceError("acceptance criteria failed: " + "; ".join(failed))
+        raise AcceptanceError(
+            f"the report fails ({res.outputs['report']}): " + ("; ".join(failed) or "pass: false")
+        )
