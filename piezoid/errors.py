@@ -13,6 +13,7 @@ __all__ = [
     "ArtifactFieldError",
     "ChannelsFailedError",
     "DataError",
+    "DatabaseError",
     "FitError",
     "NotRegularError",
     "OptionError",
@@ -101,3 +102,7 @@ class NotRegularError(PiezoidError):
     """An output names a device, a FIFO, a socket or a directory (exit 2)."""
 
     exit_code = 2
+
+
+class DatabaseError(PiezoidError):
+    """The calibration database cannot be opened, migrated, read or written."""

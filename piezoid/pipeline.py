@@ -41,8 +41,15 @@ class PipelineResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> dict[str, Path]:
-    """Every file the pipeline writes, by role (per channel ``NAME.<channel>.json``)."""
+def pipeline_outputs(
+    out_dir: str | Path,
+    channels: list[str] | None = None,
+    controllers: tuple[str, ...] | None = None,
+) -> dict[str, Path]:
+    """Every file the pipeline writes, by role (per channel ``NAME.<channel>.json``).
+
+    ``controllers`` are the methods designed (default every one, :data:`CONTROLLERS`).
+    """
     out = Path(out_dir)
     files = {"report": out / "report.html", "report_json": out / "report.json"}
     for ch in channels or [None]:
@@ -51,7 +58,7 @@ def pipeline_outputs(out_dir: str | Path, channels: list[str] | None = None) -> 
         files[f"hysteresis{key}"] = out / f"hysteresis{tag}.json"
         files[f"hysteresis_inverse{key}"] = out / f"hysteresis{tag}.inverse.json"
         files[f"plant{key}"] = out / f"plant{tag}.json"
-        for m in CONTROLLERS:
+        for m in controllers or CONTROLLERS:
             files[f"controller{key}_{m}"] = out / f"controller{tag}.{m}.json"
     return files
 
@@ -172,6 +179,7 @@ def _identify_and_design(
     timings: list[tuple[str, float]],
     warnings: list[str],
     limits: dict[str, Any] | None = None,
+    controllers: tuple[str, ...] | None = None,
 ) -> tuple[list[dict], dict, list[dict]]:
     """Hysteresis (RDPI forward + inverse), plant and every controller of one actuator.
 
@@ -219,8 +227,9 @@ def _identify_and_design(
     cdocs = []
     v_range = (0.0, 150.0) if limits is None else (limits["v_min"], limits["v_max"])
     slew = None if limits is None else limits["max_slew_v_per_s"]
-    for k, m in enumerate(CONTROLLERS):
-        progress.advance(f"{label}controllers: {m}", k, len(CONTROLLERS))
+    methods = controllers or CONTROLLERS
+    for k, m in enumerate(methods):
+        progress.advance(f"{label}controllers: {m}", k, len(methods))
         if slew is not None and m == "multirate":
             warnings.append(
                 f"{label}{m}: left out: the plan's slew limit is not implemented for multirate"
@@ -250,7 +259,7 @@ def _identify_and_design(
         cdoc = controller_artifact(body, pdoc, files[f"plant{key}"].name, ts)
         save_artifact(files[f"controller{key}_{m}"], cdoc)
         cdocs.append(cdoc)
-    progress.advance(f"{label}controllers", len(CONTROLLERS), len(CONTROLLERS))
+    progress.advance(f"{label}controllers", len(methods), len(methods))
     timings.append((f"{label}controllers ({len(cdocs)} designs)", time.perf_counter() - t2))
     return hdocs, pdoc, cdocs
 
@@ -262,13 +271,17 @@ def run_pipeline(
     stage: str | None = None,
     jobs: int = 1,
     dataset: Dataset | None = None,
+    controllers: tuple[str, ...] | None = None,
+    criteria: dict[str, float] | None = None,
 ) -> PipelineResult:
     """Run every stage (see the module docstring) and write the artifacts into ``out_dir``.
 
     ``jobs`` worker processes identify and design the actuators of a multi-actuator
     dataset side by side (the artifacts are the same bytes as with one). ``dataset``
     is the directory's logs from :func:`read_dataset` when the caller has read them
-    already (to plan the outputs); otherwise they are read here.
+    already (to plan the outputs); otherwise they are read here. ``controllers``
+    limits the designs to these methods (default every one); ``criteria`` are the
+    report's acceptance limits (``max_rmse`` ... [µm], default none).
     """
     from piezoid.validate.run import run_report
 
@@ -284,13 +297,21 @@ def run_pipeline(
     ident, held, plant_log = dataset.ident, dataset.held, dataset.plant_log
     if ident.n_channels > 1:
         return _run_multi(
-            d, Path(out_dir), (ident, held, plant_log), stage, t0, jobs, dataset.limits
+            d,
+            Path(out_dir),
+            (ident, held, plant_log),
+            stage,
+            t0,
+            jobs,
+            dataset.limits,
+            controllers=controllers,
+            criteria=criteria,
         )
-    files = pipeline_outputs(out_dir)
+    files = pipeline_outputs(out_dir, None, controllers)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
     _, _, cdocs = _identify_and_design(
-        ident, held, plant_log, None, files, timings, warnings, dataset.limits
+        ident, held, plant_log, None, files, timings, warnings, dataset.limits, controllers
     )
     controllers = [str(files[f"controller_{c['method']}"]) for c in cdocs]
 
@@ -306,7 +327,7 @@ def run_pipeline(
         reference_path=None,
         noise_rms=0.015,
         seed=0,
-        criteria={},
+        criteria=dict(criteria or {}),
     )
     return finish_pipeline(
         files, doc, html_text, timings, warnings, stage=stage, t_report=t3, t0=t0
@@ -354,6 +375,8 @@ def _run_multi(
     t0: float,
     jobs: int = 1,
     limits: dict[str, Any] | None = None,
+    controllers: tuple[str, ...] | None = None,
+    criteria: dict[str, float] | None = None,
 ) -> PipelineResult:
     """The pipeline per actuator, then one pose-level validation (issue 8)."""
     from piezoid.artifacts import make_artifact, save_artifact, write_atomic
@@ -370,7 +393,7 @@ def _run_multi(
 
     ident, held, plant_log = logs
     channels = list(ident.channels)
-    files = pipeline_outputs(out, channels)
+    files = pipeline_outputs(out, channels, controllers)
     timings: list[tuple[str, float]] = []
     warnings: list[str] = []
     ts = plant_log.dt
@@ -380,7 +403,9 @@ def _run_multi(
     def one(ch: str) -> tuple[Any, ...]:
         tim: list[tuple[str, float]] = []
         warn: list[str] = []
-        done = _identify_and_design(ident, held, plant_log, ch, files, tim, warn, limits)
+        done = _identify_and_design(
+            ident, held, plant_log, ch, files, tim, warn, limits, controllers
+        )
         return (*done, tim, warn)
 
     from piezoid.parallel import map_outcomes
@@ -422,7 +447,7 @@ def _run_multi(
         plant_docs=pdocs,
         controllers=cdocs_all,
         hysteresis_docs=hdocs_all,
-        criteria={},
+        criteria=dict(criteria or {}),
     )
     doc = make_artifact(
         "report",

@@ -17,6 +17,7 @@ from piezoid.cli.options import (
     output_option,
 )
 from piezoid.cli.progress import progress_option
+from piezoid.cli.record import recordable
 from piezoid.registry import DESIGN_METHODS
 
 METHODS = tuple(DESIGN_METHODS)
@@ -126,6 +127,7 @@ METHODS = tuple(DESIGN_METHODS)
 @output_option()
 @json_option
 @progress_option
+@recordable("design-controller")
 @click.pass_context
 def design_controller_cmd(ctx: click.Context, plant_paths: tuple[str, ...], **opts: Any) -> None:
     """Design a controller on PLANT.json and write a controller artifact.

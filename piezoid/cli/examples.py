@@ -1,4 +1,4 @@
-"""Worked examples shown at the end of each command's help (all on datasets/stack-a).
+"""Worked examples shown at the end of each command's help (on datasets/).
 
 Run from the repository's root; each line is a complete command. tests/cli/test_help.py
 parses every one with the command's own options, so an example cannot go stale.
@@ -57,6 +57,23 @@ EXAMPLES: dict[str, tuple[str, ...]] = {
     "pipeline": (
         "piezoid pipeline datasets/stack-a -o out",
         "piezoid pipeline datasets/stack-a -o out --overwrite --json > run.json",
+    ),
+    "batch": (
+        "piezoid batch datasets/fleet/unit-01 datasets/fleet/unit-02 -o line --jobs 2 "
+        "--controllers pavpf,pid",
+        "piezoid batch datasets/fleet/unit-01 -o line --scheduler tcp://127.0.0.1:8786",
+    ),
+    "history": (
+        "piezoid history --db lab/calib.db --stage lab-stage --command fit-plant",
+        "piezoid history --db lab/calib.db --stage lab-stage --plot h.png --html h.html",
+    ),
+    "check": (
+        "piezoid check --db lab/calib.db --stage lab-stage",
+        "piezoid check --db lab/calib.db --stage lab-stage --min-gain-margin 8 --json",
+    ),
+    "fleet": (
+        "piezoid fleet --db line/piezoid.db",
+        "piezoid fleet --db line/piezoid.db -k 5 --html fleet.html",
     ),
     "export-c": ("piezoid export-c ctl.pid.json --hysteresis rdpi.inverse.json -o firmware",),
 }

@@ -27,6 +27,7 @@ from piezoid.cli.options import (
     seed_option,
 )
 from piezoid.cli.progress import progress_option
+from piezoid.cli.record import recordable
 from piezoid.registry import HYSTERESIS_MODELS
 
 
@@ -148,6 +149,7 @@ CREEP_HELP = (
 @output_option()
 @json_option
 @progress_option
+@recordable("fit-hysteresis")
 @click.pass_context
 def fit_hysteresis_cmd(ctx: click.Context, log_path: str, **opts: Any) -> None:
     """Fit a hysteresis model to LOG and write a hysteresis-model artifact.

@@ -26,6 +26,7 @@ from piezoid.cli.options import (
     seed_option,
 )
 from piezoid.cli.progress import progress_option
+from piezoid.cli.record import recordable
 
 
 @click.command("fit-plant")
@@ -101,6 +102,7 @@ from piezoid.cli.progress import progress_option
 @output_option()
 @json_option
 @progress_option
+@recordable("fit-plant")
 @click.pass_context
 def fit_plant_cmd(ctx: click.Context, path: str, **opts: Any) -> None:
     """Estimate the FRF of LOG (or read an FRF CSV) and fit B(s)/A(s), invfreqs-style.

@@ -35,6 +35,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "design-controller": ("design_controller", "design_controller_cmd"),
     "validate": ("validate", "validate_cmd"),
     "pipeline": ("pipeline", "pipeline_cmd"),
+    "batch": ("batch", "batch_cmd"),
+    "history": ("history", "history_cmd"),
+    "check": ("check", "check_cmd"),
+    "fleet": ("fleet", "fleet_cmd"),
     "export-c": ("export_c", "export_c_cmd"),
 }
 

@@ -26,7 +26,8 @@ that appeared after the check (see :func:`piezoid.artifacts.write_atomic`).
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from contextvars import ContextVar
 from pathlib import Path
 
 from piezoid.errors import NotRegularError, OutputConflictError, OutputExistsError
@@ -35,6 +36,12 @@ from piezoid.publish import check_regular_target
 __all__ = ["plan_outputs", "same_file"]
 
 Outputs = Mapping[str, "str | Path | None"] | Sequence["str | Path | None"]
+
+#: Told every checked plan (labelled outputs, inputs): the ``--db`` recorder
+#: (:mod:`piezoid.cli.record`) learns from it what a command reads and writes.
+PLAN_LISTENER: ContextVar[Callable[[list[tuple[str, str]], list[str]], None] | None] = ContextVar(
+    "piezoid_plan_listener", default=None
+)
 
 
 def same_file(a: str | Path, b: str | Path) -> bool:
@@ -143,6 +150,9 @@ def plan_outputs(
     if not overwrite:
         mark_no_replace(fresh)
     _recover_and_register([p for _, p in planned], [] if overwrite else fresh)
+    listener = PLAN_LISTENER.get()
+    if listener is not None:
+        listener(planned, ins)
     return [p for _, p in planned]
 
 

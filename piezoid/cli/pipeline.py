@@ -10,6 +10,49 @@ import click
 from piezoid.cli.channels import jobs_option
 from piezoid.cli.options import echo_json, json_option, note
 from piezoid.cli.progress import progress_option
+from piezoid.cli.record import recordable
+
+
+def _controllers(ctx: click.Context, param: Any, value: str | None) -> tuple[str, ...] | None:
+    from piezoid.registry import DESIGN_METHODS
+
+    if value is None:
+        return None
+    names = tuple(v.strip() for v in value.split(",") if v.strip())
+    bad = [n for n in names if n not in DESIGN_METHODS]
+    if bad or not names:
+        raise click.BadParameter(
+            f"unknown method {bad[0] if bad else value!r}; methods are {', '.join(DESIGN_METHODS)}",
+            param_hint="--controllers",
+        )
+    return names
+
+
+def design_options(f: Any) -> Any:
+    """``--controllers`` and the acceptance limits, shared by ``pipeline`` and ``batch``."""
+    opts = [
+        click.option(
+            "--controllers",
+            callback=_controllers,
+            help="Design only these methods, comma-separated (default every one).",
+        ),
+        click.option(
+            "--max-rmse", type=float, help="Acceptance: RMSE [um] of the best loop at most this."
+        ),
+        click.option(
+            "--max-error",
+            type=float,
+            help="Acceptance: max error [um] of the best loop at most this.",
+        ),
+    ]
+    for opt in reversed(opts):
+        f = opt(f)
+    return f
+
+
+def criteria_of(opts: dict[str, Any]) -> dict[str, float]:
+    """The acceptance criteria the design options give (``max_rmse``, ``max_error``)."""
+    return {k: float(opts[k]) for k in ("max_rmse", "max_error") if opts.get(k) is not None}
 
 
 @click.command("pipeline")
@@ -28,8 +71,10 @@ from piezoid.cli.progress import progress_option
     help="Validate on this virtual stage (default: the dataset's own stage for datasets/stack-a).",
 )
 @jobs_option
+@design_options
 @json_option
 @progress_option
+@recordable("pipeline")
 @click.pass_context
 def pipeline_cmd(
     ctx: click.Context, dataset_dir: str, out_dir: str, overwrite: bool, **opts: Any
@@ -51,7 +96,8 @@ def pipeline_cmd(
     Writes into OUT_DIR: hysteresis.json, hysteresis.inverse.json, plant.json,
     controller.<method>.json, report.html (open it in a browser) and report.json.
     Prints the time each stage took and the path of report.html. Exit code 3 when the
-    report fails (no controller could be designed, a loop is unbounded or does not track).
+    report fails (no controller could be designed, a loop is unbounded or does not track, or
+    a --max-rmse / --max-error criterion fails).
     """
     from piezoid.cli.outputs import plan_outputs
     from piezoid.errors import DataError
@@ -62,16 +108,26 @@ def pipeline_cmd(
         raise click.UsageError(f"{out} exists and is not a directory")
     if not Path(dataset_dir).is_dir():
         raise DataError(f"{dataset_dir}: not a dataset directory")
+    controllers = opts["controllers"]
     dataset = read_dataset(dataset_dir)  # reads and checks every log, once
     inputs = [str(p) for p in Path(dataset_dir).iterdir() if p.is_file()]
     plan_outputs(
-        {k: str(p) for k, p in pipeline_outputs(out, dataset.channels).items()},
+        {k: str(p) for k, p in pipeline_outputs(out, dataset.channels, controllers).items()},
         inputs=inputs,
         overwrite=overwrite,
         create_dirs=True,
     )
     out.mkdir(parents=True, exist_ok=True)  # only now that the inputs and outputs are checked
-    res = run_pipeline(dataset_dir, out, stage=opts["stage"], jobs=opts["jobs"], dataset=dataset)
+    criteria = criteria_of(opts)
+    res = run_pipeline(
+        dataset_dir,
+        out,
+        stage=opts["stage"],
+        jobs=opts["jobs"],
+        dataset=dataset,
+        controllers=controllers,
+        criteria=criteria,
+    )
     for w in res.warnings:
         note(ctx, f"warning: {w}")
     if opts["as_json"]:

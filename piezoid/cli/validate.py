@@ -19,6 +19,7 @@ from piezoid.cli.options import (
     seed_option,
 )
 from piezoid.cli.progress import progress_option
+from piezoid.cli.record import recordable
 
 
 @click.command("validate")
@@ -113,6 +114,7 @@ from piezoid.cli.progress import progress_option
 @output_option()
 @json_option
 @progress_option
+@recordable("validate")
 @click.pass_context
 def validate_cmd(ctx: click.Context, **opts: Any) -> None:
     """Simulate the closed loops and write report.html (self-contained) and report.json.
