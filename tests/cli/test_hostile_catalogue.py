@@ -919,7 +919,9 @@ def test_accepted_hostile_run(case, workdir):
         assert case["stdout"] in r.stdout, r.stdout
     after = _hashes(workdir)
     assert {k: v for k, v in after.items() if k in before} == before  # nothing changed
-    assert sorted(set(after) - set(before)) == sorted(case["adds"])  # only these added
+    # only these added, beside the manifest a multi-file output set publishes with its files
+    added = {k for k in set(after) - set(before) if not Path(k).name.startswith(".piezoid-set-")}
+    assert sorted(added) == sorted(case["adds"])
     for path, text in case["adds"].items():
         assert text in (workdir / path).read_text(), path
 
