@@ -88,11 +88,26 @@ def run_dataset(
     t0 = time.perf_counter()
     out = Outcome(dataset=dataset_dir)
     try:
-        with tempfile.TemporaryDirectory(prefix="piezoid-batch-") as tmp:
-            res = run_pipeline(dataset_dir, tmp, jobs=1, controllers=controllers, criteria=criteria)
+        from piezoid.publish import output_set, outside_set
+
+        # the dataset's outputs as one set of their own, as `piezoid pipeline` publishes
+        # them (same build record, same manifest: byte-identical), in a scratch folder
+        # outside any set the caller runs; read back and returned with the manifest
+        with tempfile.TemporaryDirectory(prefix="piezoid-batch-") as tmp, outside_set():
+            from piezoid.pipeline import dataset_channels, pipeline_outputs
+
+            # its members planned before any work, as the command plans them
+            members = pipeline_outputs(tmp, dataset_channels(dataset_dir), controllers)
+            with output_set() as pub:
+                pub.plan(list(members.values()))
+                res = run_pipeline(
+                    dataset_dir, tmp, jobs=1, controllers=controllers, criteria=criteria
+                )
             for role, path in res.outputs.items():
                 p = Path(path)
                 out.files[role] = (p.name, p.read_bytes())
+            for k, m in enumerate(sorted(Path(tmp).glob(".piezoid-set-*.json"))):
+                out.files[f"manifest{k or ''}"] = (m.name, m.read_bytes())
             out.summary = res.summary
             out.timings = list(res.timings)
             out.warnings = list(res.warnings)

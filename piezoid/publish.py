@@ -236,6 +236,8 @@ class OutputSet:
     owner: int = 0
     _lock: int | None = None
     _entries: dict[str, _Entry] = field(default_factory=dict)
+    #: Called once the set is published (``piezoid --db`` records the files as written).
+    after_publish: list[Any] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         rand = secrets.token_hex(8)
@@ -673,6 +675,17 @@ def will_exist(path: str | Path) -> bool:
     return (s is not None and s.staged(path) is not None) or os.path.exists(path)
 
 
+@contextmanager
+def outside_set() -> Iterator[None]:
+    """Write files directly inside the block, even within a running set (scratch work whose
+    files are read back, as ``piezoid batch`` does in a temporary folder)."""
+    token = _ACTIVE.set(None)
+    try:
+        yield
+    finally:
+        _ACTIVE.reset(token)
+
+
 def in_set() -> bool:
     """True when files written now are staged in an output set."""
     return _ACTIVE.get() is not None
@@ -698,14 +711,23 @@ def output_set(members: Iterable[str | Path] = ()) -> Iterator[OutputSet]:
     except BaseException as exc:
         if getattr(exc, "keeps_outputs", False) and os.getpid() == s.owner:
             s.commit()
+            _ACTIVE.reset(token)
+            token = None
+            for fn in s.after_publish:
+                fn()
         elif os.getpid() == s.owner:
             s.abort()
         raise
     else:
         if os.getpid() == s.owner:
             s.commit()
+            _ACTIVE.reset(token)
+            token = None
+            for fn in s.after_publish:
+                fn()
     finally:
-        _ACTIVE.reset(token)
+        if token is not None:
+            _ACTIVE.reset(token)
 
 
 # ---------------------------------------------------------------- signals

@@ -136,13 +136,17 @@ def _store(engine: Any, target: Path, dataset: str, oc: Any, ohash: str) -> int:
     from piezoid.artifacts import write_atomic
     from piezoid.batch import dataset_files
     from piezoid.db.record import describe_run, record_run
+    from piezoid.publish import outside_set
 
     outputs = {}
     if oc.files:
         target.mkdir(parents=True, exist_ok=True)
-        for role, (fname, data) in oc.files.items():
-            write_atomic(target / fname, data)
-            outputs[role] = target / fname
+        # each dataset's files come published as their own set (build record and manifest
+        # last): written as they are, not re-published in one set of the whole batch
+        with outside_set():
+            for role, (fname, data) in oc.files.items():
+                write_atomic(target / fname, data)
+                outputs[role] = target / fname
     rec = describe_run(
         "pipeline",
         dataset_files(dataset),
@@ -178,7 +182,7 @@ def _report(
     previous: dict[int, tuple[str, str | None]],
     spec: str,
 ) -> None:
-    from piezoid.errors import AcceptanceError, PiezoidError
+    from piezoid.errors import AcceptanceError, ChannelsFailedError
 
     rows = []
     for name, (oc, run_id) in results.items():
@@ -240,7 +244,8 @@ def _report(
             )
         click.echo(summary)
     if errors:
-        raise PiezoidError(
+        # the datasets that ran are published and recorded; the others are named
+        raise ChannelsFailedError(
             f"{len(errors)} of {len(rows)} datasets could not be run: " + ", ".join(errors)
         )
     if fails:

@@ -135,17 +135,28 @@ def recordable(command: str) -> Any:
                 return f(*args, **kw)
             from piezoid.cli.outputs import PLAN_LISTENER
             from piezoid.errors import AcceptanceError
+            from piezoid.publish import active_set
 
             rec = _Recorder(command, db, stage_name)
             token = PLAN_LISTENER.set(rec.on_plan)
             ctx = click.get_current_context()
+            pub = active_set()
+
+            def finish() -> None:
+                # record the files as published: inside a command's output set they are
+                # staged until the set is committed (piezoid.publish), so wait for it
+                if pub is None:
+                    rec.finish(ctx)
+                else:
+                    pub.after_publish.append(lambda: rec.finish(ctx))
+
             try:
                 try:
                     result = f(*args, **kw)
                 except AcceptanceError:
-                    rec.finish(ctx)
+                    finish()
                     raise
-                rec.finish(ctx)
+                finish()
                 return result
             finally:
                 PLAN_LISTENER.reset(token)

@@ -122,8 +122,21 @@ def test_batch_on_a_dask_cluster(sequential, tmp_path):
     assert report["summary"]["pass"] is False
     assert any("1e-06 um: FAIL" in c for c in report["summary"]["criteria"])
     got.pop("report.html")
+
+    def content(files):
+        # the set's build record names the whole set, whose report (carrying the
+        # criteria) differs: compare each artifact without it, and not the manifest
+        out = {}
+        for k, v in files.items():
+            if k.startswith((".piezoid-set-", "report.")):
+                continue
+            doc = json.loads(v)
+            doc.pop("build", None)
+            out[k] = doc
+        return out
+
     # every artifact but the report (which carries the criteria) is the sequential one
-    assert got == {k: v for k, v in sequential.items() if not k.startswith("report.")}
+    assert content(got) == content(sequential)
 
 
 def test_batch_usage_errors(tmp_path, broken):

@@ -77,7 +77,7 @@ def test_pipeline_exits_3_when_its_report_fails(tmp_path, monkeypatch, passed):
         channels = ()
 
     monkeypatch.setattr(pipeline, "read_dataset", lambda d: _Dataset())
-    monkeypatch.setattr(pipeline, "pipeline_outputs", lambda out, ch: {})
+    monkeypatch.setattr(pipeline, "pipeline_outputs", lambda out, ch, *controllers: {})
     monkeypatch.setattr(pipeline, "run_pipeline", lambda *a, **k: _Result(passed))
     (tmp_path / "data").mkdir()
     r = CliRunner().invoke(cli, ["pipeline", str(tmp_path / "data"), "-o", str(tmp_path / "o"),
