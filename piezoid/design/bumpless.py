@@ -17,7 +17,12 @@ anti-windup sees the slew limit as it sees the rails.
 
 from __future__ import annotations
 
-__all__ = ["BumplessStart", "slew_rails"]
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BumplessStart", "bumpless_wrapper", "law_pack", "slew_rails"]
 
 
 class BumplessStart:
@@ -56,3 +61,32 @@ def slew_rails(
     if step is None:
         return lo, hi
     return max(lo, min(u_prev - step, hi)), min(hi, max(u_prev + step, lo))
+
+
+def bumpless_wrapper(
+    src: Any, step: float | None, u_prev: float | None, v_range: tuple[float, float]
+) -> np.ndarray:
+    """The wrapper array of :mod:`piezoid.kernels`: slew rails and the bumpless start of src."""
+    target = getattr(src, "target", None)
+    return np.array(
+        [
+            float(step is not None),
+            0.0 if step is None else float(step),
+            float(u_prev is not None),
+            0.0 if u_prev is None else float(u_prev),
+            float(v_range[0]),
+            float(v_range[1]),
+            float(getattr(src, "bias", 0.0)),
+            float(target is not None),
+            0.0 if target is None else float(target),
+        ]
+    )
+
+
+def law_pack(law: Callable[..., float]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The packed form (law, wrapper) (:mod:`piezoid.kernels`) of a law, as it is now.
+
+    None for a law that brings no kernel (a plug-in's): the loop then runs in Python.
+    """
+    pack = getattr(law, "pack", None)
+    return None if pack is None else pack()

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from piezoid.design.bumpless import law_pack
+
 __all__ = ["DiscretePlant", "run_law_loop", "run_loop", "sine_test"]
 
 
@@ -105,7 +107,6 @@ def run_law_loop(
     law's saturation. Returns (y, u), as :func:`run_loop`.
     """
     from piezoid._jit import enabled
-    from piezoid.design.laws import law_pack
 
     n = r.size
     nz = np.zeros(n) if noise is None else np.ascontiguousarray(noise, dtype=np.float64)

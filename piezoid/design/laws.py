@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design.bumpless import BumplessStart, slew_rails
+from piezoid.design.bumpless import BumplessStart, bumpless_wrapper, law_pack, slew_rails
 from piezoid.errors import FitError, ParameterError
 
 __all__ = [
@@ -704,35 +704,6 @@ class FeedbackLaw:
         return np.asarray(lv, dtype=np.float64), bumpless_wrapper(
             src, self.step, self.u_prev, self.v_range
         )
-
-
-def bumpless_wrapper(
-    src: Any, step: float | None, u_prev: float | None, v_range: tuple[float, float]
-) -> np.ndarray:
-    """The wrapper array of :mod:`piezoid.kernels`: slew rails and the bumpless start of src."""
-    target = getattr(src, "target", None)
-    return np.array(
-        [
-            float(step is not None),
-            0.0 if step is None else float(step),
-            float(u_prev is not None),
-            0.0 if u_prev is None else float(u_prev),
-            float(v_range[0]),
-            float(v_range[1]),
-            float(getattr(src, "bias", 0.0)),
-            float(target is not None),
-            0.0 if target is None else float(target),
-        ]
-    )
-
-
-def law_pack(law: Callable[..., float]) -> tuple[np.ndarray, np.ndarray] | None:
-    """The packed form (law, wrapper) (:mod:`piezoid.kernels`) of a law, as it is now.
-
-    None for a law that brings no kernel (a plug-in's): the loop then runs in Python.
-    """
-    pack = getattr(law, "pack", None)
-    return None if pack is None else pack()
 
 
 def controller_law(

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from piezoid.design.bumpless import BumplessStart
+from piezoid.design.bumpless import BumplessStart, bumpless_wrapper
 from piezoid.design.common import Design
 from piezoid.design.discrete_plant import DiscretePlant, run_law_loop
 from piezoid.errors import FitError
@@ -80,8 +80,6 @@ def _pid_step_run(plant: DiscretePlant, law: PIDLaw, y1: float, n: int, u0: floa
         return law(r, y)
 
     def pack() -> tuple[np.ndarray, np.ndarray]:
-        from piezoid.design.laws import bumpless_wrapper
-
         lv = np.array([2.0, *law.pack(), 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, 20.0])
         return lv, bumpless_wrapper(law, None, None, (law.lo, law.hi))
 

@@ -205,7 +205,7 @@ def run_hybrid(
     u = np.empty(n)
     limit = 10.0 * max(float(np.max(np.abs(r))), 1.0)
     from piezoid._jit import enabled
-    from piezoid.design.laws import law_pack
+    from piezoid.design.bumpless import law_pack
 
     packed = law_pack(law) if enabled() else None
     pack = getattr(plant, "pack", None)

@@ -107,7 +107,7 @@ def _packed_loop(dp, delayed, h_step, bench, law) -> tuple[np.ndarray, ...] | No
     kernel (a plug-in law or model): the loop then runs in Python.
     """
     from piezoid._jit import enabled
-    from piezoid.design.laws import law_pack
+    from piezoid.design.bumpless import law_pack
 
     if not enabled():
         return None
