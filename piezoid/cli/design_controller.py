@@ -12,6 +12,7 @@ from piezoid.cli.options import (
     SAMPLE_PERIOD,
     check_outputs,
     echo_json,
+    frf_options,
     json_option,
     note,
     output_option,
@@ -97,22 +98,7 @@ METHODS = tuple(DESIGN_METHODS)
     show_default=True,
     help="Phase margin [deg] a design must keep (same loops as --min-gm).",
 )
-@click.option(
-    "--frf",
-    "frf_path",
-    type=click.Path(dir_okay=False),
-    help="Measured FRF (CSV as fit-plant reads) to check the designs on, instead of the "
-    "plant's own.",
-)
-@click.option(
-    "--frf-carries",
-    type=click.Choice(["both", "hold", "delay", "none"]),
-    default="both",
-    show_default=True,
-    help="What the measured FRF already carries of the sampled loop: both (measured through "
-    "the loop's own DAQ), only the ZOH hold, only the plant's dead time, or none; the rest is "
-    "added.",
-)
+@frf_options("the designs")
 @click.option(
     "--allow-low-margins",
     is_flag=True,

@@ -278,3 +278,31 @@ def note(ctx: click.Context, message: str, level: int = 0) -> None:
     verbose = (ctx.find_root().obj or {}).get("verbose", 0)
     if verbose >= level:
         click.echo(message, err=True)
+
+
+def frf_options(purpose: str) -> Callable[[F], F]:
+    """``--frf FILE`` and ``--frf-carries`` of the commands that check loops on measured points.
+
+    The choices are :data:`piezoid.design.measured.CARRIES` (kept literal here so that
+    ``--help`` imports no numerics; a test holds the two equal).
+    """
+
+    def deco(f: F) -> F:
+        f = click.option(
+            "--frf-carries",
+            type=click.Choice(["both", "hold", "delay", "none"]),
+            default="both",
+            show_default=True,
+            help="What the measured FRF already carries of the sampled loop: both (measured "
+            "through the loop's own DAQ), only the ZOH hold, only the plant's dead time, or "
+            "none; the rest is added.",
+        )(f)
+        return click.option(
+            "--frf",
+            "frf_path",
+            type=click.Path(dir_okay=False),
+            help=f"Measured FRF (CSV as fit-plant reads) to check {purpose} on, instead of the "
+            "plant's own.",
+        )(f)
+
+    return deco

@@ -13,6 +13,7 @@ from piezoid.cli.options import (
     SAMPLE_PERIOD,
     check_outputs,
     echo_json,
+    frf_options,
     json_option,
     note,
     output_option,
@@ -92,21 +93,7 @@ from piezoid.cli.record import recordable
     "ka [V per um/s^2], a [um/s^2], v_max [um/s], sensor_hz [Hz]; e.g. "
     "kp=0.046,ki=0.005,kf=4.95e-5,a=4e6.",
 )
-@click.option(
-    "--frf",
-    "frf_path",
-    type=click.Path(dir_okay=False),
-    help="Measured FRF (CSV as fit-plant reads) to check the controllers' margins on, instead "
-    "of the plant's own.",
-)
-@click.option(
-    "--frf-carries",
-    type=click.Choice(["both", "hold", "delay", "none"]),
-    default="both",
-    show_default=True,
-    help="What the measured FRF already carries of the sampled loop (the ZOH hold, the plant's "
-    "dead time); the rest is added.",
-)
+@frf_options("the controllers' margins")
 @click.option(
     "--max-rmse", type=float, help="Acceptance: headline RMSE [um] at most this (exit 3 if not)."
 )

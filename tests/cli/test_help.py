@@ -101,3 +101,12 @@ def test_validate_help_lists_every_reference_it_runs():
     text = _help("validate")
     for key in references(2e-4, 10.0, 50.0, step_accel=1e6):
         assert key in text, key
+
+
+def test_frf_carries_choices_are_the_design_modules():
+    """--frf-carries lists its choices literally (fast --help); they are CARRIES."""
+    from piezoid.cli.design_controller import design_controller_cmd
+    from piezoid.design.measured import CARRIES
+
+    opt = next(p for p in design_controller_cmd.params if p.name == "frf_carries")
+    assert tuple(opt.type.choices) == CARRIES
